@@ -1,0 +1,267 @@
+"""The reference backend: the generated equations integrated by the compiled RK integrator.
+
+``integrator = "dopri5" | "dop853"`` (compiled, :mod:`.integrator`) or ``"scipy"`` /
+``"scipy_dop853"`` / ``"scipy_lsoda"`` (scipy's ``solve_ivp`` on the same compiled right-hand
+side, an independent cross-check of the integrator and of the hybrid event logic).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from pendulab.backend import (
+    Option,
+    UnsupportedScenario,
+    initial_vector,
+    output_times,
+    positive,
+    resolve_options,
+)
+from pendulab.scenario import Scenario
+
+from pendulab.models import kernel as K
+
+OPTIONS = {
+    "first_step": Option(float, 0.0, None, "initial step (s); 0: automatic"),
+    "max_step": Option(float, np.inf, positive, "largest step (s)"),
+    "land_on_eval": Option(bool, False, None, "step exactly onto every output time"),
+}
+
+STATUS_NAMES = {0: "completed", K.STATUS_L1_LOWER: "l1_lower_bound",
+                K.STATUS_L1_UPPER: "l1_upper_bound"}
+
+
+@dataclass
+class RawResult:
+    """What the integrator returns, before it becomes a Trajectory."""
+
+    t: np.ndarray
+    y: np.ndarray  # (n_out, n_state)
+    modes: np.ndarray
+    status: str
+    t_final: float
+    y_final: np.ndarray
+    mode_final: int
+    event_t: np.ndarray
+    event_k: np.ndarray
+    event_y: np.ndarray
+    n_rhs: int
+    n_accepted: int
+    n_rejected: int
+    p: np.ndarray
+
+
+def full_state(packed, y8: np.ndarray) -> np.ndarray:
+    y = np.zeros(packed.n_state)
+    y[:8] = y8
+    return y
+
+
+def integrate_scenario(scenario: Scenario, t_eval: np.ndarray, y0: np.ndarray, *,
+                       section=None, mode0: int = 0, land_on_eval: bool = False,
+                       first_step: float = 0.0, max_step: float = np.inf,
+                       t0: float | None = None, method: str | None = None,
+                       rtol: float | None = None, atol: float | None = None,
+                       event_capacity: int = 100_000) -> RawResult:
+    """Integrate the reference model from ``y0`` (8-vector or full state) over ``t_eval``."""
+    from pendulab.models.parameters import pack
+
+    packed = pack(scenario, section)
+    y0 = np.asarray(y0, dtype=float)
+    y = full_state(packed, y0[:8]) if y0.size == 8 else y0.copy()
+    sim = scenario.simulation
+    method = method or sim.integrator
+    rtol = sim.rtol if rtol is None else rtol
+    atol = sim.atol if atol is None else atol
+    t0 = float(t_eval[0]) if t0 is None else t0
+    if method.startswith("scipy"):
+        return _integrate_scipy(packed.p, y, mode0, t0, t_eval, rtol, atol, method,
+                                first_step, max_step, sim.max_steps)
+    from . import integrator as I
+
+    out = I.integrate(K.rhs, K.events, K.jump, K.N_EVENTS, K.DIRECTIONS, t0, y, mode0,
+                      packed.p, np.asarray(t_eval, dtype=float), rtol, atol,
+                      I.METHODS[method], first_step, max_step, sim.max_steps,
+                      land_on_eval, event_capacity)
+    return _raw_from_compiled(out, t_eval, packed.p)
+
+
+def _status_name(code: int) -> str:
+    from . import integrator as I
+
+    if code in STATUS_NAMES:
+        return STATUS_NAMES[code]
+    if code == I.DIVERGED:
+        return "diverged"
+    if code == I.MAX_STEPS:
+        return "failed: maximum number of steps reached"
+    if code == I.STEP_TOO_SMALL:
+        return "failed: step size too small"
+    return f"failed: status {code}"
+
+
+def _raw_from_compiled(out, t_eval, p) -> RawResult:
+    res = out
+    n = res.n_out
+    return RawResult(
+        t=np.asarray(t_eval)[:n], y=res.y[:n], modes=res.modes[:n],
+        status=_status_name(res.status), t_final=res.t_final, y_final=res.y_final,
+        mode_final=res.mode_final, event_t=res.event_t[: res.n_events],
+        event_k=res.event_k[: res.n_events], event_y=res.event_y[: res.n_events],
+        n_rhs=res.n_rhs, n_accepted=res.n_accepted, n_rejected=res.n_rejected, p=p)
+
+
+def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max_step,
+                     max_steps) -> RawResult:
+    """solve_ivp from event to event; the compiled events/jump keep the same hybrid logic."""
+    from scipy.integrate import solve_ivp
+
+    name = {"scipy": "RK45", "scipy_dop853": "DOP853", "scipy_lsoda": "LSODA"}[method]
+    t_eval = np.asarray(t_eval, dtype=float)
+    n = y.size
+    ys = np.full((t_eval.size, n), np.nan)
+    modes = np.zeros(t_eval.size, dtype=np.int64)
+    g = np.zeros(K.N_EVENTS)
+    ev_t, ev_k, ev_y = [], [], []
+    n_rhs = n_acc = 0
+    t = t0
+    status = "completed"
+
+    def make_event(k):
+        def ev(tt, yy):
+            K.events(tt, yy, p, mode, g)
+            return g[k]
+        ev.terminal = True
+        ev.direction = float(K.DIRECTIONS[k])
+        return ev
+
+    filled = 0
+    t_end = t_eval[-1]
+    while t < t_end:
+        def f(tt, yy, _m=mode):
+            d = np.empty_like(yy)
+            K.rhs(tt, yy, p, _m, d)
+            return d
+        evs = [make_event(k) for k in range(K.N_EVENTS)]
+        # skip an event that sits exactly at the restart time
+        K.events(t, y, p, mode, g)
+        active = [e for k, e in enumerate(evs) if abs(g[k]) > 1e-12 * (1 + abs(g[k]))]
+        te = t_eval[(t_eval >= t) & (t_eval <= t_end)]
+        kw = {"first_step": first_step} if first_step > 0 else {}
+        sol = solve_ivp(f, (t, t_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
+                        events=active, max_step=max_step, **kw)
+        n_rhs += sol.nfev
+        n_acc += sol.t.size
+        k_out = sol.t.size
+        if k_out:
+            idx = np.searchsorted(t_eval, sol.t)
+            ys[idx] = sol.y.T
+            modes[idx] = mode
+            filled = max(filled, idx[-1] + 1)
+        if not np.all(np.isfinite(sol.y)) or sol.status == -1:
+            status = "diverged"
+            break
+        if sol.status != 1:
+            y = sol.y[:, -1] if sol.y.size else y
+            t = t_end
+            break
+        # the event that fired: the earliest among the active ones
+        times = [(e_t[0], i) for i, e_t in enumerate(sol.t_events) if e_t.size]
+        te_, i = min(times)
+        k = [kk for kk, e in enumerate(evs) if e in active][i]
+        y = sol.y_events[i][0].copy()
+        t = te_
+        ev_t.append(t)
+        ev_k.append(k)
+        new = K.jump(t, y, p, mode, k)
+        ev_y.append(y.copy())
+        if new < 0:
+            status = STATUS_NAMES[-new]
+            break
+        mode = new
+        if n_acc > max_steps:
+            status = "failed: maximum number of steps reached"
+            break
+    keep = np.isfinite(ys[:, 0])
+    return RawResult(
+        t=t_eval[keep], y=ys[keep], modes=modes[keep], status=status, t_final=t,
+        y_final=y, mode_final=mode, event_t=np.array(ev_t), event_k=np.array(ev_k, dtype=int),
+        event_y=np.array(ev_y).reshape(-1, n), n_rhs=n_rhs, n_accepted=n_acc,
+        n_rejected=0, p=p)
+
+
+def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,
+                        backend: str = "reference", engine_version: str = ""):
+    from pendulab.trajectory import make_trajectory
+
+    n = raw.t.size
+    diag = np.zeros((n, 16))
+    if n:
+        K.diagnostics(raw.t, np.ascontiguousarray(raw.y), raw.modes.astype(np.int64), raw.p,
+                      diag)
+    slack_mode = (raw.modes & K.SLACK) != 0
+    pos = None
+    if scenario.rig.cable == "unilateral":
+        from pendulab.models import geometry
+
+        g = geometry.positions(raw.y[:, :4].T, diag[:, 0], scenario.rig.s, scenario.rig.Ln,
+                               scenario.rig.l20, yM=diag[:, 11])
+        pos = {k: getattr(g, k) for k in ("xM", "yM", "x1", "y1", "x2", "y2")}
+    extra = {
+        "l1_ddot": (diag[:, 7], "m/s^2"),
+        "power_friction": (diag[:, 13], "W"),
+        "power_damping": (diag[:, 14], "W"),
+        "power_em": (diag[:, 15], "W"),
+        "yM_dot": (diag[:, 12], "m/s"),
+    }
+    n_slack_events = int(np.sum(raw.event_k == K.EV_CABLE)) if raw.event_k.size else 0
+    return make_trajectory(
+        scenario, raw.t, raw.y[:, :8], X0=diag[:, 0], tension=diag[:, 3],
+        friction=diag[:, 4], F_em=diag[:, 5], energy=diag[:, 6], status=raw.status,
+        backend=backend, engine_version=engine_version, wall_time=wall_time,
+        positions=pos, slack=slack_mode | (diag[:, 3] < 0), extra=extra,
+        attrs={"n_rhs": raw.n_rhs, "n_accepted": raw.n_accepted,
+               "n_rejected": raw.n_rejected, "t_final": raw.t_final,
+               "integrator": scenario.simulation.integrator,
+               "rtol": scenario.simulation.rtol, "atol": scenario.simulation.atol,
+               "cable_events": n_slack_events,
+               "min_tension": float(np.min(diag[:, 3])) if n else float("nan")})
+
+
+class ReferenceBackend:
+    """The verified reference ODE (compiled Dormand-Prince / DOP853, or scipy)."""
+
+    name = "reference"
+    capabilities = frozenset({
+        "sine", "crank_servo_sine", "crank_slider_sine", "solenoid", "switching",
+        "coulomb_viscous", "stick_slip", "lugre", "dynamic_normal_tension",
+        "quasi_static_normal_tension", "unilateral_cable", "bilateral_cable",
+        "connection_spring", "connection_cable", "connection_none", "variational",
+    })
+
+    def check(self, scenario: Scenario) -> dict:
+        opts = resolve_options(scenario, self.name, OPTIONS)
+        if scenario.friction.model == "stick_slip" and scenario.rig.cable == "unilateral":
+            raise UnsupportedScenario(
+                "scenario key 'friction.model' = 'stick_slip': not combined with "
+                "rig.cable = 'unilateral' in the reference backend")
+        return opts
+
+    def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
+        opts = self.check(scenario)
+        t = output_times(scenario, t_eval)
+        y0 = initial_vector(scenario, initial_state)
+        start = _time.perf_counter()
+        if scenario.friction.model == "stick_slip":
+            from pendulab.models.friction.stick_slip import integrate_stick_slip
+
+            raw = integrate_stick_slip(scenario, t, y0, **opts)
+        else:
+            raw = integrate_scenario(scenario, t, y0, **opts)
+        wall = _time.perf_counter() - start
+        import numba
+
+        return trajectory_from_raw(scenario, raw, wall, engine_version=f"numba {numba.__version__}")

@@ -1,0 +1,608 @@
+"""Scenario files: TOML -> frozen, validated dataclasses (SI units throughout).
+
+A scenario names the rig, its actuators, the initial state, the simulation settings and the
+engine options. Every key has a default (the paper's Fig. 9 set, see ``DESIGN.md``), unknown
+keys are errors, and every user error is a :class:`ScenarioError` whose message names the key
+and the offending value.
+
+A scenario file may say ``base = "other.toml"`` (resolved next to it) to start from another
+file, and may hold ``[variants.<name>]`` tables of dotted overrides; ``name:variant`` selects
+one (``conservative:quick``), which also adds the tag ``<name>`` to the scenario's tags.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "list_scenarios",
+    "scenario_dir",
+    "parse_overrides",
+]
+
+
+class ScenarioError(ValueError):
+    """A user-caused problem with a scenario: its message names the key and the value."""
+
+
+# ---------------------------------------------------------------------------------------------
+# the data model
+
+
+@dataclass(frozen=True)
+class Rig:
+    """Masses (kg), geometry (m), link stiffness (N/m) and damping (N s/m), gravity (m/s^2)."""
+
+    M: float = 1.135
+    m1: float = 0.6
+    m2: float = 0.52
+    s: float = 1.0
+    Ln: float = 12.0
+    l20: float = 0.5
+    k: float = 80.0
+    c: float = 1.0
+    g: float = 9.81
+    connection: str = "spring"
+    cable: str = "bilateral"
+    # stiffness (N/m) of the tension-only m1-m2 rope used when connection = "cable"
+    link_cable_stiffness: float = 1.0e5
+
+
+@dataclass(frozen=True)
+class Crank:
+    """Crank-slider geometry (m): crank a, rod b, servo axis (x0, y0), slider line y = y2."""
+
+    crank: float = 0.16
+    rod: float = 0.18
+    x0: float = -0.1
+    y0: float = 0.08
+    y2: float = 0.0
+    mode: str = "slider_sine"
+    # servo_sine: alpha(t) = alpha_mid + alpha_amp sin(omega t + theta) (rad)
+    alpha_mid: float = 0.0
+    alpha_amp: float = 0.5
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """Slider motion X0(t) = f0 sin(omega t + theta): f0 in m, omega in rad/s, theta in rad."""
+
+    kind: str = "sine"
+    f0: float = 0.046
+    omega: float = 8.168
+    theta: float = 0.0873
+    crank: Crank = field(default_factory=Crank)
+
+
+@dataclass(frozen=True)
+class Coil:
+    """One of the two identical coils: length, radii (m), turns, resistance (ohm), inductance (H)."""
+
+    length: float = 0.040
+    inner_radius: float = 0.015
+    outer_radius: float = 0.030
+    turns: float = 700.0
+    resistance: float = 3.4
+    inductance: float = 0.0121
+
+
+@dataclass(frozen=True)
+class Magnet:
+    """The ring-magnet plunger: remanence (T), diameters and length (m)."""
+
+    remanence: float = 1.2
+    inner_diameter: float = 0.008
+    outer_diameter: float = 0.022
+    length: float = 0.040
+
+
+@dataclass(frozen=True)
+class Coils:
+    """The solenoid pair acting on M. ``center`` is the pair's centre as a yM value (m)."""
+
+    enabled: bool = False
+    current: float = 3.0
+    distance: float = 0.083
+    center: float = 0.0
+    model: str = "on_axis"
+    switching: str = "none"
+    period: float = 1.0
+    duty: float = 0.5
+    sign: float = 1.0
+    coil: Coil = field(default_factory=Coil)
+    magnet: Magnet = field(default_factory=Magnet)
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Pulley-bearing friction: mu (-), d (N s/m) per pulley [O1, O2], eps (m/s) tanh width."""
+
+    model: str = "none"
+    mu: tuple[float, float] = (0.0, 0.0)
+    d: tuple[float, float] = (0.0, 0.0)
+    eps: float = 1.0e-4
+    normal_tension: str = "dynamic"
+    cable_speed: str = "per_pulley"
+    # LuGre bristle parameters: stiffness sigma0 (1/m), damping sigma1 (s/m), Stribeck speed (m/s)
+    sigma0: float = 1.0e4
+    sigma1: float = 100.0
+    stribeck_speed: float = 1.0e-3
+    static_ratio: float = 1.0
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial state: lengths in m, angles in rad, rates in m/s and rad/s."""
+
+    l1: float = 0.49
+    l2: float = 0.1
+    phi1: float = 0.5236
+    phi2: float = -0.5236
+    l1_dot: float = 0.0
+    l2_dot: float = 0.0
+    phi1_dot: float = 0.0
+    phi2_dot: float = 0.0
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Time span (s), output step (s), integrator tolerances and method of the reference."""
+
+    t_start: float = 0.0
+    t_end: float = 60.0
+    dt_output: float = 0.01
+    rtol: float = 1.5e-6
+    atol: float = 1.5e-6
+    integrator: str = "dopri5"
+    max_steps: int = 50_000_000
+    horizon: float = 0.0  # comparison horizon for validation (s); 0: the whole run
+
+
+@dataclass(frozen=True)
+class SweepValues:
+    start: float = 7.9
+    stop: float = 8.996
+    num: int = 250
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """An orbit-diagram sweep: one scenario key over values, stroboscopic samples per period."""
+
+    parameter: str = "excitation.omega"
+    values: SweepValues = field(default_factory=SweepValues)
+    periods: int = 8000
+    record_from: int = 6000
+    continuation: bool = True
+    parameter2: str = ""
+    values2: SweepValues = field(default_factory=lambda: SweepValues(0.0, 0.0, 0))
+
+
+@dataclass(frozen=True)
+class Lyapunov:
+    """QR Lyapunov spectrum settings: re-orthonormalisation step and transient (s)."""
+
+    dt: float = 0.1
+    transient: float = 500.0
+    n_exponents: int = 8
+    rtol: float = 1.0e-9
+    atol: float = 1.0e-9
+
+
+@dataclass(frozen=True)
+class Study:
+    """What ``pendulab run`` produces: a time history (default), or a figure study.
+
+    ``kind``: "time_history" | "family" (one run per value of ``options.key``, overlaid) |
+    "solenoid_force" | "crank_kinematics"; ``options`` is the study's own raw table.
+    """
+
+    kind: str = "time_history"
+    options: Mapping[str, Any] = field(default_factory=lambda: types.MappingProxyType({}))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One validated scenario. ``backends`` maps an engine name to its (raw) option table."""
+
+    name: str = "unnamed"
+    description: str = ""
+    tags: tuple[str, ...] = ()
+    rig: Rig = field(default_factory=Rig)
+    excitation: Excitation = field(default_factory=Excitation)
+    coils: Coils = field(default_factory=Coils)
+    friction: Friction = field(default_factory=Friction)
+    initial: Initial = field(default_factory=Initial)
+    simulation: Simulation = field(default_factory=Simulation)
+    sweep: Sweep = field(default_factory=Sweep)
+    lyapunov: Lyapunov = field(default_factory=Lyapunov)
+    study: Study = field(default_factory=Study)
+    backends: Mapping[str, Mapping[str, Any]] = field(
+        default_factory=lambda: types.MappingProxyType({})
+    )
+    source: str = ""  # the file it came from ("" when built in code)
+    variant: str = ""
+
+    # -- conveniences ----------------------------------------------------------------------
+    def replace(self, **overrides: Any) -> Scenario:
+        """A copy with dotted-key overrides applied and validated (``{"rig.M": 1.2}``)."""
+        data = to_dict(self)
+        for key, value in overrides.items():
+            _set_dotted(data, key, value)
+        return _build(data, self.source, self.variant)
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_dict(self)
+
+    @property
+    def hash(self) -> str:
+        """SHA-256 (first 16 hex digits) of the resolved parameters, for provenance."""
+        d = to_dict(self)
+        for k in ("source", "description"):
+            d.pop(k, None)
+        blob = json.dumps(d, sort_keys=True, default=str).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+    @property
+    def full_name(self) -> str:
+        return f"{self.name}:{self.variant}" if self.variant else self.name
+
+    def backend_options(self, backend: str) -> Mapping[str, Any]:
+        return self.backends.get(backend, types.MappingProxyType({}))
+
+    def initial_state(self) -> list[float]:
+        i = self.initial
+        return [i.l1, i.l2, i.phi1, i.phi2, i.l1_dot, i.l2_dot, i.phi1_dot, i.phi2_dot]
+
+
+CHOICES: dict[str, tuple[str, ...]] = {
+    "rig.connection": ("spring", "cable", "none"),
+    "rig.cable": ("bilateral", "unilateral"),
+    "excitation.kind": ("sine", "crank", "none"),
+    "excitation.crank.mode": ("slider_sine", "servo_sine"),
+    "coils.model": ("on_axis", "corrected", "exact"),
+    "coils.switching": ("none", "square"),
+    "friction.model": ("none", "coulomb_viscous", "stick_slip", "lugre"),
+    "friction.normal_tension": ("dynamic", "quasi_static"),
+    "friction.cable_speed": ("per_pulley", "paper"),
+    "study.kind": ("time_history", "family", "solenoid_force", "crank_kinematics"),
+    "simulation.integrator": ("dopri5", "dop853", "scipy", "scipy_dop853", "scipy_lsoda"),
+}
+
+POSITIVE = {
+    "rig.M", "rig.m1", "rig.m2", "rig.s", "rig.Ln", "rig.g", "rig.link_cable_stiffness",
+    "excitation.crank.crank", "excitation.crank.rod",
+    "coils.coil.length", "coils.coil.inner_radius", "coils.coil.outer_radius",
+    "coils.coil.turns", "coils.coil.resistance", "coils.coil.inductance",
+    "coils.magnet.remanence", "coils.magnet.outer_diameter", "coils.magnet.length",
+    "coils.distance", "coils.period",
+    "friction.eps", "friction.sigma0", "friction.stribeck_speed",
+    "simulation.dt_output", "simulation.rtol", "simulation.atol", "simulation.max_steps",
+    "lyapunov.dt", "lyapunov.rtol", "lyapunov.atol", "lyapunov.n_exponents", "sweep.periods",
+}
+NON_NEGATIVE = {
+    "rig.l20", "rig.k", "rig.c", "excitation.f0", "excitation.omega", "coils.current",
+    "coils.magnet.inner_diameter", "friction.sigma1", "friction.static_ratio",
+    "simulation.horizon", "lyapunov.transient", "sweep.record_from",
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# building and validating
+
+
+def _err(key: str, value: Any, why: str) -> ScenarioError:
+    return ScenarioError(f"scenario key '{key}' = {value!r}: {why}")
+
+
+def _coerce(key: str, value: Any, tp: Any) -> Any:
+    origin = typing.get_origin(tp)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _err(key, value, "expected a number")
+        v = float(value)
+        if not math.isfinite(v):
+            raise _err(key, value, "expected a finite number")
+        return v
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+            raise _err(key, value, "expected an integer")
+        return int(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise _err(key, value, "expected true or false")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise _err(key, value, "expected a string")
+        return value
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise _err(key, value, "expected an array")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(f"{key}[{i}]", v, args[0]) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise _err(key, value, f"expected an array of {len(args)} values")
+        return tuple(_coerce(f"{key}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args)))
+    raise TypeError(f"unsupported field type {tp!r} for {key}")  # a bug, not a user error
+
+
+def _build_dc(cls: type, data: Any, prefix: str) -> Any:
+    if not isinstance(data, Mapping):
+        raise _err(prefix, data, "expected a table")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            raise _err(f"{prefix}.{key}" if prefix else key, data[key], "unknown key")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        tp = hints[f.name]
+        value = data[f.name]
+        if dataclasses.is_dataclass(tp):
+            kwargs[f.name] = _build_dc(tp, value, key)
+        elif f.name == "options":
+            if not isinstance(value, Mapping):
+                raise _err(key, value, "expected a table")
+            kwargs[f.name] = types.MappingProxyType(dict(value))
+        elif f.name == "backends":
+            if not isinstance(value, Mapping):
+                raise _err(key, value, "expected a table of engine option tables")
+            tables = {}
+            for eng, opts in value.items():
+                if not isinstance(opts, Mapping):
+                    raise _err(f"backends.{eng}", opts, "expected a table of options")
+                tables[eng] = types.MappingProxyType(dict(opts))
+            kwargs[f.name] = types.MappingProxyType(tables)
+        else:
+            kwargs[f.name] = _coerce(key, value, tp)
+    return cls(**kwargs)
+
+
+def _walk(obj: Any, prefix: str = ""):
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        if dataclasses.is_dataclass(value):
+            yield from _walk(value, key)
+        else:
+            yield key, value
+
+
+def _validate(sc: Scenario) -> None:
+    for key, value in _walk(sc):
+        if key in CHOICES and value not in CHOICES[key]:
+            raise _err(key, value, "must be one of " + ", ".join(CHOICES[key]))
+        vals = value if isinstance(value, tuple) else (value,)
+        if key in POSITIVE and any(not (isinstance(v, (int, float)) and v > 0) for v in vals):
+            raise _err(key, value, "must be > 0")
+        if key in NON_NEGATIVE and any(v < 0 for v in vals):
+            raise _err(key, value, "must be >= 0")
+    if any(m < 0 for m in sc.friction.mu):
+        raise _err("friction.mu", list(sc.friction.mu), "must be >= 0")
+    if any(d < 0 for d in sc.friction.d):
+        raise _err("friction.d", list(sc.friction.d), "must be >= 0")
+    if sc.rig.connection == "spring" and sc.rig.k <= 0:
+        raise _err("rig.k", sc.rig.k, "must be > 0 for connection = 'spring'")
+    sim = sc.simulation
+    if sim.t_end <= sim.t_start:
+        raise _err("simulation.t_end", sim.t_end, f"must be > simulation.t_start = {sim.t_start}")
+    from pendulab.models.actuators.excitation import excitation_from_scenario
+
+    exc = excitation_from_scenario(sc)  # raises ScenarioError for unreachable crank geometry
+    x0 = float(exc.position(sim.t_start))
+    upper = sc.rig.Ln - sc.rig.s - x0
+    if not (0.0 < sc.initial.l1 < upper):
+        raise _err(
+            "initial.l1", sc.initial.l1,
+            f"must lie in (0, Ln - s - X0(0)) = (0, {upper:.6g}) m",
+        )
+    if sc.rig.connection == "spring" and sc.rig.l20 + sc.initial.l2 <= 0:
+        raise _err("initial.l2", sc.initial.l2, f"l20 + l2 must be > 0 (l20 = {sc.rig.l20})")
+    if sc.sweep.record_from >= sc.sweep.periods:
+        raise _err("sweep.record_from", sc.sweep.record_from,
+                   f"must be < sweep.periods = {sc.sweep.periods}")
+    if sc.coils.enabled or sc.coils.current > 0:
+        from pendulab.models.actuators.solenoid import validate_coils
+
+        validate_coils(sc.coils)
+    if not 0.0 < sc.coils.duty < 1.0:
+        raise _err("coils.duty", sc.coils.duty, "must lie in (0, 1)")
+
+
+def _build(data: Mapping[str, Any], source: str = "", variant: str = "") -> Scenario:
+    data = dict(data)
+    data.pop("base", None)
+    data.pop("variants", None)
+    data["source"] = source
+    data["variant"] = variant
+    sc = _build_dc(Scenario, data, "")
+    _validate(sc)
+    return sc
+
+
+def to_dict(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {k: to_dict(v) for k, v in obj.items()}
+    if isinstance(obj, tuple):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    if not all(parts):
+        raise _err(key, value, "malformed key")
+    node = data
+    for p in parts[:-1]:
+        nxt = node.get(p)
+        if nxt is None:
+            nxt = node[p] = {}
+        elif not isinstance(nxt, dict):
+            if isinstance(nxt, Mapping):
+                nxt = node[p] = dict(nxt)
+            else:
+                raise _err(key, value, f"'{p}' is not a table")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def _deep_merge(base: dict, top: Mapping) -> dict:
+    out = dict(base)
+    for k, v in top.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _deep_merge(dict(out[k]), v)
+        else:
+            out[k] = v
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# files
+
+
+def scenario_dir() -> Path:
+    """The folder of the bundled scenario files."""
+    import pendulab.scenarios as pkg
+
+    return Path(pkg.__file__).parent
+
+
+def _read_toml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    if path in seen:
+        raise _err("base", str(path), "circular base reference")
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file '{path}': not found") from None
+    except (IsADirectoryError, PermissionError, OSError) as exc:
+        raise ScenarioError(f"scenario file '{path}': cannot be read ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(f"scenario file '{path}': not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario file '{path}': invalid TOML ({exc})") from None
+    base = data.get("base")
+    if base is not None:
+        if not isinstance(base, str):
+            raise _err("base", base, "expected a file name")
+        parent = _read_toml((path.parent / base).resolve(), seen + (path,))
+        parent.pop("variants", None)
+        parent.pop("tags", None) if "tags" in data else None
+        data = _deep_merge(parent, data)
+    return data
+
+
+def resolve_path(name_or_path: str | Path) -> tuple[Path, str]:
+    """Map ``"conservative:quick"``, a bundled name or a file path to (path, variant)."""
+    text = str(name_or_path)
+    variant = ""
+    p = Path(text)
+    if not p.exists() and ":" in text:
+        text, variant = text.rsplit(":", 1)
+        p = Path(text)
+    if p.exists():
+        return p, variant
+    bundled = scenario_dir() / (text if text.endswith(".toml") else text + ".toml")
+    if bundled.exists():
+        return bundled, variant
+    raise ScenarioError(f"scenario '{name_or_path}': not found (neither a file nor a bundled name)")
+
+
+def load_scenario(
+    path: str | Path,
+    overrides: Mapping[str, Any] | None = None,
+    variant: str | None = None,
+) -> Scenario:
+    """Read a scenario file (or a bundled name, ``name:variant`` allowed) with overrides.
+
+    ``overrides`` maps dotted keys to values, e.g. ``{"excitation.omega": 8.1}``; they are
+    applied after the variant's own overrides and validated like the file itself.
+    """
+    p, var = resolve_path(path)
+    variant = variant if variant is not None else var
+    data = _read_toml(p)
+    variants = data.get("variants", {})
+    if not isinstance(variants, Mapping):
+        raise _err("variants", variants, "expected a table of variant tables")
+    data.setdefault("name", p.stem)
+    if variant:
+        if variant not in variants:
+            raise _err("variant", variant, "not defined in " + str(p)
+                       + (f" (defined: {', '.join(variants)})" if variants else ""))
+        table = variants[variant]
+        if not isinstance(table, Mapping):
+            raise _err(f"variants.{variant}", table, "expected a table")
+        for key, value in _flatten(table):
+            _set_dotted(data, key, value)
+        tags = data.get("tags", [])
+        if isinstance(tags, list) and variant not in tags:
+            data["tags"] = [*tags, variant]
+    for key, value in (overrides or {}).items():
+        _set_dotted(data, key, value)
+    return _build(data, str(p), variant)
+
+
+def _flatten(table: Mapping, prefix: str = ""):
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        # a variant may set a whole table of engine options or nested keys; flatten all tables
+        if isinstance(v, Mapping):
+            yield from _flatten(v, key)
+        else:
+            yield key, v
+
+
+def list_scenarios(with_variants: bool = True) -> list[str]:
+    """Names of the bundled scenarios (and ``name:variant`` for each variant)."""
+    out = []
+    root = scenario_dir()
+    for p in sorted(root.rglob("*.toml")):
+        rel = p.relative_to(root).with_suffix("").as_posix()
+        if rel.startswith("_"):
+            continue
+        out.append(rel)
+        if with_variants:
+            try:
+                data = tomllib.loads(p.read_text())
+            except (tomllib.TOMLDecodeError, OSError):
+                continue
+            for v in data.get("variants", {}):
+                out.append(f"{rel}:{v}")
+    return out
+
+
+def parse_overrides(pairs: list[str] | None) -> dict[str, Any]:
+    """CLI ``--set key=value`` pairs; values are parsed as TOML, bare words as strings."""
+    out: dict[str, Any] = {}
+    for pair in pairs or []:
+        if "=" not in pair:
+            raise ScenarioError(f"--set '{pair}': expected key=value")
+        key, text = pair.split("=", 1)
+        key = key.strip()
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        out[key] = value
+    return out
