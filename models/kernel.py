@@ -6,10 +6,17 @@ bristle states [z1, z2] (m). Unused coordinates of the reduced connections ("cab
 "none": l2 = phi2 = 0) stay at zero with zero rate.
 
 Modes (bit flags): ``SLACK`` (unilateral cable, no tension: M falls on its own; the generated
-equations with M = 0 and no cable force describe m1 and m2). Events: 0 l1 at its lower bound,
+equations with M = 0 and no cable force describe m1 and m2). The exact stick-slip friction
+(friction code 2) adds ``STICK1`` / ``STICK2`` (the bearing of O1 / O2 sticks: v1 = 0, i.e. M at
+rest, / v2 = l1' = 0) and ``NEG1`` / ``NEG2`` (slip direction at O1 / O2 negative: f_i = -mu_i;
+clear: +mu_i). When both pulleys see the same speed (``p[SS_LINKED]``) they stick together
+(``STICK1 | STICK2``) and slip together. Events: 0 l1 at its lower bound,
 1 l1 at its upper bound Ln - s - X0 (or M at its pulley while slack), 2 the cable goes slack
 (T0 falls through 0) / re-tensions (its path length reaches Ln), 3 an optional Poincare
-hyperplane. Jumps: the bounds end the run; re-tensioning is an inelastic jerk along the cable.
+hyperplane, 4 / 5 the stick-slip switch of O1 / O2 (slipping: s_i v_i falls through 0; sticking:
+the static capacity margin falls through 0; linked pulleys use event 5 only). Jumps: the bounds
+end the run; re-tensioning is an inelastic jerk along the cable; a stick-slip switch picks the
+next mode (:func:`ss_decide`) and sets the stuck speed exactly to zero.
 """
 
 from __future__ import annotations
@@ -36,9 +43,14 @@ from pendulab.models.generated.equations import (
 )
 
 SLACK = 1
-N_EVENTS = 4
-EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION = range(4)
-DIRECTIONS = np.array([-1, -1, -1, 0], dtype=np.int64)
+STICK1 = 2  # stick-slip: bearing of O1 sticks (v1 = cs X0' + l1' = 0: M at rest)
+STICK2 = 4  # stick-slip: bearing of O2 sticks (v2 = l1' = 0: l1 exactly constant)
+NEG1 = 8  # stick-slip: O1 slips with v1 < 0 (f1 = -mu1)
+NEG2 = 16  # stick-slip: O2 slips with v2 < 0 (f2 = -mu2)
+STICK = STICK1 | STICK2
+N_EVENTS = 6
+EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2 = range(6)
+DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1], dtype=np.int64)
 # status codes returned through jump (as negative numbers)
 STATUS_L1_LOWER = 1
 STATUS_L1_UPPER = 2
@@ -131,13 +143,18 @@ def friction_coefficients(y, X0d, p):
 @njit(cache=True)
 def _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M):
     """(A, b) of the active coordinates; M = 0 gives the slack cable (no pulley forces)."""
+    if M == 0.0:
+        return _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, 0.0, 0.0)
+    return _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, p[P.D1], p[P.D2])
+
+
+@njit(cache=True)
+def _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2):
+    """(A, b) as :func:`_eom`, with the viscous pulley coefficients d1, d2 (N s/m) given."""
     l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
     l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
     m1, m2, l20, k, c, g = p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
-    s, Ln, d1, d2, nd, cs = p[P.S], p[P.LN], p[P.D1], p[P.D2], p[P.ND], p[P.CS]
-    if M == 0.0:
-        d1 = 0.0
-        d2 = 0.0
+    s, Ln, nd, cs = p[P.S], p[P.LN], p[P.ND], p[P.CS]
     if conn == 0:
         return eom_spring(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
                           M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
@@ -165,6 +182,26 @@ def _jac(conn, y, X0d, X0dd, Fem, f1, f2, p):
 
 
 @njit(cache=True)
+def regular(y, p):
+    """False where the mass matrix is singular (det A ~ l1^2 L2^2: l1 = 0 or L2 = 0), where
+    LAPACK would raise. RK stages may probe l1 < 0 just past the bound; the equations stay
+    regular there, so the event at l1 = 0 is located normally."""
+    if y[0] == 0.0 or not np.isfinite(y[0]):
+        return False
+    if p[P.CONNECTION] == 0.0 and p[P.L20] + y[1] == 0.0:
+        return False
+    return True
+
+
+@njit(cache=True)
+def solve(A, b, y, p):
+    """A^-1 b, or NaN (which the integrator treats as a failed trial step) when singular."""
+    if not regular(y, p) or not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
+        return np.full(b.shape, np.nan)
+    return np.linalg.solve(A, b)
+
+
+@njit(cache=True)
 def active_indices(conn):
     if conn == 0:
         return np.array([0, 1, 2, 3])
@@ -176,6 +213,311 @@ def active_indices(conn):
 @njit(cache=True)
 def taut_yM(y, X0, p):
     return p[P.LN] - p[P.S] - X0 - y[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# Exact stick-slip friction (friction code 2): Karnopp-type switching with events.
+#
+# Slip: f_i = +-mu_i (exact sgn, constant within a mode). Stick of O2: l1'' = 0 (l1' held at
+# exactly 0); stick of O1: v1' = 0, i.e. l1'' = -cs X0'' (M at rest); linked pulleys (both see
+# l1') stick together. A stick constrains l1'', the other rows of A q'' = b (friction enters only
+# the l1 row) give the other accelerations, and the frictionless l1 row gives the tension jump
+# T_R the bearings must supply. The pulley law T_out = (2 + kappa)/(2 - kappa) T_in + Q is
+# inverted for the stuck pulley's kappa in closed form; the stick holds while |f| <= mu_s =
+# static_ratio * mu. Linked pulleys share the load in proportion to their capacities
+# (f_i = lam mu_s,i, one quadratic for lam); the stick holds while |lam| <= 1.
+# ---------------------------------------------------------------------------------------------
+
+_HUGE = 1e30
+# Event offsets: a switch fires when s_i v_i falls to -SS_SPEED_EPS (m/s) or the capacity
+# margin to -SS_MARGIN_EPS, not at exactly 0. A new mode's event function thus starts strictly
+# positive: at a tangency (the force just touches the capacity, a slip starts with zero
+# acceleration) the motion may go either way, and a function starting at exactly 0 that turned
+# negative would be lost in the integrator's re-fire window (1e-12 relative); with the offset it
+# fires a moment later and the mode is decided again. Stuck speeds are reset to exactly 0.
+SS_SPEED_EPS = 1e-12
+SS_MARGIN_EPS = 1e-12
+
+
+@njit(cache=True)
+def _wraps(phi1):
+    """sqrt(2 (1 - cos alpha_i)) of O1 (alpha1 = pi/2) and O2 (alpha2 = pi/2 - phi1)."""
+    return math.sqrt(2.0), math.sqrt(max(2.0 * (1.0 - math.sin(phi1)), 0.0))
+
+
+@njit(cache=True)
+def _pulley(kappa, d, v):
+    """(P, Q) of one pulley: T_out = P T_in + Q (N)."""
+    return (2.0 + kappa) / (2.0 - kappa), 2.0 * d * v / (2.0 - kappa)
+
+
+@njit(cache=True)
+def _kappa_for_ratio(r):
+    """kappa with (2 + kappa) / (2 - kappa) = r: the pulley law inverted (no viscous part)."""
+    if not math.isfinite(r):
+        return 2.0
+    if r + 1.0 == 0.0:
+        return _HUGE
+    return 2.0 * (r - 1.0) / (r + 1.0)
+
+
+@njit(cache=True)
+def _coefficient(kappa, w):
+    """f = kappa / w, or a huge value of kappa's sign where the wrap vanishes."""
+    if w > 0.0 and abs(kappa) < _HUGE:
+        return kappa / w
+    if kappa == 0.0:
+        return 0.0
+    return math.copysign(_HUGE, kappa)
+
+
+@njit(cache=True)
+def _linked_lambda(r, a, b):
+    """lam with P(lam a) P(lam b) = r, P(k) = (2 + k)/(2 - k): the root nearest 0 (signed huge
+    when none exists); a, b >= 0 are the static capacities mu_s,i w_i of the two pulleys."""
+    qa = a * b * (1.0 - r)
+    qb = 2.0 * (a + b) * (1.0 + r)
+    qc = 4.0 * (1.0 - r)
+    if not math.isfinite(r):
+        return _HUGE
+    if qc == 0.0:
+        return 0.0
+    if qa == 0.0:
+        if qb == 0.0:
+            return math.copysign(_HUGE, r - 1.0)
+        return -qc / qb
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return math.copysign(_HUGE, r - 1.0)
+    q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
+    if q == 0.0:
+        return math.copysign(_HUGE, r - 1.0)
+    return qc / q
+
+
+@njit(cache=True)
+def ss_state(t, y, p, mode):
+    """Stick-slip accelerations in a (taut) mode: q'' (4,), T0, T_R, F_em (N), f1, f2 (the slip
+    values +-mu_i, or the coefficient a stuck pulley must supply) and the static capacity
+    margins of O1, O2 (mu_s,i - |f_i|, or 1 - |lam| for linked pulleys; 1.0 when slipping)."""
+    conn = int(p[P.CONNECTION])
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
+    M, g, cs = p[P.M], p[P.G], p[P.CS]
+    d1, d2 = p[P.D1], p[P.D2]
+    mu1, mu2 = p[P.MU1], p[P.MU2]
+    ms1, ms2 = p[P.LUGRE_STATIC] * mu1, p[P.LUGRE_STATIC] * mu2
+    s1 = -1.0 if mode & NEG1 else 1.0
+    s2 = -1.0 if mode & NEG2 else 1.0
+    idx = active_indices(conn)
+    n = idx.size
+    qdd = np.zeros(4)
+    margin1 = 1.0
+    margin2 = 1.0
+    stick = mode & STICK
+    if stick == 0:
+        f1, f2 = s1 * mu1, s2 * mu2
+        A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M)
+        sol = np.linalg.solve(A, b)
+        for j in range(n):
+            qdd[idx[j]] = sol[j]
+        T0 = M * (g + X0dd + qdd[0]) - Fem
+        T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
+        P1, Q1, P2, Q2 = pulley_tensions(y[2], y[4], X0d, f1, f2, d1, d2, cs)
+        return qdd, T0, (P2 - 1.0) * T0n + Q2, Fem, f1, f2, margin1, margin2
+    l1dd = 0.0 if stick & STICK2 else -cs * X0dd
+    A0, b0 = _eom_d(conn, y, X0d, X0dd, Fem, 0.0, 0.0, p, M, 0.0, 0.0)
+    qdd[0] = l1dd
+    if n > 1:
+        Ar = np.ascontiguousarray(A0[1:, 1:])
+        br = b0[1:] - A0[1:, 0] * l1dd
+        sol = np.linalg.solve(Ar, br)
+        for j in range(1, n):
+            qdd[idx[j]] = sol[j - 1]
+    # the frictionless l1 row leaves exactly the tension jump the bearings must supply
+    T_R = b0[0]
+    for j in range(n):
+        T_R -= A0[0, j] * qdd[idx[j]]
+    T0 = M * (g + X0dd + l1dd) - Fem
+    T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
+    w1, w2 = _wraps(y[2])
+    target = T0n + T_R  # = P2 (P1 T0n + Q1) + Q2, the law's output tension
+    if stick == STICK:
+        r = target / T0n if T0n != 0.0 else (1.0 if target == 0.0 else math.inf)
+        lam = _linked_lambda(r, ms1 * w1, ms2 * w2)
+        f1, f2 = lam * ms1, lam * ms2
+        if ms1 == 0.0 and ms2 == 0.0:
+            f1 = f2 = lam
+        margin1 = margin2 = 1.0 - abs(lam)
+    elif stick == STICK2:
+        f1 = s1 * mu1
+        P1, Q1 = _pulley(f1 * w1, d1, cs * X0d + y[4])
+        T1n = P1 * T0n + Q1
+        r = target / T1n if T1n != 0.0 else (1.0 if target == 0.0 else math.inf)
+        f2 = _coefficient(_kappa_for_ratio(r), w2)
+        margin2 = ms2 - abs(f2)
+    else:
+        f2 = s2 * mu2
+        P2, Q2 = _pulley(f2 * w2, d2, y[4])
+        den = P2 * T0n
+        r = (target - Q2) / den if den != 0.0 else (1.0 if target == Q2 else math.inf)
+        f1 = _coefficient(_kappa_for_ratio(r), w1)
+        margin1 = ms1 - abs(f1)
+    return qdd, T0, T_R, Fem, f1, f2, margin1, margin2
+
+
+@njit(cache=True)
+def _set_stuck_speed(t, y, p, mode):
+    """Make the stuck pulley's sliding speed exactly zero (y changed in place)."""
+    if mode & STICK2:
+        y[4] = 0.0
+    elif mode & STICK1:
+        X0, X0d, X0dd = excitation(t, p)
+        y[4] = -p[P.CS] * X0d
+
+
+@njit(cache=True)
+def _speed_rate(t, y, p, mode, i):
+    """dv_i/dt (m/s^2) of pulley i (1 or 2) in a mode."""
+    out = ss_state(t, y, p, mode)
+    if i == 1:
+        X0, X0d, X0dd = excitation(t, p)
+        return p[P.CS] * X0dd + out[0][0]
+    return out[0][0]
+
+
+@njit(cache=True)
+def _with_slip(mode, i, s):
+    """mode with pulley i (1, 2) slipping in direction s; linked: both pulleys."""
+    neg = NEG1 if i == 1 else NEG2
+    st = STICK1 if i == 1 else STICK2
+    if i == 0:
+        neg = NEG1 | NEG2
+        st = STICK
+    m = mode & ~(neg | st)
+    if s < 0.0:
+        m |= neg
+    return m
+
+
+@njit(cache=True)
+def ss_release(t, y, p, mode, i):
+    """Pulley i (0: the linked pair) just lost its stick: slip towards the unbalanced force."""
+    out = ss_state(t, y, p, mode)
+    f = out[4] if i == 1 else out[5]
+    if i == 0:
+        f = out[4] + out[5]
+    return _with_slip(mode, i, 1.0 if f >= 0.0 else -1.0)
+
+
+@njit(cache=True)
+def ss_decide(t, y, p, mode, i):
+    """Pulley i (1, 2; 0: the linked pair) is at rest now (its speed reached zero): stick if
+    the static capacity holds, else slip the way the forces push (y's stuck speed set to 0)."""
+    yy = y.copy()
+    if i == 0:
+        cand = (mode & ~(NEG1 | NEG2)) | STICK
+        yy[4] = 0.0
+        out = ss_state(t, yy, p, cand)
+        if out[6] >= 0.0:
+            y[4] = 0.0
+            return cand
+        sgn = 1.0 if out[4] + out[5] >= 0.0 else -1.0
+        for s in (sgn, -sgn):
+            cm = _with_slip(mode, 0, s)
+            if s * _speed_rate(t, yy, p, cm, 1) > 0.0:
+                y[4] = 0.0
+                return cm
+        y[4] = 0.0
+        return _with_slip(mode, 0, sgn)
+    sti = STICK1 if i == 1 else STICK2
+    j = 2 if i == 1 else 1
+    stj = STICK2 if i == 1 else STICK1
+    if mode & stj:
+        # both at rest for an instant: j keeps its stick and i slips on, or i takes it over
+        for s in (1.0, -1.0):
+            cm = _with_slip(mode, i, s)
+            out = ss_state(t, y, p, cm)
+            if (out[7] if j == 2 else out[6]) >= 0.0 and s * _speed_rate(t, y, p, cm, i) >= 0.0:
+                return cm
+        for s in (1.0, -1.0):
+            cm = _with_slip(mode, j, s) | sti
+            yy[:] = y
+            _set_stuck_speed(t, yy, p, cm)
+            out = ss_state(t, yy, p, cm)
+            if (out[6] if i == 1 else out[7]) >= 0.0 and s * _speed_rate(t, yy, p, cm, j) >= 0.0:
+                y[:] = yy
+                return cm
+        out = ss_state(t, y, p, mode)
+        fj = out[5] if j == 2 else out[4]
+        cm = _with_slip(mode, j, 1.0 if fj >= 0.0 else -1.0)
+        s = 1.0 if _speed_rate(t, y, p, _with_slip(cm, i, 1.0), i) >= 0.0 else -1.0
+        return _with_slip(cm, i, s)
+    cand = (mode & ~(NEG1 if i == 1 else NEG2)) | sti
+    _set_stuck_speed(t, yy, p, cand)
+    out = ss_state(t, yy, p, cand)
+    if (out[6] if i == 1 else out[7]) >= 0.0:
+        y[:] = yy
+        return cand
+    f = out[4] if i == 1 else out[5]
+    sgn = 1.0 if f >= 0.0 else -1.0
+    for s in (sgn, -sgn):
+        cm = _with_slip(mode, i, s)
+        if s * _speed_rate(t, yy, p, cm, i) > 0.0:
+            y[:] = yy
+            return cm
+    y[:] = yy
+    return _with_slip(mode, i, sgn)
+
+
+@njit(cache=True)
+def ss_initial_mode(t, y, p):
+    """Stick-slip mode of an initial state (y's stuck speed set exactly to zero)."""
+    X0, X0d, X0dd = excitation(t, p)
+    v1, v2 = cable_speeds(y, X0d, p)
+    if p[P.SS_LINKED] == 1.0:
+        if v2 != 0.0:
+            return NEG1 | NEG2 if v2 < 0.0 else 0
+        return ss_decide(t, y, p, 0, 0)
+    mode = 0
+    if v1 < 0.0 or (v1 == 0.0 and p[P.CS] * X0dd < 0.0):
+        mode |= NEG1
+    if v2 < 0.0:
+        mode |= NEG2
+    if v2 == 0.0:
+        mode = ss_decide(t, y, p, mode, 2)
+    if v1 == 0.0 and not mode & STICK2:
+        mode = ss_decide(t, y, p, mode, 1)
+    return mode
+
+
+@njit(cache=True)
+def _ss_events(t, y, p, mode, g):
+    """Events 4, 5 of the stick-slip model (and the tension event 2)."""
+    out = ss_state(t, y, p, mode)
+    g[2] = out[1]
+    X0, X0d, X0dd = excitation(t, p)
+    v1, v2 = cable_speeds(y, X0d, p)
+    s1 = -1.0 if mode & NEG1 else 1.0
+    s2 = -1.0 if mode & NEG2 else 1.0
+    if p[P.SS_LINKED] == 1.0:
+        g[4] = 1.0
+        g[5] = out[6] + SS_MARGIN_EPS if mode & STICK else s2 * v2 + SS_SPEED_EPS
+        return
+    g[4] = out[6] + SS_MARGIN_EPS if mode & STICK1 else s1 * v1 + SS_SPEED_EPS
+    g[5] = out[7] + SS_MARGIN_EPS if mode & STICK2 else s2 * v2 + SS_SPEED_EPS
+
+
+@njit(cache=True)
+def _ss_jump(t, y, p, mode, k):
+    i = 1 if k == EV_PULLEY1 else 2
+    if p[P.SS_LINKED] == 1.0:
+        if mode & STICK:
+            return ss_release(t, y, p, mode, 0)
+        return ss_decide(t, y, p, mode, 0)
+    if mode & (STICK1 if i == 1 else STICK2):
+        return ss_release(t, y, p, mode, i)
+    return ss_decide(t, y, p, mode, i)
 
 
 @njit(cache=True)
@@ -192,14 +534,17 @@ def accelerations(t, y, p, mode):
         yM = y[int(p[P.IDX_YM])]
         Fem, _ = solenoid(t, yM, p)
         A, b = _eom(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0)
-        sol = np.linalg.solve(A, b)
+        sol = solve(A, b, y, p)
         for j in range(idx.size):
             qdd[idx[j]] = sol[j]
         return qdd, 0.0, 0.0, Fem, 0.0, 0.0
+    if p[P.FRICTION] == 2.0:
+        out = ss_state(t, y, p, mode)
+        return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
     A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    sol = np.linalg.solve(A, b)
+    sol = solve(A, b, y, p)
     for j in range(idx.size):
         qdd[idx[j]] = sol[j]
     M, g = p[P.M], p[P.G]
@@ -245,8 +590,14 @@ def events(t, y, p, mode, g):
         g[2] = p[P.LN] - (yM + p[P.S] + X0 + y[0])
     else:
         g[1] = p[P.LN] - p[P.S] - X0 - y[0]
-        qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
-        g[2] = T0
+        if p[P.FRICTION] == 2.0:
+            _ss_events(t, y, p, mode, g)
+        else:
+            qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+            g[2] = T0
+    if p[P.FRICTION] != 2.0 or mode & SLACK:
+        g[4] = 1.0
+        g[5] = 1.0
     if p[P.SECTION_ON] == 1.0:
         acc = -p[P.SECTION_OFFSET]
         for i in range(8):
@@ -270,7 +621,7 @@ def retension(t, y, p):
     n = idx.size
     e0 = np.zeros(n)
     e0[0] = 1.0
-    w = np.linalg.solve(A, e0)  # A^-1 G_q^T (l1 is the first active coordinate)
+    w = solve(A, e0, y, p)  # A^-1 G_q^T (l1 is the first active coordinate)
     iy = int(p[P.IDX_YM])
     M = p[P.M]
     rate = y[4] + y[iy + 1] + X0d
@@ -299,6 +650,8 @@ def jump(t, y, p, mode, k):
         y[iy] = taut_yM(y, X0, p)
         y[iy + 1] = -X0d - y[4]
         return mode | SLACK
+    if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == 2.0:
+        return _ss_jump(t, y, p, mode, k)
     return mode
 
 
@@ -311,7 +664,7 @@ def jacobian(t, y, p, J):
     Fem, dF_dyM = solenoid(t, yM, p)
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
     A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    qdd_r = np.linalg.solve(A, b)
+    qdd_r = solve(A, b, y, p)
     dA_dy, db_dy, dA_df, db_df, db_dF = _jac(conn, y, X0d, X0dd, Fem, f1, f2, p)
     idx = active_indices(conn)
     n = idx.size
@@ -338,7 +691,7 @@ def jacobian(t, y, p, J):
         if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
             for i in range(n):
                 rhs_m[i] += db_dF[i] * (-dF_dyM)
-        sol = np.linalg.solve(A, rhs_m)
+        sol = solve(A, rhs_m, y, p)
         for i in range(n):
             J[4 + idx[i], col] = sol[i]
 
@@ -416,6 +769,10 @@ def diagnostics(ts, ys, modes, p, out):
             out[i, 12] = -X0d - y[4]
         # dissipated power (W) of the pulleys: (T1 - T0) v1 + (T2 - T1) v2
         v1, v2 = cable_speeds(y, X0d, p)
+        if mode & STICK1:  # a stuck bearing does no work (its speed is zero up to round-off)
+            v1 = 0.0
+        if mode & STICK2:
+            v2 = 0.0
         T0n = T0 if p[P.ND] == 1.0 else p[P.M] * p[P.G] - Fem
         P1, Q1, P2, Q2 = pulley_tensions(y[2], y[4], X0d, f1, f2, p[P.D1], p[P.D2], p[P.CS])
         T1 = P1 * T0n + Q1 - T0n + T0
@@ -423,3 +780,17 @@ def diagnostics(ts, ys, modes, p, out):
         out[i, 13] = 0.0 if mode & SLACK else (T1 - T0) * v1 + (T2 - T1) * v2
         out[i, 14] = p[P.C] * y[5] ** 2 if p[P.CONNECTION] == 0.0 else 0.0
         out[i, 15] = Fem * -out[i, 12]  # solenoid power: upward force times upward speed
+
+
+@njit(cache=True)
+def friction_jump(phi1, l1d, X0d, T0n, p):
+    """T_R = T2 - T0 (N) for the smooth friction laws, given the normal tension T0n (N)."""
+    model = int(p[P.FRICTION])
+    if model == 0:
+        return 0.0
+    y = np.zeros(8)
+    y[2] = phi1
+    y[4] = l1d
+    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    P1, Q1, P2, Q2 = pulley_tensions(phi1, l1d, X0d, f1, f2, p[P.D1], p[P.D2], p[P.CS])
+    return (P2 - 1.0) * T0n + Q2

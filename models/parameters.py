@@ -33,6 +33,9 @@ N_STATE = 46
 SECTION_ON, SECTION_DIR, SECTION_OFFSET = 47, 48, 49
 SECTION_NORMAL = 50  # 8 slots: 50..57
 LINK_STIFFNESS = 58
+# exact stick-slip: 1 when both pulleys see the same sliding speed (cable_speed "paper", or no
+# slider motion), so they stick and slip together
+SS_LINKED = 59
 TABLE = 64  # spline coefficients start here: 4 per interval
 
 CONNECTION_CODES = {"spring": 0, "cable": 1, "none": 2}
@@ -84,6 +87,8 @@ def pack(scenario, section=None) -> Packed:
     head[EXC_PRM:EXC_PRM + len(prm)] = prm
     head[LUGRE_SIGMA0], head[LUGRE_SIGMA1] = f.sigma0, f.sigma1
     head[LUGRE_VS], head[LUGRE_STATIC] = f.stribeck_speed, f.static_ratio
+    no_slider = e.kind == "none" or (e.kind == "sine" and e.f0 == 0.0)
+    head[SS_LINKED] = 1.0 if (head[CS] == 0.0 or no_slider) else 0.0
     n = 8
     head[IDX_YM] = -1
     head[IDX_Z] = -1

@@ -6,6 +6,170 @@ from pathlib import Path
 from typing import Any
 
 # ---------------------------------------------------------------------------------------------
+# Fig. 5 and 6: the solenoid pair's force characteristic
+
+
+def solenoid_force_study(scenario: Any, outdir: Path) -> list[Path]:
+    """Figs. 5-6: force (N, positive upward) on the plunger M vs its position x (m) from the
+    pair's centre, for the scenario's ``[coils]`` set and the families in ``study.options``:
+
+    ``distances`` (m, coil centre distance d), ``magnet_outer_diameters`` (m), ``turns``,
+    ``currents`` (A), ``x_range`` (m, [min, max]), ``points`` (default 481), ``compare_exact``
+    (default true: the exact off-axis model dashed over the scenario's ``coils.model``).
+    Missing families fall back to the scenario's own value.
+
+    Writes ``<name>_distance.png`` (the pair per d, each curve classified SPF/QCF/DPF),
+    ``<name>_single_coil.png`` (one coil: the OLF segment through 0 and the SPF lobe),
+    ``<name>_magnet_diameter.png``, ``<name>_turns.png`` (pair at the scenario's d and a single
+    coil), ``<name>_current.png`` (pair), ``<name>.csv`` (every curve, long format: panel,
+    configuration, model, x in m, force in N) and ``<name>_summary.csv`` (shape class, F(0),
+    extreme force and its position per curve). Returns the written paths.
+    """
+    import csv
+    import dataclasses
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from pendulab.models.actuators.solenoid import (
+        SingleCoil,
+        SolenoidPair,
+        classify_force_shape,
+    )
+
+    coils = scenario.coils
+    study = getattr(scenario, "study", None)
+    opts = dict(getattr(study, "options", {}) or {})
+    distances = [float(v) for v in opts.get("distances", [coils.distance])]
+    diameters = [float(v) for v in opts.get("magnet_outer_diameters",
+                                            [coils.magnet.outer_diameter])]
+    turns_list = [float(v) for v in opts.get("turns", [coils.coil.turns])]
+    currents = [float(v) for v in opts.get("currents", [coils.current])]
+    x_lo, x_hi = (float(v) for v in opts.get("x_range", [-0.12, 0.12]))
+    x = np.linspace(x_lo, x_hi, int(opts.get("points", 481)))
+    compare_exact = bool(opts.get("compare_exact", True)) and coils.model != "exact"
+    model = coils.model
+
+    def pair(**kw: Any) -> SolenoidPair:
+        p = dict(coil=coils.coil, magnet=coils.magnet, distance=coils.distance,
+                 current=coils.current, model=model, sign=coils.sign)
+        p.update(kw)
+        return SolenoidPair(**p)
+
+    def single(**kw: Any) -> SingleCoil:
+        p = dict(coil=coils.coil, magnet=coils.magnet, current=coils.current, model=model,
+                 sign=coils.sign)
+        p.update(kw)
+        return SingleCoil(**p)
+
+    curves: list[dict[str, Any]] = []
+
+    def add(panel: str, label: str, actuator: Any, xs: Any = x, shape: bool = True) -> Any:
+        F = actuator.static_force(xs)
+        k = int(np.argmax(np.abs(F)))
+        curves.append({"panel": panel, "configuration": label, "model": actuator.model,
+                       "x": xs, "F": F, "shape": classify_force_shape(xs, F) if shape else "",
+                       "F_center": float(actuator.static_force(0.0)),
+                       "F_extreme": float(F[k]), "x_extreme": float(xs[k])})
+        return F
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+
+    def finish(fig: Any, axes: Any, stem: str, title: str) -> None:
+        for ax in np.ravel(axes):
+            ax.axhline(0.0, color="0.6", lw=0.6)
+            ax.set_xlabel("x = yM - center (m, Y down)")
+            ax.set_ylabel("F (N, upward)")
+            ax.legend(fontsize=7)
+            ax.grid(alpha=0.3)
+        fig.suptitle(title, fontsize=9)
+        fig.tight_layout()
+        path = outdir / f"{scenario.name}_{stem}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+
+    geo = (f"\ncoil Lc = {coils.coil.length * 1e3:g} mm, R1/R2 = {coils.coil.inner_radius * 1e3:g}/"
+           f"{coils.coil.outer_radius * 1e3:g} mm, N = {coils.coil.turns:g}; magnet d1/d2 = "
+           f"{coils.magnet.inner_diameter * 1e3:g}/{coils.magnet.outer_diameter * 1e3:g} mm, "
+           f"l = {coils.magnet.length * 1e3:g} mm, Br = {coils.magnet.remanence:g} T")
+
+    # Fig. 5a: the coil distance decides the shape (SPF -> QCF -> DPF as d grows)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for i, d in enumerate(distances):
+        F = add("distance", f"d = {d * 1e3:g} mm", pair(distance=d))
+        ax.plot(x, F, color=f"C{i}", label=f"d = {d * 1e3:g} mm: {curves[-1]['shape']}")
+        if compare_exact:
+            Fe = add("distance", f"d = {d * 1e3:g} mm", pair(distance=d, model="exact"))
+            ax.plot(x, Fe, color=f"C{i}", ls="--", lw=0.9, label="  exact off-axis model")
+    finish(fig, ax, "distance", f"pair, I = {coils.current:g} A, {model} model; {geo}")
+
+    # Fig. 6: one coil gives an oblique linear segment through 0 and single-peak lobes
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    s = single()
+    F = add("single_coil", "single coil", s)
+    xp = abs(curves[-1]["x_extreme"])
+    ax.plot(x, F, color="C0", label=f"single coil, I = {coils.current:g} A: "
+                                    f"{curves[-1]['shape']}")
+    seg = x[np.abs(x) <= 0.5 * xp]
+    add("single_coil", "single coil |x| <= x_peak/2", s, seg)
+    ax.plot(seg, s.static_force(seg), color="C1", lw=3, alpha=0.6,
+            label=f"|x| <= {0.5 * xp * 1e3:.0f} mm: {curves[-1]['shape']}")
+    # the lobe that pushes M upward (x > 0 for sign = +1: M below the coil is attracted up)
+    lobe = x[x >= 0.0] if float(s.static_force(xp)) > 0 else x[x <= 0.0]
+    add("single_coil", "single coil, one lobe", s, lobe)
+    ax.plot(lobe, s.static_force(lobe), color="C2", lw=3, alpha=0.4,
+            label=f"one lobe: {curves[-1]['shape']}")
+    finish(fig, ax, "single_coil", f"single coil, {model} model; {geo}")
+
+    # families: magnet outer diameter and turns, for the pair at the scenario's d and one coil
+    for stem, values, fmt, make in (
+        ("magnet_diameter", diameters, "d2 = {:g} mm",
+         lambda v: {"magnet": dataclasses.replace(coils.magnet, outer_diameter=v)}),
+        ("turns", turns_list, "N = {:g}",
+         lambda v: {"coil": dataclasses.replace(coils.coil, turns=v)}),
+    ):
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        for i, v in enumerate(values):
+            label = fmt.format(v * 1e3 if stem == "magnet_diameter" else v)
+            F = add(stem, f"pair, {label}", pair(**make(v)))
+            axes[0].plot(x, F, color=f"C{i}", label=f"{label}: {curves[-1]['shape']}")
+            F = add(stem, f"single coil, {label}", single(**make(v)))
+            axes[1].plot(x, F, color=f"C{i}", label=label)
+        axes[0].set_title(f"pair, d = {coils.distance * 1e3:g} mm", fontsize=8)
+        axes[1].set_title("single coil", fontsize=8)
+        finish(fig, axes, stem, f"I = {coils.current:g} A, {model} model; {geo}")
+
+    # Fig. 5b: the force scales with the current
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for i, c in enumerate(currents):
+        F = add("current", f"I = {c:g} A", pair(current=c))
+        ax.plot(x, F, color=f"C{i}", label=f"I = {c:g} A")
+    finish(fig, ax, "current", f"pair, d = {coils.distance * 1e3:g} mm, {model} model; {geo}")
+
+    data_csv = outdir / f"{scenario.name}.csv"
+    with data_csv.open("w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["panel", "configuration", "model", "x_m", "force_N"])
+        for c in curves:
+            for xi, fi in zip(c["x"], c["F"]):
+                wr.writerow([c["panel"], c["configuration"], c["model"], f"{xi:.9g}",
+                             f"{fi:.9g}"])
+    summary_csv = outdir / f"{scenario.name}_summary.csv"
+    keys = ["panel", "configuration", "model", "shape", "F_center", "F_extreme", "x_extreme"]
+    with summary_csv.open("w", newline="") as fh:
+        wr = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+        wr.writeheader()
+        wr.writerows(curves)
+    return [*paths, data_csv, summary_csv]
+
+
+# ---------------------------------------------------------------------------------------------
 # Fig. 7: crank-slider kinematics
 
 

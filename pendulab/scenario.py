@@ -69,7 +69,8 @@ class Crank:
     rod: float = 0.18
     x0: float = -0.1
     y0: float = 0.08
-    y2: float = 0.0
+    # 0.0903 m puts the crank at alpha = 0 with the slider at x2 = 0 (the stand's alpha(0) = 0)
+    y2: float = 0.090334
     mode: str = "slider_sine"
     # servo_sine: alpha(t) = alpha_mid + alpha_amp sin(omega t + theta) (rad)
     alpha_mid: float = 0.0

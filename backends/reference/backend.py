@@ -11,6 +11,7 @@ import time as _time
 from dataclasses import dataclass
 
 import numpy as np
+from pendulab.models import kernel as K
 
 from pendulab.backend import (
     Option,
@@ -21,8 +22,6 @@ from pendulab.backend import (
     resolve_options,
 )
 from pendulab.scenario import Scenario
-
-from pendulab.models import kernel as K
 
 OPTIONS = {
     "first_step": Option(float, 0.0, None, "initial step (s); 0: automatic"),
@@ -126,7 +125,7 @@ def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max
     modes = np.zeros(t_eval.size, dtype=np.int64)
     g = np.zeros(K.N_EVENTS)
     ev_t, ev_k, ev_y = [], [], []
-    n_rhs = n_acc = 0
+    n_rhs = 0
     t = t0
     status = "completed"
 
@@ -138,7 +137,6 @@ def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max
         ev.direction = float(K.DIRECTIONS[k])
         return ev
 
-    filled = 0
     t_end = t_eval[-1]
     while t < t_end:
         def f(tt, yy, _m=mode):
@@ -146,28 +144,32 @@ def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max
             K.rhs(tt, yy, p, _m, d)
             return d
         evs = [make_event(k) for k in range(K.N_EVENTS)]
-        # skip an event that sits exactly at the restart time
+        # an event that sits at the restart time (the one that just fired) is ignored for a
+        # short blind interval, as the compiled kernel's re-fire window does
         K.events(t, y, p, mode, g)
         active = [e for k, e in enumerate(evs) if abs(g[k]) > 1e-12 * (1 + abs(g[k]))]
-        te = t_eval[(t_eval >= t) & (t_eval <= t_end)]
+        seg_end = t_end
+        if len(active) < len(evs):
+            seg_end = min(t_end, t + 1e-6 * max(1.0, abs(t)))
+        te = t_eval[(t_eval >= t) & (t_eval <= seg_end)]
         kw = {"first_step": first_step} if first_step > 0 else {}
-        sol = solve_ivp(f, (t, t_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
-                        events=active, max_step=max_step, **kw)
+        sol = solve_ivp(f, (t, seg_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
+                        events=active, max_step=max_step, dense_output=True, **kw)
         n_rhs += sol.nfev
-        n_acc += sol.t.size
-        k_out = sol.t.size
-        if k_out:
-            idx = np.searchsorted(t_eval, sol.t)
-            ys[idx] = sol.y.T
+        sol_t = np.asarray(sol.t, dtype=float)
+        if sol_t.size:
+            idx = np.searchsorted(t_eval, sol_t)
+            ys[idx] = np.asarray(sol.y).T
             modes[idx] = mode
-            filled = max(filled, idx[-1] + 1)
-        if not np.all(np.isfinite(sol.y)) or sol.status == -1:
+        if not np.all(np.isfinite(np.asarray(sol.y))) or sol.status == -1:
             status = "diverged"
             break
         if sol.status != 1:
-            y = sol.y[:, -1] if sol.y.size else y
-            t = t_end
-            break
+            t = seg_end
+            y = sol.sol(t) if sol.sol is not None else y
+            if seg_end >= t_end:
+                break
+            continue
         # the event that fired: the earliest among the active ones
         times = [(e_t[0], i) for i, e_t in enumerate(sol.t_events) if e_t.size]
         te_, i = min(times)
@@ -182,15 +184,15 @@ def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max
             status = STATUS_NAMES[-new]
             break
         mode = new
-        if n_acc > max_steps:
+        if n_rhs > 12 * max_steps:  # solve_ivp does not report its steps: bound evaluations
             status = "failed: maximum number of steps reached"
             break
     keep = np.isfinite(ys[:, 0])
     return RawResult(
         t=t_eval[keep], y=ys[keep], modes=modes[keep], status=status, t_final=t,
         y_final=y, mode_final=mode, event_t=np.array(ev_t), event_k=np.array(ev_k, dtype=int),
-        event_y=np.array(ev_y).reshape(-1, n), n_rhs=n_rhs, n_accepted=n_acc,
-        n_rejected=0, p=p)
+        event_y=np.array(ev_y).reshape(-1, n), n_rhs=n_rhs, n_accepted=-1,
+        n_rejected=-1, p=p)
 
 
 def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,

@@ -1,0 +1,220 @@
+"""Orbit diagrams of the rig: the point function for :mod:`.sweep_runner` and the sweep set-up.
+
+One point = one value of a scenario key (``excitation.omega`` or any other, and a second key
+for two-parameter maps): ``sweep.periods`` forcing periods on the compiled integrator, the
+stroboscopic samples of periods ``record_from + 1 ... periods`` (l1 and the full state), the
+status (a gap where an l1 bound ended the run), the detected period and optionally the leading
+Lyapunov exponents with their error and convergence check.
+
+Continuation (``continuation=True``): each value starts at t = 0 from the previous value's
+final state (the phase reset: the previous run ends after a whole number of periods, so the
+excitation phase omega t + theta restarts where it was). A point that ended at a bound hands on
+the state it started from instead (its own final state lies on the bound), so a gap does not
+break the chain. Fresh starts: every value from the scenario's initial state. Both directions
+run as two chains, which keeps the two cores of the dev machine busy; ``n_chunks`` splits each
+direction further (each chunk begins fresh, see ``sweep_runner.split_chain``).
+
+Exponent convention: :data:`.rig_lyapunov.EXPONENT_CONVENTION` (8-D state, no phase variable).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .periods import detect_period
+from .sweep_runner import (
+    Point,
+    PointResult,
+    continuation_chains,
+    fresh_chains,
+    make_chains,
+    split_chain,
+)
+
+__all__ = ["OrbitContext", "orbit_point", "orbit_chains", "parse_values", "BASIS_TRANSIENT"]
+
+BASIS_TRANSIENT = 50.0
+"""Longest tangent-basis transient (s) of a sweep point. Its orbit starts on the attractor
+(after the stroboscopic run); a tangent vector not yet aligned with the leading direction still
+grows at lambda_1, and the alignment only biases the average by about
+log(projection) / window ~ 1e-3 1/s over the 1540 s window, below the block-spread error."""
+
+
+@dataclass(frozen=True)
+class OrbitContext:
+    """Everything a worker needs, picklable and JSON-hashable.
+
+    ``scenario`` is a scenario name or path and ``overrides`` its dotted overrides (the worker
+    rebuilds the frozen Scenario, which holds read-only mappings that do not pickle).
+    ``lyapunov``: number of leading exponents per point (0: none); ``lyapunov_checks``: the
+    convergence reruns of :func:`.rig_lyapunov.checked_spectrum`. ``backend``: "reference"
+    uses the compiled integrator; any other backend runs through ``pendulab.simulate`` on the
+    stroboscopic times (much slower; no exponents).
+    """
+
+    scenario: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+    lyapunov: int = 0
+    lyapunov_checks: tuple[str, ...] = ("tolerance",)
+    backend: str = "reference"
+    max_period: int = 32
+
+
+@functools.lru_cache(maxsize=8)
+def _base_scenario(name: str, overrides_json: str):
+    from pendulab.scenario import load_scenario
+
+    return load_scenario(name, json.loads(overrides_json))
+
+
+def _scenario_for(ctx: OrbitContext, params: dict[str, Any]):
+    base = _base_scenario(ctx.scenario, json.dumps(ctx.overrides, sort_keys=True))
+    return base.replace(**params) if params else base
+
+
+def _period_of(y: np.ndarray, max_period: int) -> int:
+    """Detected period (0: none) on the positions (m, rad) of the recorded samples."""
+    if y.shape[0] < 4:
+        return -1
+    return detect_period(y[:, :4], max_period=max_period)
+
+
+def _simulate_other(sc, backend: str, y0, periods: int, record_from: int):
+    """Stroboscopic samples through any backend's ``simulate`` (times t = n T)."""
+    import pendulab
+
+    from .stroboscopic import StroboscopicResult, forcing_period
+
+    T = forcing_period(sc)
+    n_all = np.arange(0, periods + 1)
+    traj = pendulab.simulate(sc, backend=backend, t_eval=n_all * T, initial_state=y0)
+    from pendulab.trajectory import COORDINATES, RATES
+
+    y = np.stack([np.asarray(traj[v].values, float) for v in (*COORDINATES, *RATES)], axis=1)
+    m = y.shape[0]
+    status = str(traj.attrs.get("status", "completed"))
+    keep = slice(record_from + 1, m)
+    return StroboscopicResult(
+        n=n_all[keep], t=n_all[keep] * T, y=y[keep], status=status,
+        t_final=float((m - 1) * T), y_final=y[-1].copy(), periods_done=max(m - 1, 0), period=T,
+        n_rhs=0, n_accepted=0, n_rejected=0)
+
+
+def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
+                ctx: OrbitContext) -> PointResult:
+    """One point of an orbit diagram (see the module docstring); a pure function."""
+    from .stroboscopic import stroboscopic_map
+
+    start = time.perf_counter()
+    sc = _scenario_for(ctx, params)
+    periods, record_from = sc.sweep.periods, sc.sweep.record_from
+    n_rec = periods - record_from
+    y0 = None if initial_state is None else np.asarray(initial_state, float)
+    if ctx.backend == "reference":
+        res = stroboscopic_map(sc, periods=periods, record_from=record_from, y0=y0)
+    else:
+        res = _simulate_other(sc, ctx.backend, y0, periods, record_from)
+    state = np.full((n_rec, 8), np.nan)
+    state[: res.y.shape[0]] = res.y
+    completed = res.status == "completed"
+    attrs: dict[str, Any] = {
+        "status": res.status,
+        "gap": not completed,
+        "periods_done": int(res.periods_done),
+        "t_final": float(res.t_final),
+        "start": "fresh" if initial_state is None else "continued",
+        "period": _period_of(res.y, ctx.max_period) if completed else -1,
+        "n_rhs": int(res.n_rhs),
+        "wall_s_orbit": time.perf_counter() - start,
+    }
+    data: dict[str, np.ndarray] = {"l1": state[:, 0].copy(), "state": state}
+    dims = {"l1": ("sample",), "state": ("sample", "state_var")}
+    if ctx.lyapunov > 0:
+        data.update(_exponents(sc, ctx, res, attrs))
+        dims.update({k: ("exponent",) for k in ("lyapunov", "lyapunov_error",
+                                                 "lyapunov_delta", "lyapunov_flagged")})
+    attrs["wall_s"] = time.perf_counter() - start
+    # A gap hands on the state it started from: its own final state lies on the l1 bound.
+    final = res.y_final if completed else (None if y0 is None else y0[:8].copy())
+    return PointResult(data=data, attrs=attrs, final_state=final, dims=dims)
+
+
+def _exponents(sc, ctx: OrbitContext, res, attrs: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Leading exponents over the recorded window, from the end of the stroboscopic run."""
+    from .rig_lyapunov import checked_spectrum
+
+    k = ctx.lyapunov
+    nan = np.full(k, np.nan)
+    out = {"lyapunov": nan.copy(), "lyapunov_error": nan.copy(), "lyapunov_delta": nan.copy(),
+           "lyapunov_flagged": np.ones(k, dtype=bool)}
+    attrs.update({"lyapunov_status": "skipped (gap)", "lyapunov_converged": False,
+                  "kaplan_yorke": math.nan, "lyapunov_sum": math.nan, "trace_average": math.nan})
+    if res.status != "completed" or ctx.backend != "reference":
+        if ctx.backend != "reference":
+            attrs["lyapunov_status"] = "skipped (exponents need the reference backend)"
+        return out
+    # Averaging window = the recorded periods (the paper's window); the orbit is already on
+    # its attractor, so the transient only has to align the tangent basis.
+    window = (sc.sweep.periods - sc.sweep.record_from) * res.period
+    chk = checked_spectrum(sc, checks=ctx.lyapunov_checks, y0=res.y_final, t0=0.0,
+                           t_total=window, n_exponents=k,
+                           transient=min(sc.lyapunov.transient, BASIS_TRANSIENT))
+    b = chk.base
+    attrs["lyapunov_status"] = b.status
+    if b.spectrum is not None:
+        out["lyapunov"] = b.exponents.copy()
+        out["lyapunov_error"] = b.error.copy()
+        out["lyapunov_delta"] = chk.delta.copy()
+        out["lyapunov_flagged"] = chk.flagged.copy()
+        attrs["lyapunov_converged"] = chk.converged
+        attrs["lyapunov_sum"] = float(b.spectrum.sum)
+        attrs["trace_average"] = b.trace_average
+        attrs["kaplan_yorke"] = chk.kaplan_yorke
+    attrs["wall_s_lyapunov"] = b.wall_s + sum(c.wall_s for c in chk.checks.values())
+    return out
+
+
+def parse_values(text: str) -> list[float]:
+    """``"start:stop:num"`` (inclusive linspace, as numpy) or a comma list ``"7.9,8.0"``."""
+    text = text.strip()
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            return [float(v) for v in np.linspace(float(a), float(b), int(n))]
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError as exc:
+        raise ValueError(f"--values {text!r}: expected start:stop:num or a comma list") from exc
+
+
+def orbit_chains(
+    param: str,
+    values: Sequence[float],
+    *,
+    continuation: bool = True,
+    both_directions: bool = True,
+    n_chunks: int = 1,
+    param2: str | None = None,
+    values2: Sequence[float] | None = None,
+) -> list[list[Point]]:
+    """Chains of an orbit diagram (1-D) or of a two-parameter map (one chain per ``param2``
+    value, continuing along ``param``; fresh starts when ``continuation`` is False)."""
+    if param2:
+        if not values2:
+            raise ValueError(f"--param2 {param2!r} needs --values2")
+        if continuation:
+            groups = [[{param2: v2, param: v} for v in chunk] for v2 in values2
+                      for chunk in split_chain(values, n_chunks)]
+            return make_chains(groups)
+        return make_chains([[{param2: v2, param: v}] for v2 in values2 for v in values])
+    if continuation:
+        return continuation_chains(param, values, both_directions=both_directions,
+                                   n_chunks=n_chunks)
+    return fresh_chains(param, values)

@@ -1,0 +1,344 @@
+"""The Exudyn backend: the rig built from Exudyn items, solved by generalized-alpha.
+
+What Exudyn represents natively: rigid bodies and mass points, the cable over a fixed and a
+moving sheave (``ReevingSystemSprings``: one massless axial spring-damper along the whole path,
+radii 0, friction-free), the m1-m2 spring-damper, the prescribed slider (a coordinate
+constraint with time-dependent offset functions), the implicit generalized-alpha integrator
+with Newton. What pendulab adds on top: the pulley-bearing friction (the tension jump T_R as a
+user force between the slider and m1, from the shared compiled friction kernel), the solenoid
+force (a user force on M's coordinate, shared kernel), the tension-only m1-m2 rope for
+connection "cable" (a spring-damper user force), the slack flag (rope force <= 0), the state
+mapping back to (l1, l2, phi1, phi2) and resampling onto the output times (cubic Hermite on
+positions and velocities of the steps).
+
+Cable slack: the reeving system is a linear axial spring-damper; with ``regularizationForce``
+F_reg > 0 Exudyn saturates the compressive rope force smoothly at -F_reg (measured: linear in
+tension, about -0.64 F_reg where the linear law gives -0.68 F_reg, -F_reg within 1e-5 N beyond
+-1.5 F_reg). So a slack cable still pushes M and m1 away from their pulleys with F_reg, where
+the unilateral reference carries exactly 0 and re-tensions with an inelastic jerk. On
+``slack_cable`` run to 10.6 s (reference slack 9.97 ... 10.11 s) with the defaults (F_reg = 0.01
+N, DA = 4e4 N s: about critical damping of the axial mode, which makes the re-tensioning
+inelastic like the reference's jerk) the engine is slack over the same samples (one sample
+differs) and the largest position error grows from 2.3e-5 m before the slack phase to 7.8e-5 m
+after it (with F_reg = 0.1 N: 5.9e-4 m; with DA = 0 the rope bounces elastically and stays off
+by 2e-3 m). Bilateral scenarios run on the same tension-only rope; ``slack`` marks rope force <=
+0.
+
+Friction with ``normal_tension = "dynamic"`` reads the rope force of the current Newton
+iterate, so at convergence T0 is the engine's own tension of the same step (no lag).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pendulab.backend import (
+    Option,
+    UnsupportedScenario,
+    initial_vector,
+    output_times,
+    positive,
+    resolve_options,
+)
+from pendulab.scenario import Scenario
+
+IMPLICIT_SOLVERS = {"generalized_alpha": "GeneralizedAlpha",
+                    "trapezoidal_index2": "TrapezoidalIndex2"}
+# Exudyn's explicit solvers ignore the coordinate constraint's offset user functions (measured
+# with RK44: the slider stays at X0(0), no warning), so they are refused by name.
+EXPLICIT_SOLVERS = ("rk44", "rk33", "rk67", "dopri5", "dverk6", "ode23", "explicit_euler",
+                    "explicit_midpoint", "velocity_verlet")
+
+
+def _solver_check(v: str) -> str | None:
+    if v in IMPLICIT_SOLVERS:
+        return None
+    if v.lower() in EXPLICIT_SOLVERS:
+        return ("explicit Exudyn solvers freeze the prescribed slider (they ignore the "
+                "coordinate constraint's offset user functions: the slider stays at X0(0)); "
+                "use one of " + ", ".join(IMPLICIT_SOLVERS))
+    return "must be one of " + ", ".join(IMPLICIT_SOLVERS)
+
+
+def _fraction(v: float) -> str | None:
+    return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
+
+
+def _non_negative(v: float) -> str | None:
+    return None if v >= 0 else "must be >= 0"
+
+
+OPTIONS = {
+    "timestep": Option(float, 1e-4, positive, "fixed step h of the integrator (s)"),
+    "solver": Option(str, "generalized_alpha", _solver_check,
+                     "implicit solver: generalized_alpha | trapezoidal_index2"),
+    "spectral_radius": Option(float, 0.9, _fraction,
+                              "generalized-alpha spectral radius at infinity (-)"),
+    "cable_stiffness": Option(float, 1e8, positive,
+                              "axial stiffness EA of the cable (N); stiffness EA/L"),
+    "cable_damping": Option(float, 4.0e4, _non_negative,
+                            "axial damping DA of the cable (N s); damping DA/L"),
+    "regularization_force": Option(float, 0.01, positive,
+                                   "reeving regularization force F_reg (N): compression is "
+                                   "limited to about -F_reg"),
+    "link_cable_damping_ratio": Option(float, 0.05, _non_negative,
+                                       "damping ratio of the tension-only m1-m2 rope "
+                                       "(connection 'cable')"),
+}
+
+# Measured to meet the agreement targets (position error < 1e-5 m on engine_agreement).
+ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 1e-4, "cable_stiffness": 1e8,
+                                    "cable_damping": 4.0e4, "regularization_force": 0.01}
+
+
+def engine_version() -> str:
+    import exudyn as exu
+
+    return f"exudyn {exu.__version__}"
+
+
+def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
+    """Fixed-step implicit settings, nothing written to files or the console."""
+    import exudyn as exu
+
+    h = opts["timestep"]
+    n = max(1, math.ceil((t1 - t0) / h - 1e-9))
+    st = exu.SimulationSettings()
+    ti = st.timeIntegration
+    ti.startTime = t0
+    ti.endTime = t1
+    ti.numberOfSteps = n
+    ti.verboseMode = 0
+    ti.stepInformation = 0
+    # a step that Newton cannot close is halved a few times, then the run counts as diverged
+    ti.minimumStepSize = h * 1e-3
+    # the Newton tolerances stay at Exudyn's defaults: 1e-12 made the run 250x less accurate
+    ti.generalizedAlpha.spectralRadius = opts["spectral_radius"]
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    st.solution.file.write = False
+    st.solution.sensors.writePeriod = (t1 - t0) / n
+    st.show.computationTime = False
+    st.show.statistics = False
+    st.show.globalTimers = False
+    return st, n
+
+
+@dataclass
+class RawRun:
+    """Sensor data at the step times (Exudyn frame) and how the run ended."""
+
+    t: np.ndarray
+    data: dict[str, np.ndarray]
+    status: str
+    message: str = ""
+    t_final: float = float("nan")
+
+
+def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
+            opts: dict[str, Any]) -> tuple[RawRun, Any]:
+    """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s)."""
+    import exudyn as exu
+    from pendulab.models.actuators.shared import ActuatorSet
+
+    from .model import build_rig
+
+    act = ActuatorSet.from_scenario(scenario)
+    t0, t1 = float(t_out[0]), float(t_out[-1])
+    rig = build_rig(scenario, y0, t0, opts, act)
+    mbs = rig.mbs
+    Position = exu.OutputVariableType.Position
+    nM, n1, nS = rig.nodes["M"], rig.nodes["m1"], rig.nodes["slider"]
+    stop: list[str] = []
+
+    def bounds(mbs_, t):
+        # the reference model ends when m1 reaches its pulley or M reaches its pulley
+        p1 = mbs_.GetNodeOutput(n1, Position)
+        pS = mbs_.GetNodeOutput(nS, Position)
+        pM = mbs_.GetNodeOutput(nM, Position)
+        if math.hypot(p1[0] - pS[0], p1[1] - pS[1]) <= 0.0:
+            stop.append("l1_lower_bound")
+        elif pM[1] >= 0.0:
+            stop.append("l1_upper_bound")
+        elif not (math.isfinite(p1[0]) and math.isfinite(pM[1])):
+            stop.append("diverged")
+        return not stop
+
+    mbs.SetPreStepUserFunction(bounds)
+    st, n = simulation_settings(opts, t0, t1)
+    st.timeIntegration.solverType = getattr(exu.DynamicSolverType,
+                                            IMPLICIT_SOLVERS[opts["solver"]])
+    status, message = "completed", ""
+    printing = exu.config.printToConsole
+    exu.config.printToConsole = False
+    try:
+        ok = mbs.SolveDynamic(st)
+        if not ok:
+            status, message = "diverged", "Exudyn's solver did not converge"
+    except Exception as exc:  # Exudyn raises on a failed Newton step / singular system
+        status, message = "diverged", f"Exudyn: {exc}".strip()
+    finally:
+        exu.config.printToConsole = printing
+    data = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in rig.sensors.items()}
+    t = data["M_pos"][:, 0] if data["M_pos"].size else np.zeros(0)
+    vals = {k: v[:, 1:] for k, v in data.items()}
+    finite = np.all(np.isfinite(np.hstack([v for v in vals.values()])), axis=1) if t.size \
+        else np.zeros(0, bool)
+    keep = np.cumprod(finite).astype(bool)
+    if not np.all(keep):
+        status = "diverged"
+    if stop and status == "completed":
+        status = stop[0]
+    # samples at or past the bound belong to the stopped model no longer
+    l1 = np.hypot(vals["m1_pos"][:, 0] - vals["slider_pos"][:, 0],
+                  vals["m1_pos"][:, 1] - vals["slider_pos"][:, 1])
+    keep &= np.cumprod((l1 > 0.0) & (vals["M_pos"][:, 1] < 0.0)).astype(bool)
+    raw = RawRun(t=t[keep], data={k: v[keep] for k, v in vals.items()}, status=status,
+                 message=message, t_final=float(t[keep][-1]) if np.any(keep) else t0)
+    return raw, rig
+
+
+def _hermite(t: np.ndarray, x: np.ndarray, v: np.ndarray, tq: np.ndarray) -> np.ndarray:
+    """Cubic Hermite interpolation of samples x with derivatives v at times t onto tq."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    if t.size == 1:
+        return np.repeat(x[:1], tq.size, axis=0)
+    return CubicHermiteSpline(t, x, v, axis=0)(tq)
+
+
+def trajectory_from_run(scenario: Scenario, raw: RawRun, t_out: np.ndarray, wall: float,
+                        opts: dict[str, Any]):
+    """Resample the step data onto the output times and map to the model's coordinates."""
+    from pendulab.models import geometry
+    from pendulab.models.actuators.shared import ActuatorSet
+
+    from pendulab.trajectory import make_trajectory
+
+    r = scenario.rig
+    act = ActuatorSet.from_scenario(scenario)
+    # Exudyn's step times carry round-off (5e-14 s after 5 s): an output time within that of
+    # the last step is still inside the run
+    tol = 1e-9 * max(1.0, abs(raw.t_final))
+    if raw.status == "completed":
+        tq = t_out
+    else:
+        tq = t_out[t_out <= raw.t_final + tol]
+    d = raw.data
+
+    def body(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        p = _hermite(raw.t, d[f"{name}_pos"][:, :2], d[f"{name}_vel"][:, :2], tq)
+        v = np.interp(tq, raw.t, d[f"{name}_vel"][:, 0]), np.interp(
+            tq, raw.t, d[f"{name}_vel"][:, 1])
+        if raw.t.size > 1:
+            from scipy.interpolate import CubicSpline
+
+            v = tuple(CubicSpline(raw.t, d[f"{name}_vel"][:, i])(tq) for i in range(2))
+        # Exudyn y up -> model Y down
+        return p[:, 0], -p[:, 1], v[0], -v[1]
+
+    xS, _, vxS, _ = body("slider")
+    xM, yM, _, vyM = body("M")
+    x1, y1, vx1, vy1 = body("m1")
+    if "m2_pos" in raw.data:
+        x2, y2, vx2, vy2 = body("m2")
+    else:
+        x2, y2, vx2, vy2 = x1, y1 + r.l20, vx1, vy1
+    tension = np.interp(tq, raw.t, d["tension"][:, 0])
+
+    g1 = geometry.generalized_from_positions(xS, x1, y1, x2, y2, r.l20)
+    dx1, dy1, dvx1, dvy1 = x1 - xS, y1, vx1 - vxS, vy1
+    l1 = g1["l1"]
+    l1_dot = (dx1 * dvx1 + dy1 * dvy1) / l1
+    phi1_dot = (dy1 * dvx1 - dx1 * dvy1) / l1**2
+    dx2, dy2, dvx2, dvy2 = x2 - x1, y2 - y1, vx2 - vx1, vy2 - vy1
+    L2 = np.hypot(dx2, dy2)
+    l2_dot = (dx2 * dvx2 + dy2 * dvy2) / L2
+    phi2_dot = (dy2 * dvx2 - dx2 * dvy2) / L2**2
+    l2, phi2 = g1["l2"], g1["phi2"]
+    if r.connection == "none":
+        l2 = l2_dot = phi2 = phi2_dot = np.zeros_like(l1)
+    state = np.column_stack([l1, l2, g1["phi1"], phi2, l1_dot, l2_dot, phi1_dot, phi2_dot])
+
+    n = tq.size
+    F_em = np.zeros(n)
+    friction = np.zeros(n)
+    for i in range(n):
+        if scenario.coils.enabled:
+            F_em[i] = act.solenoid_force(tq[i], yM[i])
+        if scenario.friction.model != "none":
+            T0 = (act.quasi_static_tension(tq[i], yM[i])
+                  if scenario.friction.normal_tension == "quasi_static" else tension[i])
+            friction[i] = act.friction_jump(state[i, 2], l1_dot[i], vxS[i], T0)
+    # the rig's mechanical energy from the engine's own positions and velocities (J); the
+    # cable's elastic energy (T^2 L / 2 EA, below 1e-5 J) is not counted, as in the reference
+    spring = r.k if r.connection == "spring" else (
+        r.link_cable_stiffness if r.connection == "cable" else 0.0)
+    l2_el = l2 if r.connection == "spring" else np.maximum(l2, 0.0)
+    kinetic = 0.5 * (r.M * vyM**2 + r.m1 * (vx1**2 + vy1**2))
+    potential = -r.g * (r.M * yM + r.m1 * y1) + 0.5 * spring * l2_el**2
+    if r.connection != "none":
+        kinetic += 0.5 * r.m2 * (vx2**2 + vy2**2)
+        potential += -r.g * r.m2 * y2
+    energy = kinetic + potential
+    cable_length = geometry.cable_length(yM, xS, l1, r.s)
+    extra = {
+        "cable_stretch": (cable_length - r.Ln, "m"),
+        "yM_dot": (vyM, "m/s"),
+    }
+    attrs = {
+        "t_final": raw.t_final,
+        "n_steps": int(raw.t.size - 1),
+        "solver": opts["solver"],
+        "timestep": opts["timestep"],
+        "cable_stiffness": opts["cable_stiffness"],
+        "cable_damping": opts["cable_damping"],
+        "regularization_force": opts["regularization_force"],
+        "engine_cable": "ReevingSystemSprings: axial spring-damper, compression limited to "
+                        "about -regularization_force (tension-only up to that)",
+        "min_tension": float(np.min(tension)) if n else float("nan"),
+    }
+    if raw.message:
+        attrs["message"] = raw.message
+    return make_trajectory(
+        scenario, tq, state, X0=xS, tension=tension, friction=friction, F_em=F_em,
+        energy=energy, status=raw.status, backend="exudyn", engine_version=engine_version(),
+        wall_time=wall, positions={"xM": xM, "yM": yM, "x1": x1, "y1": y1, "x2": x2, "y2": y2},
+        slack=tension <= 0.0, extra=extra, attrs=attrs)
+
+
+class ExudynBackend:
+    """The rig on Exudyn (see the module docstring for what is native and what is added)."""
+
+    name = "exudyn"
+    capabilities = frozenset({
+        "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
+        "coulomb_viscous", "quasi_static_normal_tension", "dynamic_normal_tension",
+        "unilateral_cable", "bilateral_cable", "connection_spring", "connection_cable",
+        "connection_none",
+    })
+    OPTIONS = OPTIONS
+
+    def check(self, scenario: Scenario) -> dict[str, Any]:
+        """Validate options and refuse what the backend cannot do, before it starts."""
+        opts = resolve_options(scenario, self.name, OPTIONS)
+        fm = scenario.friction.model
+        if fm not in ("none", "coulomb_viscous"):
+            raise UnsupportedScenario(
+                f"scenario key 'friction.model' = {fm!r}: not supported by the exudyn backend "
+                "(supported: 'none', 'coulomb_viscous')")
+        return opts
+
+    def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
+        opts = self.check(scenario)
+        t_out = output_times(scenario, t_eval)
+        y0 = initial_vector(scenario, initial_state)
+        start = _time.perf_counter()
+        raw, _ = run_rig(scenario, y0, t_out, opts)
+        ds = trajectory_from_run(scenario, raw, t_out, 0.0, opts)
+        ds.attrs["wall_time"] = _time.perf_counter() - start
+        return ds

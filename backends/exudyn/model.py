@@ -1,0 +1,254 @@
+"""The rig as an Exudyn multibody system (2-D items, Exudyn frame: x right, y UP).
+
+Model frame (X right, Y down) to Exudyn: x = X, y = -Y; gravity is (0, -g). Items:
+
+- ground (``ObjectGround``) holding the fixed sheave O1 at (-s, 0);
+- M, the slider and m1 as ``NodeRigidBody2D`` + ``ObjectRigidBody2D`` (the reeving system needs
+  rigid-body markers at every sheave and rope end); m2 as ``NodePoint2D`` + ``MassPoint2D``;
+- M on its vertical line, the slider on y = 0 and the rotations of M and the slider held by
+  ``CoordinateConstraint`` s to a ground coordinate; the slider's x follows X0(t) through a
+  ``CoordinateConstraint`` with ``offsetUserFunction`` (X0) and ``offsetUserFunction_t`` (X0');
+- the cable M -> O1 -> O2 -> m1 as one ``ReevingSystemSprings`` (zero sheave radii, reference
+  length Ln, axial stiffness EA and damping DA per length, a regularization force);
+- the m1-m2 link as a ``SpringDamper`` (k, c, free length l20), or for connection "cable" a
+  ``SpringDamper`` whose user function is tension-only (``rig.link_cable_stiffness``);
+- the solenoid force on M as a ``CoordinateSpringDamper`` user force on M's y coordinate, and
+  the pulley friction jump T_R as a ``SpringDamper`` user force between the slider and m1 (along
+  O2 -> m1, positive = tension): both evaluate the shared compiled actuator kernels at every
+  Newton iteration of every step, so they see the same state as the rest of the residual.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pendulab.models import geometry
+from pendulab.models.actuators.shared import ActuatorSet
+
+from pendulab.scenario import Scenario
+
+# Masses (kg) and inertias (kg m^2) of the helper bodies: the slider is prescribed and the
+# rotations carry no load (zero sheave radii), so their values do not enter the rig's motion.
+SLIDER_MASS = 1.0
+BODY_INERTIA = 1.0e-3
+
+
+@dataclass
+class ExudynRig:
+    """The built system and the indices the backend reads back."""
+
+    SC: Any
+    mbs: Any
+    nodes: dict[str, int]
+    objects: dict[str, int]
+    sensors: dict[str, int] = field(default_factory=dict)
+    user_functions: list[Any] = field(default_factory=list)  # kept alive for the C++ side
+
+
+def _to_engine(x: float, y: float) -> list[float]:
+    """Model frame (Y down) -> Exudyn frame (y up)."""
+    return [x, -y]
+
+
+def initial_tension(scenario: Scenario, y0: np.ndarray, t0: float, act: ActuatorSet) -> float:
+    """Cable tension at M (N) of the taut reference at (t0, y0): M (g + X0'' + l1'') - F_em."""
+    from pendulab import models
+
+    l1_ddot = float(models.rhs(scenario, t0, y0)[4])
+    X0_ddot = act.excitation(t0)[2]
+    yM = scenario.rig.Ln - scenario.rig.s - act.excitation(t0)[0] - y0[0]
+    r = scenario.rig
+    return r.M * (r.g + X0_ddot + l1_ddot) - act.solenoid_force(t0, yM)
+
+
+def slider_drive(scenario: Scenario, mbs: Any, act: ActuatorSet, x_ref: float,
+                 keep: list[Any]) -> dict[str, Any]:
+    """Offset functions X0(t) - x_ref (m) and X0'(t) (m/s) for the slider's constraint.
+
+    The sine is a symbolic user function (evaluated in C++, no Python call per Newton
+    iteration); the crank drive calls the shared compiled kernel from Python.
+    """
+    exc = scenario.excitation
+    if exc.kind == "none":
+        return {}
+    if exc.kind == "sine":
+        import exudyn as exu
+        from exudyn.advancedUtilities import CreateSymbolicUserFunction
+
+        sym = exu.symbolic
+        f0, w, th = exc.f0, exc.omega, exc.theta
+
+        def sine(mbs_, t, item, lOffset):
+            return f0 * sym.sin(w * t + th) - x_ref
+
+        def sine_t(mbs_, t, item, lOffset):
+            return f0 * w * sym.cos(w * t + th)
+
+        funcs = [CreateSymbolicUserFunction(mbs, f, name,
+                                            itemTypeName="ObjectConnectorCoordinate")
+                 for f, name in ((sine, "offsetUserFunction"),
+                                 (sine_t, "offsetUserFunction_t"))]
+    else:
+        def crank(mbs_, t, item, lOffset):
+            return act.excitation(t)[0] - x_ref
+
+        def crank_t(mbs_, t, item, lOffset):
+            return act.excitation(t)[1]
+
+        funcs = [crank, crank_t]
+    keep += funcs  # the symbolic expression trees must outlive the solve
+    return {"offsetUserFunction": funcs[0], "offsetUserFunction_t": funcs[1]}
+
+
+def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any],
+              act: ActuatorSet) -> ExudynRig:
+    """Build the mbs for the 8-state ``y0`` (SI) at time ``t0`` (s); ``opts`` from OPTIONS."""
+    import exudyn as exu
+    from exudyn import itemInterface as ii
+
+    r = scenario.rig
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    nodes: dict[str, int] = {}
+    objects: dict[str, int] = {}
+    keep: list[Any] = []
+
+    X0, X0d, _ = act.excitation(t0)
+    q, qd = y0[:4], y0[4:]
+    pos = geometry.positions(q, X0, r.s, r.Ln, r.l20)
+    vel = geometry.velocities(q, qd, X0d, r.l20)
+    g = r.g
+
+    ground = mbs.AddObject(ii.ObjectGround(referencePosition=[0, 0, 0]))
+    n_gc = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0, 0, 0]))
+    m_gc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=n_gc, coordinate=0))
+
+    def rigid(name: str, mass: float, x: float, y: float, vx: float, vy: float) -> tuple:
+        # reference = initial position, so node coordinates are displacements from it
+        n = mbs.AddNode(ii.NodeRigidBody2D(referenceCoordinates=[*_to_engine(x, y), 0.0],
+                                           initialVelocities=[vx, -vy, 0.0]))
+        b = mbs.AddObject(ii.ObjectRigidBody2D(mass=mass, inertia=BODY_INERTIA, nodeNumber=n))
+        nodes[name], objects[name] = n, b
+        if name != "slider":
+            mm = mbs.AddMarker(ii.MarkerBodyMass(bodyNumber=b))
+            mbs.AddLoad(ii.LoadMassProportional(markerNumber=mm, loadVector=[0, -g, 0]))
+        return n, b
+
+    def fix(n: int, coordinate: int, **kw) -> int:
+        mc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=n, coordinate=coordinate))
+        return mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[m_gc, mc], **kw))
+
+    # start the cable at the stretch that carries the reference's initial tension: a cable
+    # started unstretched rings in its axial mode (about 1.5 ms period) for the whole run
+    k_axial = opts["cable_stiffness"] / r.Ln
+    stretch = max(initial_tension(scenario, y0, t0, act), 0.0) / k_axial
+    nM, bM = rigid("M", r.M, pos.xM, float(pos.yM) + stretch, 0.0, float(vel["vyM"]))
+    fix(nM, 0)
+    fix(nM, 2)
+    nS, bS = rigid("slider", SLIDER_MASS, float(X0), 0.0, float(X0d), 0.0)
+    fix(nS, 1)
+    fix(nS, 2)
+
+    # the constraint reads node coordinates, i.e. displacements from the reference X0(t0)
+    x_ref = float(X0)
+
+    objects["slider_drive"] = fix(nS, 0, **slider_drive(scenario, mbs, act, x_ref, keep))
+
+    n1, b1 = rigid("m1", r.m1, float(pos.x1), float(pos.y1), float(vel["vx1"]),
+                   float(vel["vy1"]))
+
+    mk_M = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=bM, localPosition=[0, 0, 0]))
+    mk_O1 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=ground, localPosition=[-r.s, 0, 0]))
+    mk_O2 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=bS, localPosition=[0, 0, 0]))
+    mk_1 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=b1, localPosition=[0, 0, 0]))
+    objects["cable"] = mbs.AddObject(ii.ReevingSystemSprings(
+        markerNumbers=[mk_M, mk_O1, mk_O2, mk_1],
+        stiffnessPerLength=opts["cable_stiffness"],
+        dampingPerLength=opts["cable_damping"],
+        regularizationForce=opts["regularization_force"],
+        referenceLength=r.Ln,
+        sheavesAxes=exu.Vector3DList([[0, 0, 1]] * 4),
+        sheavesRadii=[0.0] * 4,
+        visualization=ii.VReevingSystemSprings(show=False)))
+
+    if r.connection != "none":
+        n2 = mbs.AddNode(ii.NodePoint2D(referenceCoordinates=_to_engine(float(pos.x2),
+                                                                         float(pos.y2)),
+                                        initialVelocities=[float(vel["vx2"]),
+                                                           -float(vel["vy2"])]))
+        b2 = mbs.AddObject(ii.MassPoint2D(mass=r.m2, nodeNumber=n2))
+        nodes["m2"], objects["m2"] = n2, b2
+        mm2 = mbs.AddMarker(ii.MarkerBodyMass(bodyNumber=b2))
+        mbs.AddLoad(ii.LoadMassProportional(markerNumber=mm2, loadVector=[0, -g, 0]))
+        mk_2 = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=b2, localPosition=[0, 0, 0]))
+        mk_1p = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=b1, localPosition=[0, 0, 0]))
+        if r.connection == "spring":
+            objects["link"] = mbs.AddObject(ii.SpringDamper(
+                markerNumbers=[mk_1p, mk_2], stiffness=r.k, damping=r.c, referenceLength=r.l20,
+                visualization=ii.VSpringDamper(show=False)))
+        else:
+            kc = r.link_cable_stiffness
+            # critical-ish damping of the stiff rope against the lighter body, only while taut
+            cc = opts["link_cable_damping_ratio"] * 2.0 * math.sqrt(kc * r.m2)
+
+            def rope(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
+                return kc * deltaL + cc * deltaL_t if deltaL > 0.0 else 0.0
+
+            keep.append(rope)
+            objects["link"] = mbs.AddObject(ii.SpringDamper(
+                markerNumbers=[mk_1p, mk_2], stiffness=kc, damping=cc, referenceLength=r.l20,
+                springForceUserFunction=rope, visualization=ii.VSpringDamper(show=False)))
+
+    if scenario.coils.enabled:
+        yM_ref = -float(pos.yM)  # Exudyn y of M's reference position
+
+        def solenoid(mbs_, t, item, displacement, velocity, stiffness, damping, offset):
+            # the connector force acts against +displacement of the second marker: return
+            # -F so that F (upward, +y) pushes M up
+            return -act.solenoid_force(t, -(yM_ref + displacement))
+
+        keep.append(solenoid)
+        mc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=nM, coordinate=1))
+        objects["solenoid"] = mbs.AddObject(ii.CoordinateSpringDamper(
+            markerNumbers=[m_gc, mc], springForceUserFunction=solenoid,
+            visualization=ii.VCoordinateSpringDamper(show=False)))
+
+    if scenario.friction.model != "none":
+        cable = objects["cable"]
+        quasi = scenario.friction.normal_tension == "quasi_static"
+        Force = exu.OutputVariableType.ForceLocal
+        Position = exu.OutputVariableType.Position
+
+        def friction(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
+            p1 = mbs_.GetNodeOutput(n1, Position)
+            pS = mbs_.GetNodeOutput(nS, Position)
+            phi1 = math.atan2(p1[0] - pS[0], pS[1] - p1[1])
+            X0d_t = act.excitation(t)[1]
+            if quasi:
+                yM = -mbs_.GetNodeOutput(nM, Position)[1]
+                T0 = act.quasi_static_tension(t, yM)
+            else:
+                # the rope tension of the current Newton iterate: consistent at convergence
+                T0 = mbs_.GetObjectOutput(cable, Force)
+            return act.friction_jump(phi1, deltaL_t, X0d_t, T0)
+
+        keep.append(friction)
+        objects["friction"] = mbs.AddObject(ii.SpringDamper(
+            markerNumbers=[mk_O2, mk_1],
+            referenceLength=0.0, springForceUserFunction=friction,
+            visualization=ii.VSpringDamper(show=False)))
+
+    rig = ExudynRig(SC=SC, mbs=mbs, nodes=nodes, objects=objects, user_functions=keep)
+    OV = exu.OutputVariableType
+    for name, n in nodes.items():
+        for kind, ov in (("pos", OV.Position), ("vel", OV.Velocity)):
+            rig.sensors[f"{name}_{kind}"] = mbs.AddSensor(ii.SensorNode(
+                nodeNumber=n, outputVariableType=ov, storeInternal=True, writeToFile=False))
+    rig.sensors["tension"] = mbs.AddSensor(ii.SensorObject(
+        objectNumber=objects["cable"], outputVariableType=OV.ForceLocal, storeInternal=True,
+        writeToFile=False))
+    mbs.Assemble()
+    return rig

@@ -1,0 +1,175 @@
+<!--
+  pendulab rig: a double variable-length pendulum with a counterweight M, a cable over a fixed
+  pulley O1 and a moving pulley O2 on a slider, and a crank-slider drive.
+
+  This file is the template at the paper's Fig. 9 parameters (engine_agreement set, Ln = 5 m);
+  pendulab.backends.mujoco.rig sets every parameter from a scenario through mujoco.MjSpec and
+  `pendulab export-mjcf SCENARIO -o rig.xml` writes the result. It opens as is in MuJoCo's viewer
+  (python -m mujoco.viewer - -mjcf=rig.xml); there nothing drives the slider (pendulab applies a
+  computed force to it, or drives the crank, from its control callback).
+
+  Frames: pendulab's model frame has Y down; here world x = model X, world z = -model Y, and the
+  rig lies in the plane y = 0. Visual-only parts (frame, rail, pulleys, coils, drive) sit behind
+  that plane (y > 0) so the coloured markers are never hidden from the camera, which looks along
+  +y. The coloured markers (geom group 2, the paper's: green slider, red m1, blue m2, yellow M)
+  enclose grey bobs (group 1) that show when the markers are hidden. Nothing collides: the bodies are point masses on planar slide joints; the cable and the
+  link are tendons.
+-->
+<mujoco model="pendulab_rig">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="1e-4" integrator="RK4" gravity="0 0 -9.81" solver="Newton"
+          iterations="50" tolerance="1e-12">
+    <flag contact="disable"/>
+  </option>
+
+  <visual>
+    <global offwidth="1280" offheight="960" fovy="45"/>
+    <quality shadowsize="0"/>
+    <headlight ambient="0.45 0.45 0.45" diffuse="0.55 0.55 0.55" specular="0 0 0"/>
+  </visual>
+
+  <asset>
+    <!-- flat grey background, RGB 110: neutral for the vision tracker's colour contrast -->
+    <texture name="background" type="skybox" builtin="flat" rgb1="0.431 0.431 0.431"
+             rgb2="0.431 0.431 0.431" width="16" height="16"/>
+    <!-- emission 1: markers render in their own colour whatever the lighting (flat hue) -->
+    <material name="marker_slider" rgba="0 0.784 0 1" emission="1" specular="0" shininess="0"/>
+    <material name="marker_m1" rgba="0.863 0.118 0.118 1" emission="1" specular="0"
+              shininess="0"/>
+    <material name="marker_m2" rgba="0.118 0.235 0.902 1" emission="1" specular="0"
+              shininess="0"/>
+    <material name="marker_M" rgba="0.95 0.8 0.1 1" emission="1" specular="0" shininess="0"/>
+    <material name="steel" rgba="0.62 0.62 0.64 1" specular="0.2"/>
+    <material name="frame" rgba="0.3 0.3 0.32 1" specular="0.1"/>
+    <material name="copper" rgba="0.5 0.42 0.35 0.45" specular="0.1"/>
+    <material name="drive" rgba="0.2 0.2 0.22 1" specular="0.1"/>
+  </asset>
+
+  <default>
+    <geom contype="0" conaffinity="0" group="1"/>
+    <site group="3" size="0.004" rgba="1 1 1 0.5"/>
+    <default class="point_mass">
+      <!-- translation only: any positive inertia is exact, rotation has no joint -->
+      <joint type="slide" damping="0" armature="0" limited="false"/>
+    </default>
+    <default class="drive">
+      <geom material="drive" group="1"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <light name="key" pos="0 -3 2" dir="0 1 -0.6" diffuse="0.3 0.3 0.3" specular="0 0 0"
+           castshadow="false"/>
+    <!-- the fixed camera: perpendicular to the rig plane (pure pinhole, no perspective tilt);
+         rig.py places it to frame the scenario and writes the matching calibration -->
+    <camera name="front" pos="-0.25 -2.2 -0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
+    <camera name="wide" pos="-0.5 -4.5 -1.5" xyaxes="1 0 0 0 0 1" fovy="45"/>
+
+    <!-- the stand: top beam and two posts -->
+    <geom name="frame_beam" type="box" pos="-0.4 0.1 0.06" size="0.9 0.02 0.02"
+          material="frame"/>
+    <geom name="frame_post_left" type="box" pos="-1.3 0.1 -0.8" size="0.02 0.02 0.88"
+          material="frame"/>
+    <geom name="frame_post_right" type="box" pos="0.5 0.1 -0.8" size="0.02 0.02 0.88"
+          material="frame"/>
+    <!-- the slider rail on the slider line (model Y = 0) -->
+    <geom name="slider_rail" type="box" pos="0 0.06 0.02" size="0.35 0.012 0.008"
+          material="steel"/>
+
+    <!-- fixed pulley O1 at model (-s, 0): a zero-radius sheave for the cable -->
+    <site name="O1" pos="-1 0 0"/>
+    <geom name="pulley_O1" type="cylinder" pos="-1 0.03 0" euler="1.5707963 0 0"
+          size="0.025 0.008" material="steel"/>
+    <geom name="pulley_O1_axle" type="cylinder" fromto="-1 0.03 0 -1 0.1 0.06" size="0.005"
+          material="frame"/>
+
+    <!-- the solenoid pair around M's line (visual): centre and spacing from [coils] -->
+    <geom name="coil_upper" type="cylinder" pos="-1 0.04 -3.4585" size="0.03 0.02"
+          material="copper"/>
+    <geom name="coil_lower" type="cylinder" pos="-1 0.04 -3.5415" size="0.03 0.02"
+          material="copper"/>
+
+    <!-- the counterweight M (ring-magnet plunger) on a vertical slide under O1 -->
+    <body name="M" pos="-1 0 -3.5">
+      <joint name="M_z" class="point_mass" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="1.135" diaginertia="1e-6 1e-6 1e-6"/>
+      <site name="M_site" pos="0 0 0"/>
+      <geom name="M_plunger" type="cylinder" size="0.011 0.02" pos="0 0.04 0"
+            material="steel"/>
+      <geom name="M_bob" type="sphere" size="0.016" material="steel"/>
+      <geom name="M_marker" type="sphere" size="0.018" material="marker_M" group="2"/>
+    </body>
+
+    <!-- the slider carrying the moving pulley O2 at model (X0, 0); driven by pendulab -->
+    <body name="slider" pos="0 0 0">
+      <joint name="slider_x" type="slide" axis="1 0 0" armature="1000" damping="0"/>
+      <inertial pos="0 0 0" mass="0.1" diaginertia="1e-6 1e-6 1e-6"/>
+      <site name="O2" pos="0 0 0"/>
+      <site name="slider_pin" pos="0 0.08 0"/>
+      <geom name="slider_carriage" type="box" pos="0 0.06 0.02" size="0.04 0.015 0.02"
+            material="steel"/>
+      <geom name="pulley_O2" type="cylinder" pos="0 0.03 0" euler="1.5707963 0 0"
+            size="0.025 0.008" material="steel"/>
+      <geom name="slider_marker" type="sphere" size="0.02" material="marker_slider" group="2"/>
+    </body>
+
+    <!-- m1 and m2: point masses on planar (x, z) slide joints -->
+    <body name="m1" pos="0 0 0">
+      <joint name="m1_x" class="point_mass" axis="1 0 0"/>
+      <joint name="m1_z" class="point_mass" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="0.6" diaginertia="1e-6 1e-6 1e-6"/>
+      <site name="m1_site" pos="0 0 0"/>
+      <geom name="m1_bob" type="sphere" size="0.023" material="steel"/>
+      <geom name="m1_marker" type="sphere" size="0.025" material="marker_m1" group="2"/>
+    </body>
+    <body name="m2" pos="0 0 0">
+      <joint name="m2_x" class="point_mass" axis="1 0 0"/>
+      <joint name="m2_z" class="point_mass" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="0.52" diaginertia="1e-6 1e-6 1e-6"/>
+      <site name="m2_site" pos="0 0 0"/>
+      <geom name="m2_bob" type="sphere" size="0.023" material="steel"/>
+      <geom name="m2_marker" type="sphere" size="0.025" material="marker_m2" group="2"/>
+    </body>
+
+    <!-- crank-slider drive (excitation.kind = "crank"), in the plane y = 0.08 behind the rig:
+         servo axis at model (x0, y0 - y2), crank a, rod b; the rod tip is pinned to the
+         slider by the equality "rod_slider" -->
+    <body name="crank" pos="-0.1 0.08 0.0103">
+      <joint name="crank_angle" type="hinge" axis="0 1 0" armature="1000" damping="0"/>
+      <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
+      <geom name="servo_hub" class="drive" type="cylinder" euler="1.5707963 0 0"
+            size="0.02 0.01"/>
+      <geom name="crank_arm" class="drive" type="capsule" fromto="0 0 0 0 0 -0.16"
+            size="0.006"/>
+      <body name="rod" pos="0 0 -0.16">
+        <joint name="rod_pin" type="hinge" axis="0 1 0" damping="0"/>
+        <inertial pos="0 0 0" mass="0.02" diaginertia="1e-5 1e-5 1e-5"/>
+        <geom name="rod_bar" class="drive" type="capsule" fromto="0 0 0 0.1 0 0.15"
+              size="0.004"/>
+        <site name="rod_tip" pos="0.1 0 0.15"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <tendon>
+    <!-- the cable M -> O1 -> O2 -> m1, tension-only: it pulls only at its length Ln -->
+    <spatial name="cable" limited="true" range="0 5" width="0.002" rgba="0.1 0.1 0.1 1"
+             solreflimit="5e-4 1" solimplimit="0.99 0.9999 0.001">
+      <site site="M_site"/>
+      <site site="O1"/>
+      <site site="O2"/>
+      <site site="m1_site"/>
+    </spatial>
+    <!-- the m1-m2 link: spring k and damper c in parallel, free length l20 -->
+    <spatial name="link" stiffness="80" damping="1" springlength="0.5" width="0.002"
+             rgba="0.2 0.2 0.2 1">
+      <site site="m1_site"/>
+      <site site="m2_site"/>
+    </spatial>
+  </tendon>
+
+  <equality>
+    <connect name="rod_slider" site1="rod_tip" site2="slider_pin"
+             solref="5e-4 1" solimp="0.99 0.9999 0.001"/>
+  </equality>
+</mujoco>

@@ -1,0 +1,298 @@
+"""The pymunk backend: the rig of :mod:`.scene` stepped with a fixed timestep.
+
+Chipmunk (pymunk's engine) integrates with semi-implicit Euler (positions with the old
+velocities, then velocities with forces at the new positions): first order in the timestep.
+``richardson = true`` runs the scenario twice, at h and h/2 on the same output grid, and
+reports 2 z(h/2) - z(h) for every logged quantity z (world positions and velocities, cable
+tension, friction jump, solenoid force); the generalized coordinates, their rates and the
+energy are then computed from the combined positions and velocities.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from pendulab.backend import (
+    Option,
+    UnsupportedScenario,
+    initial_vector,
+    output_times,
+    positive,
+    resolve_options,
+)
+from pendulab.scenario import Scenario
+
+from .scene import STOP_L1_LOWER, STOP_L1_UPPER, STOP_NONE, RigScene, build_scene
+
+OPTIONS = {
+    "timestep": Option(float, 1e-5, positive,
+                       "fixed step h (s); steps shrink slightly to land on output times"),
+    "cable_stiffness": Option(float, 1e8, positive,
+                              "penalty stiffness kc of the M-O1-O2-m1 cable (N/m); "
+                              "stable for h < about 2 / sqrt(kc (1/M + 1/m1))"),
+    "cable_damping": Option(float, 2000.0, lambda v: None if v >= 0 else "must be >= 0",
+                            "penalty damping cc of the cable (N s/m)"),
+    "richardson": Option(bool, False, None,
+                         "two runs at h and h/2 combined as 2 z(h/2) - z(h) (2nd order)"),
+    "iterations": Option(int, 10, positive,
+                         "Chipmunk solver iterations (groove joint, rope link)"),
+}
+
+#: options meeting the issue's accuracy targets (errors in the module docstring of
+#: :mod:`pendulab.backends.pymunk`); used by benchmarks/engines_speed.py and validation
+ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 4e-5, "cable_stiffness": 1e8,
+                                    "cable_damping": 2000.0, "richardson": True}
+
+#: a state component beyond this (m, m/s) counts as diverged
+_DIVERGED = 1e6
+#: a cable tension beyond this many times the rig's weight counts as diverged: an unstable
+#: penalty cable (h too large for kc) does not always overflow, being tension-only it can
+#: also bounce with metres of stretch while every number stays finite
+_DIVERGED_TENSION = 1e3
+
+
+@dataclass
+class RawRun:
+    """Samples of one fixed-step run at the output times it reached."""
+
+    t: np.ndarray
+    z: np.ndarray  # (n, N_LOG): see _LOG
+    slack: np.ndarray
+    status: str
+    n_steps: int
+    wall: float
+
+
+# logged per sample, in this order
+_LOG = ("X0", "X0_dot", "yM", "vyM", "x1", "y1", "vx1", "vy1", "x2", "y2", "vx2", "vy2",
+        "tension", "friction", "F_em", "xM")
+
+
+def _sample(sc: RigScene, t: float, X0: float, X0d: float) -> list[float]:
+    """The logged quantities at an output time (the state is consistent: end of a step)."""
+    c = sc.cable
+    M, m1, m2 = sc.M, sc.m1, sc.m2
+    xM, yM = M.position
+    vyM = M.velocity.y
+    x1, y1 = m1.position
+    vx1, vy1 = m1.velocity
+    if m2 is not None:
+        x2, y2 = m2.position
+        vx2, vy2 = m2.velocity
+    else:
+        x2 = y2 = vx2 = vy2 = math.nan
+    # the forces the cable element would set in this state, evaluated with this state's
+    # velocities (the callback itself sees the velocities before its step)
+    dx = x1 - X0
+    l1 = math.hypot(dx, y1)
+    ex, ey = (dx / l1, y1 / l1) if l1 > 0 else (0.0, 1.0)
+    l1d = ex * (vx1 - X0d) + ey * vy1
+    T = c.kc * (yM + c.s + X0 + l1 - c.Ln) + c.cc * (vyM + X0d + l1d)
+    F_em = c.act.solenoid_force(t, yM) if c.coils_on else 0.0
+    T_R = 0.0
+    if T <= 0.0:
+        T = 0.0
+    elif c.friction_on:
+        T0 = c.Mg - F_em if c.quasi_static else T
+        T_R = c.act.friction_jump(math.atan2(dx, y1), l1d, X0d, T0)
+    return [X0, X0d, yM, vyM, x1, y1, vx1, vy1, x2, y2, vx2, vy2, T, T_R, F_em, xM]
+
+
+def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: float,
+                   opts: dict[str, Any], substeps: int = 1) -> RawRun:
+    """Step the space from t_out[0] over the output times with steps of about h (s).
+
+    Each output interval is cut into n = ceil(interval / h) equal steps; ``substeps``
+    multiplies n (the Richardson partner run uses 2, so its steps are exactly half).
+    """
+    sc = build_scene(scenario, y0, float(t_out[0]), cable_stiffness=opts["cable_stiffness"],
+                     cable_damping=opts["cable_damping"], iterations=opts["iterations"])
+    space, slider, cable = sc.space, sc.slider, sc.cable
+    step = space.step
+    # the property's setter itself: ``slider.velocity = v`` would first pass through pymunk's
+    # per-attribute __setattr__ hook, which costs more than the step's own arithmetic
+    set_velocity = pymunk.Body.velocity.fset
+    excitation = sc.excitation
+    n_out = t_out.size
+    z = np.full((n_out, len(_LOG)), np.nan)
+    slack = np.zeros(n_out, dtype=bool)
+    X0, X0d = excitation(float(t_out[0]))
+    z[0] = _sample(sc, float(t_out[0]), X0, X0d)
+    slack[0] = z[0, 12] <= 0.0
+    status = "completed"
+    n_steps = 0
+    k_done = 1
+    r = scenario.rig
+    T_max = _DIVERGED_TENSION * (r.M + r.m1 + (r.m2 if sc.m2 is not None else 0.0)) * r.g
+    start = _time.perf_counter()
+    for k in range(1, n_out):
+        ta = float(t_out[k - 1])
+        span = float(t_out[k]) - ta
+        n = max(1, math.ceil(span / h - 1e-9)) * substeps
+        hk = span / n
+        cable.slack_seen = False
+        cable.peak_tension = 0.0
+        for i in range(1, n + 1):
+            # times from the interval start, not accumulated: no drift over 1e6 steps
+            t1 = ta + i * hk if i < n else float(t_out[k])
+            X0n, X0dn = excitation(t1)
+            # pymunk moves the kinematic slider by its velocity times the step: this lands
+            # it on X0(t1) and gives the cable constraint the slider's motion
+            set_velocity(slider, ((X0n - X0) / hk, 0.0))
+            cable.t = t1
+            cable.X0 = X0n
+            cable.X0_dot = X0dn
+            step(hk)
+            X0 = X0n
+            if cable.stop:
+                break
+        n_steps += i
+        if cable.stop != STOP_NONE:
+            status = "l1_lower_bound" if cable.stop == STOP_L1_LOWER else "l1_upper_bound"
+            break
+        # remove the rounding drift of the slider's integrated position once per sample
+        slider.position = (X0n, 0.0)
+        X0d = X0dn
+        row = _sample(sc, float(t_out[k]), X0, X0d)
+        finite = [v for j, v in enumerate(row) if not (sc.m2 is None and 8 <= j <= 11)]
+        if not all(math.isfinite(v) and abs(v) < _DIVERGED for v in finite) or (
+                cable.peak_tension > T_max):
+            status = "diverged"
+            break
+        z[k] = row
+        slack[k] = cable.slack_seen or row[12] <= 0.0
+        k_done = k + 1
+    wall = _time.perf_counter() - start
+    assert cable.stop in (STOP_NONE, STOP_L1_LOWER, STOP_L1_UPPER)
+    return RawRun(t_out[:k_done], z[:k_done], slack[:k_done], status, n_steps, wall)
+
+
+def _combine(coarse: RawRun, fine: RawRun) -> RawRun:
+    """Richardson extrapolation 2 z(h/2) - z(h) on the samples both runs reached."""
+    n = min(coarse.t.size, fine.t.size)
+    z = 2.0 * fine.z[:n] - coarse.z[:n]
+    status = fine.status if fine.status != "completed" else coarse.status
+    # slack is a property of a run, not a quantity: either run going slack counts
+    slack = coarse.slack[:n] | fine.slack[:n] | (z[:, 12] <= 0.0)
+    # the tension of the combination can dip below zero only if one run was slack
+    z[:, 12] = np.maximum(z[:, 12], 0.0)
+    return RawRun(fine.t[:n], z, slack, status, coarse.n_steps + fine.n_steps,
+                  coarse.wall + fine.wall)
+
+
+def _generalized(scenario: Scenario, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    """State (n, 8) from logged world positions and velocities (exact, no differencing)."""
+    r = scenario.rig
+    X0, X0d = z[:, 0], z[:, 1]
+    x1, y1, vx1, vy1 = z[:, 4], z[:, 5], z[:, 6], z[:, 7]
+    dx = x1 - X0
+    ux = vx1 - X0d
+    l1 = np.hypot(dx, y1)
+    state = np.zeros((z.shape[0], 8))
+    state[:, 0] = l1
+    state[:, 2] = np.arctan2(dx, y1)
+    state[:, 4] = (dx * ux + y1 * vy1) / l1
+    # d/dt atan2(dx, dy) = (dy dx' - dx dy') / (dx^2 + dy^2)
+    state[:, 6] = (y1 * ux - dx * vy1) / l1**2
+    if scenario.rig.connection != "none":
+        ax, ay = z[:, 8] - x1, z[:, 9] - y1
+        wx, wy = z[:, 10] - vx1, z[:, 11] - vy1
+        L2 = np.hypot(ax, ay)
+        state[:, 1] = L2 - r.l20
+        state[:, 3] = np.arctan2(ax, ay)
+        state[:, 5] = (ax * wx + ay * wy) / L2
+        state[:, 7] = (ay * wx - ax * wy) / L2**2
+        x2, y2 = z[:, 8], z[:, 9]
+    else:
+        # no m2: report it where the reference's geometry puts it (l2 = phi2 = 0)
+        x2, y2 = x1, y1 + r.l20
+    pos = {"xM": z[:, 15], "yM": z[:, 2], "x1": x1, "y1": y1, "x2": x2, "y2": y2}
+    return state, pos
+
+
+def _energy(scenario: Scenario, z: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """T + U (J) of the bodies and the link spring: the reference's definition, from the
+    engine's own velocities (M's too, so it stays right while the cable is slack)."""
+    r = scenario.rig
+    E = 0.5 * r.M * z[:, 3] ** 2 - r.M * r.g * z[:, 2]
+    E += 0.5 * r.m1 * (z[:, 6] ** 2 + z[:, 7] ** 2) - r.m1 * r.g * z[:, 5]
+    if r.connection != "none":
+        E += 0.5 * r.m2 * (z[:, 10] ** 2 + z[:, 11] ** 2) - r.m2 * r.g * z[:, 9]
+    if r.connection == "spring":
+        E += 0.5 * r.k * state[:, 1] ** 2
+    return E
+
+
+class PymunkBackend:
+    """The rig in pymunk (Chipmunk 2-D), fixed-step semi-implicit Euler.
+
+    Native in pymunk: dynamic bodies M, m1, m2 with gravity; M's vertical guide
+    (``GrooveJoint``); the kinematic slider carrying O2; the m1-m2 link as ``DampedSpring``
+    (connection "spring", Chipmunk's exponential damper) or as a tension-only ``SlideJoint``
+    rope (connection "cable"); the integrator and constraint solver. Added by pendulab: the
+    cable over the two pulleys (pymunk has no pulley joint and no user constraints), a
+    tension-only penalty force element applied in a pre-solve callback at every step, which
+    also carries the pulley-bearing friction jump and the solenoid force from the shared
+    compiled actuator kernels; the crank drive enters through the slider's prescribed motion;
+    optional Richardson extrapolation of two runs (h and h/2) for second-order accuracy.
+    The engine cable is tension-only: bilateral scenarios run, and samples where the engine
+    cable went slack are marked ``slack``. Not supported: stick-slip and LuGre friction.
+    """
+
+    name = "pymunk"
+    capabilities = frozenset({
+        "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
+        "coulomb_viscous", "quasi_static_normal_tension", "dynamic_normal_tension",
+        "unilateral_cable", "bilateral_cable", "connection_spring", "connection_cable",
+        "connection_none",
+    })
+
+    def check(self, scenario: Scenario) -> dict[str, Any]:
+        """Validated options; raises before any work for what the backend cannot do."""
+        opts = resolve_options(scenario, self.name, OPTIONS)
+        model = scenario.friction.model
+        if model not in ("none", "coulomb_viscous"):
+            raise UnsupportedScenario(
+                f"scenario key 'friction.model' = {model!r}: not supported by the pymunk "
+                "backend (a fixed-step engine carries only the smooth 'coulomb_viscous' law)")
+        if scenario.friction.normal_tension not in ("quasi_static", "dynamic"):
+            raise UnsupportedScenario(
+                f"scenario key 'friction.normal_tension' = "
+                f"{scenario.friction.normal_tension!r}: not supported by the pymunk backend")
+        return opts
+
+    def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
+        from pendulab.trajectory import make_trajectory
+
+        opts = self.check(scenario)
+        t = output_times(scenario, t_eval)
+        y0 = initial_vector(scenario, initial_state)
+        h = opts["timestep"]
+        start = _time.perf_counter()
+        raw = run_fixed_step(scenario, t, y0, h, opts)
+        if opts["richardson"]:
+            raw = _combine(raw, run_fixed_step(scenario, t, y0, h, opts, substeps=2))
+        wall = _time.perf_counter() - start
+        z = raw.z
+        state, pos = _generalized(scenario, z)
+        r = scenario.rig
+        stretch = z[:, 2] + r.s + z[:, 0] + state[:, 0] - r.Ln
+        return make_trajectory(
+            scenario, raw.t, state, X0=z[:, 0], tension=z[:, 12], friction=z[:, 13],
+            F_em=z[:, 14], energy=_energy(scenario, z, state), status=raw.status,
+            backend=self.name, engine_version=f"pymunk {pymunk.version}",
+            wall_time=wall, positions=pos, slack=raw.slack,
+            extra={"cable_stretch": (stretch, "m")},
+            attrs={"timestep": h, "richardson": int(opts["richardson"]),
+                   "cable_stiffness": opts["cable_stiffness"],
+                   "cable_damping": opts["cable_damping"], "iterations": opts["iterations"],
+                   "n_steps": raw.n_steps, "stepping_wall_time": raw.wall,
+                   "engine_cable": "tension-only penalty force element (cannot push)",
+                   "integrator": "semi-implicit Euler (Chipmunk), fixed step",
+                   "min_tension": float(np.min(z[:, 12])) if z.size else float("nan")})

@@ -1,0 +1,142 @@
+"""Off-screen video of a scenario on the pymunk rig, drawn by pymunk's own matplotlib utility.
+
+    from pendulab.backends.pymunk.render import render_pymunk
+    render_pymunk("engine_agreement", "rig.mp4", fps=30, size=(640, 480), seconds=5)
+
+The scenario is simulated once on the pymunk backend at the frame times; each frame then puts
+the bodies of a space built with drawing shapes (non-colliding circles, the slider rail) at
+the run's positions and draws it with ``pymunk.matplotlib_util.DrawOptions`` (bodies, the
+groove joint, the m1-m2 spring or rope), plus the cable M -> O1 -> O2 -> m1 as a polyline
+(it is a force element, not a pymunk constraint, so pymunk cannot draw it). The y axis is
+inverted: the space uses the model frame (Y down), so gravity points down on screen too.
+No GL context is needed (matplotlib's Agg backend).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time as _time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pendulab.scenario import Scenario
+
+
+class RenderError(ValueError):
+    """A user error in rendering (bad size, fps or duration)."""
+
+
+def _scenario(scenario: Scenario | str) -> Scenario:
+    if isinstance(scenario, str):
+        from pendulab.scenario import load_scenario
+
+        return load_scenario(scenario)
+    return scenario
+
+
+def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
+                  size: tuple[int, int] = (640, 480),
+                  seconds: float | None = None) -> dict[str, Any]:
+    """Simulate ``scenario`` on pymunk and write an H.264 mp4 (``path``) of it.
+
+    Frames at t0 + k / fps (s), k = 0 .. round(seconds * fps) - 1; ``seconds`` defaults to the
+    scenario's duration. ``size`` is (width, height) in pixels. Returns a summary: video path,
+    frames written, fps, size, status of the run, wall times (s). The file is written to a
+    temporary name first and renamed: no partial output on failure.
+    """
+    import imageio.v2 as imageio
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    import pymunk.matplotlib_util
+
+    from .backend import PymunkBackend
+    from .scene import build_scene
+
+    sc = _scenario(scenario)
+    width, height = (int(v) for v in size)
+    if width < 16 or height < 16 or width % 2 or height % 2:
+        raise RenderError(f"size = {size!r}: expected even width and height >= 16 pixels")
+    if not fps > 0:
+        raise RenderError(f"fps = {fps!r}: must be > 0")
+    t0 = sc.simulation.t_start
+    duration = (sc.simulation.t_end - t0) if seconds is None else float(seconds)
+    n_frames = int(round(duration * fps))
+    if n_frames < 1:
+        raise RenderError(f"seconds = {seconds!r}: gives no frame at {fps} fps")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    start = _time.perf_counter()
+    t_frames = t0 + np.arange(n_frames) / fps
+    traj = PymunkBackend().simulate(sc, t_eval=t_frames if n_frames > 1 else None)
+    t_sim = _time.perf_counter() - start
+
+    r = sc.rig
+    y0 = np.array([float(traj[v].values[0]) for v in
+                   ("l1", "l2", "phi1", "phi2", "l1_dot", "l2_dot", "phi1_dot", "phi2_dot")])
+    scene = build_scene(sc, y0, float(traj.time.values[0]), cable_stiffness=1e8,
+                        cable_damping=0.0, with_shapes=True)
+
+    dpi = 100
+    fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    x_lo = -r.s - 0.4
+    x_hi = max(1.2, float(np.nanmax(np.r_[traj.x1.values, traj.x2.values])) + 0.3)
+    y_hi = float(np.nanmax(np.r_[traj.yM.values, traj.y1.values, traj.y2.values])) + 0.3
+    span_y = y_hi + 0.3
+    span_x = x_hi - x_lo
+    # equal scale in x and y, the larger span decides
+    scale = max(span_x / width, span_y / height)
+    cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_hi - 0.3)
+    xlim = (cx - 0.5 * scale * width, cx + 0.5 * scale * width)
+    ylim = (cy + 0.5 * scale * height, cy - 0.5 * scale * height)  # inverted: Y down
+
+    tmp = Path(tempfile.mkstemp(prefix="." + path.name + ".", suffix=".mp4",
+                                dir=path.parent)[1])
+    written = 0
+    t_draw = 0.0
+    try:
+        writer = imageio.get_writer(str(tmp), format="FFMPEG", fps=fps, codec="libx264",
+                                    pixelformat="yuv420p", macro_block_size=1, quality=8)
+        try:
+            options = pymunk.matplotlib_util.DrawOptions(ax)
+            for k in range(traj.time.size):
+                a = _time.perf_counter()
+                X0 = float(traj.X0.values[k])
+                scene.slider.position = (X0, 0.0)
+                scene.M.position = (-r.s, float(traj.yM.values[k]))
+                scene.m1.position = (float(traj.x1.values[k]), float(traj.y1.values[k]))
+                if scene.m2 is not None:
+                    scene.m2.position = (float(traj.x2.values[k]), float(traj.y2.values[k]))
+                ax.clear()
+                ax.set_xlim(*xlim)
+                ax.set_ylim(*ylim)
+                ax.set_aspect("equal")
+                ax.axis("off")
+                scene.space.debug_draw(options)
+                ax.plot([-r.s, -r.s, X0, scene.m1.position.x],
+                        [scene.M.position.y, 0.0, 0.0, scene.m1.position.y],
+                        color="0.2", lw=1.0, ls="--" if traj.slack.values[k] else "-")
+                ax.text(0.02, 0.97, f"t = {traj.time.values[k]:6.3f} s   pymunk",
+                        transform=ax.transAxes, va="top", family="monospace", fontsize=9)
+                fig.canvas.draw()
+                frame = np.asarray(fig.canvas.buffer_rgba())[:, :, :3]
+                writer.append_data(np.ascontiguousarray(frame))
+                written += 1
+                t_draw += _time.perf_counter() - a
+        finally:
+            writer.close()
+            plt.close(fig)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return {"video": path, "frames": written, "n_frames": n_frames, "fps": fps,
+            "size": (width, height), "status": str(traj.attrs["status"]),
+            "wall_time": _time.perf_counter() - start, "simulate_time": t_sim,
+            "draw_time": t_draw}

@@ -1,0 +1,259 @@
+"""The rig as a pymunk ``Space``, in model coordinates (m, s; X right, Y DOWN, gravity (0, +g)).
+
+pymunk has no y-up convention of its own (only its drawing utilities assume one), so the space
+uses the model frame directly and no coordinate conversion exists anywhere in this backend.
+
+Bodies and elements:
+
+- M, m1, m2: dynamic point masses (pymunk needs a moment > 0: a 1 cm disc's, never excited
+  because every force and anchor acts at the centres);
+- M runs in a ``GrooveJoint`` on the vertical line x = -s below the fixed pulley O1;
+- the slider (moving pulley O2) is a KINEMATIC body whose velocity is set before every step so
+  that pymunk's own position update lands it on X0(t + h) of the shared excitation object;
+- the m1-m2 link: ``DampedSpring`` (connection "spring": rest length l20, stiffness k, damping
+  c) or a ``SlideJoint`` rope 0 <= |r2 - r1| <= l20 (connection "cable"); none for "none";
+- the cable M -> O1 -> O2 -> m1 (:class:`CableOverPulleys`): pymunk has no pulley joint and no
+  user constraints, so it is a tension-only penalty force element T = max(0, kc (L - Ln) + cc L')
+  evaluated in the groove joint's ``pre_solve``. Chipmunk's step moves positions first, then
+  runs the pre-solve callbacks, then integrates velocities with the body forces: a force set
+  there uses the new positions and acts in the same step (a force set before ``Space.step``
+  would use the old positions, a step behind). The pulley friction jump T_R and the solenoid
+  force F_em of the shared actuator objects are added in the same callback.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+from pendulab.models import geometry
+from pendulab.models import parameters as P
+from pendulab.models.actuators.shared import ActuatorSet
+
+from pendulab.scenario import Scenario
+
+#: radius (m) of the discs whose moments pymunk needs and that the drawing utilities show
+BODY_RADIUS = 0.01
+
+STOP_NONE = 0
+STOP_L1_LOWER = 1
+STOP_L1_UPPER = 2
+
+
+def _disc_moment(mass: float) -> float:
+    return pymunk.moment_for_circle(mass, 0.0, BODY_RADIUS)
+
+
+class CableOverPulleys:
+    """Tension-only penalty cable M -> O1 -> O2 -> m1 with pulley friction and solenoid (SI).
+
+    The driver sets ``t`` (s), ``X0`` (m) and ``X0_dot`` (m/s) to their values at the end of
+    the coming step before every ``Space.step``; :meth:`pre_solve` then sees the step's new
+    positions (and the velocities before the step, which only the cable damping uses).
+
+    Normal tension of the friction law: ``"quasi_static"`` uses M g - F_em (state only, exact);
+    ``"dynamic"`` uses this element's own penalty tension at M computed in the same callback
+    from the same positions (not a step behind; it carries the penalty cable's O(dt) stretch
+    rate through the damping term).
+    """
+
+    __slots__ = ("M_body", "m1_body", "s", "Ln", "kc", "cc", "act", "friction_on",
+                 "coils_on", "quasi_static", "Mg", "t", "X0", "X0_dot", "stop", "slack_seen",
+                 "tension", "friction", "peak_tension", "ex", "ey")
+
+    def __init__(self, M_body: pymunk.Body, m1_body: pymunk.Body, scenario: Scenario,
+                 act: ActuatorSet, kc: float, cc: float) -> None:
+        r = scenario.rig
+        self.M_body = M_body
+        self.m1_body = m1_body
+        self.s = r.s
+        self.Ln = r.Ln
+        self.kc = kc
+        self.cc = cc
+        self.act = act
+        self.friction_on = scenario.friction.model != "none"
+        self.coils_on = bool(scenario.coils.enabled)
+        self.quasi_static = scenario.friction.normal_tension == "quasi_static"
+        self.Mg = r.M * r.g
+        self.t = 0.0
+        self.X0 = 0.0
+        self.X0_dot = 0.0
+        self.stop = STOP_NONE
+        self.slack_seen = False
+        self.tension = 0.0
+        self.friction = 0.0
+        self.peak_tension = 0.0
+        self.ex = 0.0
+        self.ey = 0.0
+
+    def pre_solve(self, constraint: pymunk.Constraint, space: pymunk.Space) -> None:
+        """Set the cable forces on M and m1 for this step (pymunk pre-solve callback)."""
+        # scalar math only: this runs once per step (about 1e5 times per simulated second)
+        M_body = self.M_body
+        m1_body = self.m1_body
+        X0 = self.X0
+        X0d = self.X0_dot
+        yM = M_body.position.y
+        vyM = M_body.velocity.y
+        x1, y1 = m1_body.position
+        vx1, vy1 = m1_body.velocity
+        dx = x1 - X0
+        l1 = math.hypot(dx, y1)
+        if l1 <= 0.0:
+            self.stop = STOP_L1_LOWER
+            return
+        if l1 >= self.Ln - self.s - X0:
+            self.stop = STOP_L1_UPPER
+        ex = dx / l1
+        ey = y1 / l1
+        if ex * self.ex + ey * self.ey < 0.0:
+            # the cable direction flipped within one step: m1 went through the moving pulley
+            # (l1 = |r1 - O2| itself never reaches zero in discrete time)
+            self.stop = STOP_L1_LOWER
+            return
+        self.ex = ex
+        self.ey = ey
+        l1d = ex * (vx1 - X0d) + ey * vy1
+        stretch = yM + self.s + X0 + l1 - self.Ln
+        T = self.kc * stretch + self.cc * (vyM + X0d + l1d)
+        F_em = self.act.solenoid_force(self.t, yM) if self.coils_on else 0.0
+        if T <= 0.0:
+            # tension-only: a slack cable neither pulls nor carries bearing friction
+            T = 0.0
+            T_R = 0.0
+            self.slack_seen = True
+        else:
+            if T > self.peak_tension:
+                # an unstable penalty cable (h too large for kc) bounces slack-taut with
+                # tension kicks far above the rig's weight: the driver calls that divergence
+                self.peak_tension = T
+            if self.friction_on:
+                T0 = self.Mg - F_em if self.quasi_static else T
+                T_R = self.act.friction_jump(math.atan2(dx, y1), l1d, X0d, T0)
+            else:
+                T_R = 0.0
+        T2 = T + T_R
+        if T2 < 0.0:
+            T2 = 0.0
+        self.tension = T
+        self.friction = T_R
+        # Y down: the cable and the solenoid (F_em > 0 upward) pull M towards -Y. Chipmunk
+        # zeroes body forces after each step and nothing else applies any, so adding them
+        # sets them; the method avoids pymunk's per-attribute __setattr__ hook (2 us a call)
+        M_body.apply_force_at_local_point((0.0, -T - F_em))
+        m1_body.apply_force_at_local_point((-T2 * ex, -T2 * ey))
+
+
+@dataclass
+class RigScene:
+    """A built space and the handles the driver needs."""
+
+    space: pymunk.Space
+    M: pymunk.Body
+    m1: pymunk.Body
+    m2: pymunk.Body | None
+    slider: pymunk.Body
+    groove: pymunk.GrooveJoint
+    link: pymunk.Constraint | None
+    cable: CableOverPulleys
+    act: ActuatorSet
+    sine: tuple[float, float, float] | None  # (f0 m, omega rad/s, theta rad) for inline X0
+
+    def excitation(self, t: float) -> tuple[float, float]:
+        """(X0, X0') (m, m/s) at t (s): inline scalar math for the sine, else the kernel."""
+        if self.sine is not None:
+            f0, w, th = self.sine
+            ph = w * t + th
+            return f0 * math.sin(ph), f0 * w * math.cos(ph)
+        X0, X0d, _ = self.act.excitation(t)
+        return X0, X0d
+
+
+def initial_cable_stretch(scenario: Scenario, t0: float, y0: np.ndarray, kc: float) -> float:
+    """Stretch (m) of the penalty cable that carries the model's tension at t0.
+
+    Starting at the rest length would drop the whole tension (about M g) for the first steps
+    and ring the cable mode (several kHz); starting pre-stretched leaves only the floor
+    T/kc that a penalty cable always has.
+    """
+    from pendulab.models import tensions
+
+    T0 = tensions(scenario, t0, y0)["T0"]
+    return max(T0, 0.0) / kc if math.isfinite(T0) else 0.0
+
+
+def build_scene(scenario: Scenario, y0: np.ndarray, t0: float, *, cable_stiffness: float,
+                cable_damping: float, iterations: int = 10,
+                with_shapes: bool = False) -> RigScene:
+    """Build the space at time t0 (s) from the generalized state y0 (SI, taut cable).
+
+    ``with_shapes`` adds non-colliding circles and segments for pymunk's drawing utilities.
+    """
+    r = scenario.rig
+    act = ActuatorSet.from_scenario(scenario)
+    sine = None
+    if int(act.p[P.EXC_KIND]) == 1:
+        sine = (float(act.p[P.EXC_PRM]), float(act.p[P.EXC_PRM + 1]),
+                float(act.p[P.EXC_PRM + 2]))
+    X0, X0d, _ = act.excitation(t0)
+
+    pos = geometry.positions(y0[:4], X0, r.s, r.Ln, r.l20)
+    vel = geometry.velocities(y0[:4], y0[4:], X0d, r.l20)
+    stretch = initial_cable_stretch(scenario, t0, y0, cable_stiffness)
+
+    space = pymunk.Space()
+    space.gravity = (0.0, r.g)
+    space.iterations = iterations
+
+    M = pymunk.Body(r.M, _disc_moment(r.M))
+    M.position = (-r.s, float(pos.yM) + stretch)
+    M.velocity = (0.0, float(vel["vyM"]))
+    m1 = pymunk.Body(r.m1, _disc_moment(r.m1))
+    m1.position = (float(pos.x1), float(pos.y1))
+    m1.velocity = (float(vel["vx1"]), float(vel["vy1"]))
+    slider = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    slider.position = (float(X0), 0.0)
+    slider.velocity = (float(X0d), 0.0)
+    bodies: list[pymunk.Body] = [M, m1, slider]
+    m2 = None
+    if r.connection != "none":
+        m2 = pymunk.Body(r.m2, _disc_moment(r.m2))
+        m2.position = (float(pos.x2), float(pos.y2))
+        m2.velocity = (float(vel["vx2"]), float(vel["vy2"]))
+        bodies.append(m2)
+    space.add(*bodies)
+
+    # the groove comes first among the constraints: its pre-solve (the cable) must read the
+    # velocities before the link spring's pre-step adds its impulse to m1
+    reach = 2.0 * (r.Ln + r.s) + 1.0
+    groove = pymunk.GrooveJoint(space.static_body, M, (-r.s, -reach), (-r.s, reach), (0, 0))
+    cable = CableOverPulleys(M, m1, scenario, act, cable_stiffness, cable_damping)
+    cable.t, cable.X0, cable.X0_dot = t0, float(X0), float(X0d)
+    groove.pre_solve = cable.pre_solve
+    constraints: list[pymunk.Constraint] = [groove]
+    link: pymunk.Constraint | None = None
+    if r.connection == "spring":
+        link = pymunk.DampedSpring(m1, m2, (0, 0), (0, 0), r.l20, r.k, r.c)
+    elif r.connection == "cable":
+        link = pymunk.SlideJoint(m1, m2, (0, 0), (0, 0), 0.0, r.l20)
+    if link is not None:
+        constraints.append(link)
+    space.add(*constraints)
+
+    if with_shapes:
+        no_collisions = pymunk.ShapeFilter(categories=0, mask=0)
+        for b in bodies:
+            if b is slider:
+                continue
+            c = pymunk.Circle(b, BODY_RADIUS * (3.0 if b is M else 2.0))
+            c.filter = no_collisions
+            space.add(c)
+        pulley = pymunk.Circle(slider, BODY_RADIUS)
+        pulley.filter = no_collisions
+        rail = pymunk.Segment(space.static_body, (-r.s - 0.2, 0.0), (0.6, 0.0), 0.002)
+        rail.filter = no_collisions
+        space.add(pulley, rail)
+
+    return RigScene(space, M, m1, m2, slider, groove, link, cable, act, sine)

@@ -1,0 +1,131 @@
+"""LuGre pulley-bearing friction (``friction.model = "lugre"``): one bristle state per pulley.
+
+Law (dimensionless, it multiplies the normal tension as mu does in the Coulomb law):
+
+    z_i' = v_i - sigma0 |v_i| z_i / g(v_i),    g(v) = mu + (mu_s - mu) exp(-(v / v_s)^2)
+    f_i  = sigma0 z_i + sigma1 z_i'
+
+z_i (m) is the bristle deflection at the cable, sigma0 (1/m) the stiffness per unit normal
+force, sigma1 (s/m) the bristle damping, mu_s = static_ratio mu, v_s the Stribeck speed (m/s).
+In steady sliding z = g(v) sgn(v) / sigma0 and f = g(v) sgn(v): the Coulomb law (plus the
+Stribeck dip) at high sliding speed. The viscous part d_i v_i stays in the pulley law.
+
+Parameterization (why not the textbook sigma0 ~ 1e5 1/m): the bristle relaxes at the rate
+sigma0 |v| / g = |v| / z_ps in sliding, with z_ps = mu_s / sigma0 the presliding displacement
+(the deflection at which the static capacity is reached). With sigma0 = 1e4 and mu = 0.01,
+z_ps = 1 um and the relaxation rate at the Fig. 8 speeds (0.7 m/s) is 7e5 1/s: hopeless for an
+explicit integrator. This project chooses the presliding displacement as the physical input,
+z_ps = 1e-5 m (10 um of cable travel over the pulley before gross sliding: bearing presliding
+plus the cable's own compliance at friction forces of 0.1-1 N), so sigma0 = mu_s / z_ps, and
+sigma1 from a damping ratio zeta of the presliding mode (bristle stiffness sigma0 N acting on
+the l1 inertia m): sigma1 = 2 zeta sqrt(sigma0 m / N), zeta = 0.3
+(:func:`presliding_parameters`). At mu = 0.01 that is sigma0 = 1000 1/m, sigma1 ~ 7 s/m: the
+fastest rate ~ 7e4 1/s, a few hundred thousand RHS evaluations per 30 s of Fig. 8 (about a
+second compiled).
+
+Energy bookkeeping: the friction force F_i = T_i - T_{i-1} on the cable does the work
+integral F_i v_i dt; that is exactly the mechanical energy the rig loses (the trajectory's
+``power_friction``), and ``E(0) - E(t) + W_em = W_friction + W_damping`` holds for LuGre as for
+the other laws. Of F_i v_i, part is stored in the bristles, E_b,i = 1/2 sigma0 N_i z_i^2
+(N_i the normal force of pulley i), part dissipated; :func:`bristle_energy` gives E_b so the
+dissipated work W_friction - (E_b(t) - E_b(0)) can be reported. E_b is tiny here (below
+mu_s N z_ps / 2 ~ 2e-6 J) compared with the joules dissipated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pendulab.models import kernel as K
+from pendulab.models import parameters as P
+
+PRESLIDING_DISPLACEMENT = 1.0e-5
+"""z_ps (m): the chosen presliding displacement of the cable over a pulley."""
+DAMPING_RATIO = 0.3
+"""zeta of the presliding (bristle) mode used to choose sigma1."""
+
+
+def presliding_parameters(mu_static: float, normal_force: float, mass: float,
+                          z_ps: float = PRESLIDING_DISPLACEMENT,
+                          zeta: float = DAMPING_RATIO) -> tuple[float, float]:
+    """(sigma0 in 1/m, sigma1 in s/m) from the presliding displacement z_ps (m), a typical
+    normal force N (N) and the inertia m (kg) the bristle spring acts on."""
+    sigma0 = mu_static / z_ps
+    sigma1 = 2.0 * zeta * math.sqrt(sigma0 * mass / normal_force)
+    return sigma0, sigma1
+
+
+@dataclass(frozen=True)
+class LuGre:
+    """The LuGre law of both pulleys (parameters as in the module docstring)."""
+
+    mu: tuple[float, float]
+    sigma0: float
+    sigma1: float
+    stribeck_speed: float
+    static_ratio: float
+    p: np.ndarray
+
+    @classmethod
+    def from_scenario(cls, sc) -> LuGre:
+        f = sc.friction
+        packed_sc = sc if f.model == "lugre" else sc.replace(**{"friction.model": "lugre"})
+        return cls(tuple(float(m) for m in f.mu), float(f.sigma0), float(f.sigma1),
+                   float(f.stribeck_speed), float(f.static_ratio), P.pack(packed_sc).p)
+
+    @property
+    def presliding_displacement(self) -> tuple[float, float]:
+        """z_ps,i = mu_s,i / sigma0 (m)."""
+        return tuple(self.static_ratio * m / self.sigma0 for m in self.mu)
+
+    def stribeck(self, v: float, pulley: int = 2) -> float:
+        """g(v) (-), the steady sliding coefficient at speed v (m/s)."""
+        return float(K.lugre_g(float(v), self.mu[pulley - 1], self.p))
+
+    def bristle_rate(self, z: float, v: float, pulley: int = 2) -> float:
+        """z' (m/s) at deflection z (m) and sliding speed v (m/s)."""
+        return float(K.lugre_zdot(float(z), float(v), self.mu[pulley - 1], self.p))
+
+    def coefficient(self, z: float, v: float, pulley: int = 2) -> float:
+        """Signed friction coefficient sigma0 z + sigma1 z' (-)."""
+        return self.sigma0 * z + self.sigma1 * self.bristle_rate(z, v, pulley)
+
+    def steady_deflection(self, v: float, pulley: int = 2) -> float:
+        """z (m) of steady sliding at speed v."""
+        return float(np.sign(v)) * self.stribeck(v, pulley) / self.sigma0
+
+
+def bristle_energy(scenario, ds) -> np.ndarray:
+    """E_b(t) = sum_i 1/2 sigma0 N_i z_i^2 (J) along a reference trajectory of a LuGre scenario.
+
+    N_i = w_i (T_i + T_{i-1}) / 2 is the pulley's normal force from the trajectory's tension at
+    M (dynamic normal tension) and its friction jump; the bristle states come from the
+    trajectory's ``z1``/``z2`` variables when present, else they are recomputed by rerunning.
+    """
+    f = scenario.friction
+    z = _bristle_states(scenario, ds)
+    T0 = ds["tension"].values
+    TR = ds["friction"].values
+    phi1 = ds["phi1"].values
+    w1 = math.sqrt(2.0)
+    w2 = np.sqrt(np.maximum(2.0 * (1.0 - np.sin(phi1)), 0.0))
+    # T1 from f1 = sigma0 z1 + sigma1 z1' is not stored: share the jump by the two wraps
+    T1 = T0 + TR * w1 / (w1 + w2)
+    N1 = w1 * (T0 + T1) / 2.0
+    N2 = w2 * (T1 + T0 + TR) / 2.0
+    return 0.5 * f.sigma0 * (N1 * z[:, 0] ** 2 + N2 * z[:, 1] ** 2)
+
+
+def _bristle_states(scenario, ds) -> np.ndarray:
+    if "z1" in ds and "z2" in ds:
+        return np.stack([ds["z1"].values, ds["z2"].values], axis=1)
+    from pendulab.backend import initial_vector
+    from pendulab.backends.reference.backend import integrate_scenario
+
+    t = ds["time"].values
+    raw = integrate_scenario(scenario, t, initial_vector(scenario, None))
+    iz = int(raw.p[P.IDX_Z])
+    return raw.y[:, iz:iz + 2]

@@ -1,0 +1,109 @@
+"""Plots of Trajectories (matplotlib, Agg): the paper's Fig. 12-style time histories and phase
+planes. Every function returns the PNG paths it wrote."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+LABELS = {
+    "phi1": r"$\varphi_1$ [rad]", "phi2": r"$\varphi_2$ [rad]", "X0": r"$X_0$ [m]",
+    "l1": r"$l_1$ [m]", "l2": r"$l_2$ [m]", "l1_dot": r"$\dot l_1$ [m/s]",
+    "phi1_dot": r"$\dot\varphi_1$ [rad/s]", "tension": r"$T_0$ [N]", "energy": "E [J]",
+}
+
+
+def _title(ds) -> str:
+    return (f"{ds.attrs.get('scenario', '')} on {ds.attrs.get('backend', '')} "
+            f"({ds.attrs.get('status', '')})")
+
+
+def time_histories(ds, path: Path, variables=("phi1", "phi2", "X0", "l1", "l2")) -> Path:
+    """Stacked time histories as in the paper's Fig. 12."""
+    variables = [v for v in variables if v in ds]
+    fig, axes = plt.subplots(len(variables), 1, sharex=True, figsize=(8, 1.7 * len(variables)))
+    axes = np.atleast_1d(axes)
+    t = ds["time"].values
+    for ax, v in zip(axes, variables):
+        ax.plot(t, ds[v].values, lw=0.8)
+        ax.set_ylabel(LABELS.get(v, v))
+        ax.grid(alpha=0.3)
+    if "slack" in ds and bool(ds["slack"].any()):
+        for ax in axes:
+            ax.fill_between(t, 0, 1, where=ds["slack"].values, transform=ax.get_xaxis_transform(),
+                            color="red", alpha=0.12, lw=0, label="cable slack / T0 < 0")
+        axes[0].legend(loc="upper right", fontsize=7)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(ds), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def phase_planes(ds, path: Path) -> Path:
+    """(phi1, phi1') and (l1, l1') phase planes."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    for ax, (x, v) in zip(axes, (("phi1", "phi1_dot"), ("l1", "l1_dot"))):
+        ax.plot(ds[x].values, ds[v].values, lw=0.5)
+        ax.set_xlabel(LABELS[x])
+        ax.set_ylabel(LABELS[v])
+        ax.grid(alpha=0.3)
+    fig.suptitle(_title(ds), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trajectory_plots(ds, outdir: Path) -> list[Path]:
+    outdir = Path(outdir)
+    return [time_histories(ds, outdir / "time_histories.png"),
+            phase_planes(ds, outdir / "phase_planes.png")]
+
+
+def family_plot(runs: list[tuple[str, object]], variable: str, path: Path, title: str,
+                mark_stick: bool = True) -> Path:
+    """One variable of several runs overlaid (e.g. l1(t) for three friction coefficients);
+    stretches where |l1'| < 1e-3 m/s for at least 0.05 s are marked as stick phases."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for label, ds in runs:
+        t = ds["time"].values
+        line, = ax.plot(t, ds[variable].values, lw=0.8, label=label)
+        if mark_stick and variable == "l1" and "l1_dot" in ds:
+            for a, b in stick_phases(t, ds["l1_dot"].values):
+                ax.axvspan(t[a], t[b], color=line.get_color(), alpha=0.2, lw=0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(LABELS.get(variable, variable))
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def stick_phases(t: np.ndarray, v: np.ndarray, vtol: float = 1e-3,
+                 min_duration: float = 0.05) -> list[tuple[int, int]]:
+    """Index ranges where |v| < vtol (m/s) for at least ``min_duration`` (s)."""
+    slow = np.abs(v) < vtol
+    out = []
+    i = 0
+    n = len(v)
+    while i < n:
+        if slow[i]:
+            j = i
+            while j + 1 < n and slow[j + 1]:
+                j += 1
+            if t[j] - t[i] >= min_duration:
+                out.append((i, j))
+            i = j + 1
+        else:
+            i += 1
+    return out

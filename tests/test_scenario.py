@@ -1,0 +1,167 @@
+"""Scenario files: loading, overrides, variants, and clean errors for every kind of bad input."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import pendulab
+from pendulab.scenario import Scenario, ScenarioError, list_scenarios, load_scenario
+
+PAPER_SET = ["conservative", "sam_limit", "fig08_friction", "fig09_bifurcation"]
+
+
+@pytest.mark.parametrize("name", list_scenarios())
+def test_every_bundled_scenario_loads(name):
+    sc = load_scenario(name)
+    assert sc.name
+    assert sc.hash == load_scenario(name).hash
+
+
+@pytest.mark.parametrize("name", PAPER_SET)
+def test_foundation_scenarios_have_quick_variants(name):
+    sc = load_scenario(f"{name}:quick")
+    assert "quick" in sc.tags
+    assert sc.simulation.t_end <= load_scenario(name).simulation.t_end
+
+
+def test_overrides_and_replace():
+    sc = load_scenario("fig09_bifurcation", overrides={"excitation.omega": 8.5, "rig.M": 1.2})
+    assert sc.excitation.omega == 8.5 and sc.rig.M == 1.2
+    sc2 = sc.replace(**{"friction.mu": [0.002, 0.003]})
+    assert sc2.friction.mu == (0.002, 0.003)
+    assert sc2.hash != sc.hash
+    with pytest.raises(Exception):
+        sc.rig.M = 3.0  # frozen
+
+
+def test_engine_options_are_free_form_tables():
+    sc = load_scenario("fig09_bifurcation", overrides={"backends.mujoco.timestep": 1e-3})
+    assert sc.backend_options("mujoco")["timestep"] == 1e-3
+
+
+@pytest.mark.parametrize("key, value, fragment", [
+    ("rig.M", -1.0, "'rig.M' = -1.0: must be > 0"),
+    ("rig.m1", 0.0, "'rig.m1' = 0.0: must be > 0"),
+    ("initial.l1", 0.0, "'initial.l1' = 0.0"),
+    ("initial.l1", 20.0, "'initial.l1' = 20.0"),
+    ("simulation.rtol", -1e-6, "'simulation.rtol' = -1e-06: must be > 0"),
+    ("simulation.atol", 0.0, "'simulation.atol' = 0.0"),
+    ("rig.nonsense", 1.0, "'rig.nonsense' = 1.0: unknown key"),
+    ("rig.M", "heavy", "'rig.M' = 'heavy': expected a number"),
+    ("rig.connection", "glue", "'rig.connection' = 'glue': must be one of"),
+    ("friction.mu", [0.1], "'friction.mu' = [0.1]: expected an array of 2 values"),
+    ("friction.mu", [-0.1, 0.1], "'friction.mu'"),
+    ("coils.enabled", "yes", "'coils.enabled' = 'yes': expected true or false"),
+    ("simulation.t_end", math.inf, "'simulation.t_end' = inf: expected a finite number"),
+])
+def test_bad_values_name_key_and_value(key, value, fragment):
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario("fig09_bifurcation", overrides={key: value})
+    assert fragment in str(exc.value)
+
+
+def test_l1_upper_bound_uses_X0_at_start():
+    sc = load_scenario("fig09_bifurcation")
+    upper = sc.rig.Ln - sc.rig.s - sc.excitation.f0 * math.sin(sc.excitation.theta)
+    with pytest.raises(ScenarioError, match="initial.l1"):
+        load_scenario("fig09_bifurcation", overrides={"initial.l1": upper + 1e-9})
+    assert load_scenario("fig09_bifurcation", overrides={"initial.l1": upper - 1e-6})
+
+
+def test_missing_file_and_bad_toml(tmp_path):
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[rig\nM = 1")
+    with pytest.raises(ScenarioError, match="invalid TOML"):
+        load_scenario(bad)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ScenarioError):
+        load_scenario(binary)
+    with pytest.raises(ScenarioError, match="variant"):
+        load_scenario("conservative:nosuch")
+
+
+def test_base_inheritance(tmp_path):
+    child = tmp_path / "child.toml"
+    base = pendulab.scenario.scenario_dir() / "fig09_bifurcation.toml"
+    child.write_text(f'base = "{base}"\nname = "child"\n[excitation]\nomega = 8.9\n')
+    sc = load_scenario(child)
+    assert sc.name == "child" and sc.excitation.omega == 8.9 and sc.rig.Ln == 12.0
+
+
+# hypothesis: malformed scenario text always gives the clean error, never a traceback
+
+_keys = st.sampled_from(["rig", "excitation", "friction", "initial", "simulation", "coils",
+                         "sweep", "junk", "backends", "study"])
+_subkeys = st.sampled_from(["M", "m1", "l1", "rtol", "mu", "kind", "enabled", "omega", "x",
+                            "model", "t_end", "center", "values"])
+_values = st.one_of(
+    st.integers(-5, 5), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=5),
+    st.booleans(), st.lists(st.floats(-1, 1), max_size=3), st.just({}),
+)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return "{}"
+
+
+@given(st.lists(st.tuples(_keys, _subkeys, _values), max_size=6))
+def test_hypothesis_malformed_tables(tmp_path_factory, entries):
+    lines = []
+    for table, key, value in entries:
+        lines.append(f"[{table}]\n{key} = {_toml_value(value)}\n")
+    text = "\n".join(lines)
+    path = tmp_path_factory.mktemp("h") / "s.toml"
+    path.write_text(text)
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        pass
+    try:
+        sc = load_scenario(path)
+    except ScenarioError as exc:
+        assert "scenario" in str(exc)
+    else:
+        assert isinstance(sc, Scenario)
+
+
+@given(st.binary(max_size=200))
+def test_hypothesis_garbage_bytes(tmp_path_factory, blob):
+    path = tmp_path_factory.mktemp("g") / "g.toml"
+    path.write_bytes(blob)
+    try:
+        load_scenario(path)
+    except ScenarioError:
+        pass
+
+
+@given(st.text(max_size=40), st.text(max_size=20))
+def test_hypothesis_cli_overrides(key, value):
+    from pendulab.scenario import parse_overrides
+
+    try:
+        ov = parse_overrides([f"{key}={value}"])
+        load_scenario("conservative", overrides=ov)
+    except ScenarioError:
+        pass

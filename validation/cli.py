@@ -1,0 +1,89 @@
+"""``pendulab validate [ENTRY ...] [--backends all] [--set k=v] [--check] [--update-baselines]
+[--report out/report.html] [--baselines FILE] [--full]``.
+
+Prints the agreement table; ``--check`` compares with the baselines and exits 1 with a table of
+what regressed (0 when everything is within its threshold); ``--update-baselines`` rewrites the
+baselines file (after the check, if both are given); ``--report`` writes the HTML report.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from pendulab.validation.suite import ValidationResults, fmt, run_validation
+
+__all__ = ["validate_cli", "print_table", "print_regressions"]
+
+TABLE = ("pos_max", "pos_rms", "cable_drift", "tension_max", "energy_max", "t_exceed",
+         "wall_time")
+
+
+def print_table(res: ValidationResults, out=sys.stdout) -> None:
+    for name, why in res.skipped.items():
+        print(f"note: backend '{name}' skipped ({why})", file=out)
+    if res.scenarios:
+        head = f"{'scenario':36s} {'backend':10s} {'horizon':>8s} " + " ".join(
+            f"{c:>11s}" for c in TABLE) + "  status"
+        print(head, file=out)
+        for sr in res.scenarios:
+            for b, run in sr.runs.items():
+                st = run.traj.attrs.get("status") if run.traj is not None else "-"
+                row = f"{sr.name:36s} {b:10s} {sr.horizon.t_end:8.3g} " + " ".join(
+                    f"{fmt(run.metrics.get(c, float('nan'))):>11s}" for c in TABLE)
+                print(row + f"  {st}" + (f"  ({run.note})" if run.note else ""), file=out)
+    for st in res.convergence:
+        pts = ", ".join(f"{p.value:.3g}:{fmt(p.error)}" for p in st.points)
+        print(f"convergence {st.scenario} {st.backend:10s} {st.key}: order {fmt(st.order)}, "
+              f"floor {fmt(st.floor)} m{' (reached)' if st.floor_reached else ''}"
+              f"{'; ' + st.note if st.note else ''}  [{pts}]", file=out)
+    for oc in res.orbits:
+        m = oc.metrics()
+        print(f"orbit {oc.scenario} {oc.backend:10s} {oc.omegas.size} omegas x "
+              f"{oc.settings.periods} periods: set distance median "
+              f"{fmt(m['orbit_distance_median'])} m, max {fmt(m['orbit_distance_max'])} m, "
+              f"period mismatches {int(m['orbit_period_mismatch'])}, gap mismatches "
+              f"{int(m['orbit_gap_mismatch'])}, wall {oc.wall_ref:.1f} s (reference) "
+              f"{oc.wall_eng:.1f} s ({oc.backend})", file=out)
+    print(f"validation wall time {res.wall_time:.1f} s", file=out)
+
+
+def print_regressions(regs, out=sys.stdout) -> None:
+    print("REGRESSED:", file=out)
+    print(f"  {'backend':10s} {'scenario':40s} {'metric':24s} {'value':>11s} "
+          f"{'threshold':>11s}", file=out)
+    for r in regs:
+        print(f"  {r.backend:10s} {r.scenario:40s} {r.metric:24s} {fmt(r.value):>11s} "
+              f"{r.direction} {fmt(r.threshold):>8s}", file=out)
+
+
+def validate_cli(args) -> int:
+    from pendulab.scenario import parse_overrides
+    from pendulab.validation import baselines as B
+
+    overrides = parse_overrides(getattr(args, "set", None))
+    res = run_validation(getattr(args, "scenarios", None) or None,
+                         getattr(args, "backends", "all") or "all", overrides,
+                         bool(getattr(args, "full", False)))
+    print_table(res)
+    path = getattr(args, "baselines", None)
+    code = 0
+    if getattr(args, "check", False):
+        regs, missing = B.check(res.measured(), B.load_baselines(path))
+        for b, n in missing:
+            print(f"note: no baseline for {b} / {n} (run --update-baselines to add it)")
+        if regs:
+            print_regressions(regs)
+            code = 1
+        else:
+            print("check: every metric within its baseline")
+    if getattr(args, "update_baselines", False):
+        data = B.update(res.measured(), B.load_baselines(path) if path is None or
+                        Path(path).exists() else {}, res.orbit_grid_sizes())
+        print(f"baselines written: {B.save_baselines(data, path)}")
+    report = getattr(args, "report", None)
+    if report:
+        from pendulab.validation.report import write_report
+
+        print(f"report: {write_report(res, report)}")
+    return code
