@@ -36,7 +36,7 @@ from .stroboscopic import (
     StroboscopicResult,
     forcing_period,
     poincare_section,
-    rig_system,
+    rig_equations,
     stroboscopic_map,
 )
 from .sweep_runner import (
@@ -65,6 +65,6 @@ __all__ = [
     "fresh_chains", "grid_chains", "hash_context", "kaplan_yorke_dimension", "load_point",
     "lyapunov_from_tangent_flow", "lyapunov_spectrum", "lyapunov_spectrum_map", "make_chains",
     "orbit_chains", "orbit_point", "parse_values", "phase_plane_plot", "poincare_plot",
-    "poincare_points_from_events", "poincare_section", "rig_spectrum", "rig_system",
+    "poincare_points_from_events", "poincare_section", "rig_spectrum", "rig_equations",
     "run_sweep", "set_distance", "split_chain", "stroboscopic_map",
 ]

@@ -39,7 +39,7 @@ __all__ = [
     "forcing_period",
     "stroboscopic_map",
     "poincare_section",
-    "rig_system",
+    "rig_equations",
 ]
 
 
@@ -52,7 +52,7 @@ def forcing_period(scenario) -> float:
     return 2.0 * math.pi / omega
 
 
-def rig_system(scenario, section: Hyperplane | None = None) -> tuple[Any, Any, Any, np.ndarray,
+def rig_equations(scenario, section: Hyperplane | None = None) -> tuple[Any, Any, Any, np.ndarray,
                                                                     np.ndarray, int]:
     """(rhs, events, jump, p, directions, n_state) of the scenario for the compiled kernel."""
     if scenario.friction.model == "stick_slip":
@@ -147,7 +147,7 @@ def stroboscopic_map(
         raise ValueError(f"record_from = {record_from} must lie in [0, periods = {periods})")
     T = forcing_period(scenario)
     rtol, atol, code = _tolerances(scenario, rtol, atol, method)
-    rhs, events, jump, p, dirs, n_state = rig_system(scenario)
+    rhs, events, jump, p, dirs, n_state = rig_equations(scenario)
     y = _start_state(scenario, y0, n_state)
     n_all = np.arange(1, periods + 1)
     t_eval = t0 + n_all * T
@@ -205,7 +205,7 @@ def poincare_section(
     if section.normal.size > 8:
         raise ValueError("a section normal has at most 8 components (the rig's state)")
     rtol, atol, code = _tolerances(scenario, rtol, atol, method)
-    rhs, events, jump, p, dirs, n_state = rig_system(scenario, section)
+    rhs, events, jump, p, dirs, n_state = rig_equations(scenario, section)
     y = _start_state(scenario, y0, n_state)
     dt = float(scenario.simulation.dt_output if dt_output is None else dt_output)
     t_orbit = np.arange(max(t_record, t0), t_end, dt)

@@ -120,6 +120,19 @@ def lugre_zdot(z, v, mu, p):
 
 
 @njit(cache=True)
+def lugre_sigma1(v, p):
+    """Bristle damping (s/m), faded out above the Stribeck speed: sigma1 exp(-(v / v_s)^2).
+
+    A constant sigma1 adds sigma1 z' ~ sigma1 v to f while the bristle loads after a start or
+    a reversal at speed v: with sigma1 ~ 10 s/m and v ~ 1 m/s that is f ~ 10, kappa far beyond
+    the pulley law's pole at 2 (Canudas de Wit et al. 1995 and Olsson propose this fading for
+    the same reason: the damping belongs to the presliding regime only).
+    """
+    vs = p[P.LUGRE_VS]
+    return p[P.LUGRE_SIGMA1] * math.exp(-(v / vs) ** 2)
+
+
+@njit(cache=True)
 def friction_coefficients(y, X0d, p):
     """Signed friction coefficients f1, f2 and df_i / dv_i (s/m) of the smooth laws."""
     model = int(p[P.FRICTION])
@@ -133,9 +146,9 @@ def friction_coefficients(y, X0d, p):
     if model == 3:
         iz = int(p[P.IDX_Z])
         z1, z2 = y[iz], y[iz + 1]
-        s0, s1 = p[P.LUGRE_SIGMA0], p[P.LUGRE_SIGMA1]
-        f1 = s0 * z1 + s1 * lugre_zdot(z1, v1, p[P.MU1], p)
-        f2 = s0 * z2 + s1 * lugre_zdot(z2, v2, p[P.MU2], p)
+        s0 = p[P.LUGRE_SIGMA0]
+        f1 = s0 * z1 + lugre_sigma1(v1, p) * lugre_zdot(z1, v1, p[P.MU1], p)
+        f2 = s0 * z2 + lugre_sigma1(v2, p) * lugre_zdot(z2, v2, p[P.MU2], p)
         return f1, f2, 0.0, 0.0
     return 0.0, 0.0, 0.0, 0.0
 

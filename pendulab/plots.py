@@ -68,16 +68,27 @@ def trajectory_plots(ds, outdir: Path) -> list[Path]:
 
 
 def family_plot(runs: list[tuple[str, object]], variable: str, path: Path, title: str,
-                mark_stick: bool = True) -> Path:
+                mark_stick: bool = True, exact_stick: list[bool] | None = None) -> Path:
     """One variable of several runs overlaid (e.g. l1(t) for three friction coefficients);
-    stretches where |l1'| < 1e-3 m/s for at least 0.05 s are marked as stick phases."""
+    stretches where |l1'| < 1e-3 m/s for at least 0.05 s are marked as stick phases. Runs
+    flagged in ``exact_stick`` (the exact stick-slip model, which holds l1' at exactly 0 while
+    O2 sticks) get their exact stick intervals marked instead, however short."""
     fig, ax = plt.subplots(figsize=(8, 4))
-    for label, ds in runs:
+    exact_stick = exact_stick or [False] * len(runs)
+    n_marked = 0
+    for (label, ds), exact in zip(runs, exact_stick):
         t = ds["time"].values
         line, = ax.plot(t, ds[variable].values, lw=0.8, label=label)
         if mark_stick and variable == "l1" and "l1_dot" in ds:
-            for a, b in stick_phases(t, ds["l1_dot"].values):
-                ax.axvspan(t[a], t[b], color=line.get_color(), alpha=0.2, lw=0)
+            spans = stick_phases(t, ds["l1_dot"].values, exact=exact)
+            for a, b in spans:
+                ax.axvspan(t[a], t[b], color=line.get_color(), alpha=0.25, lw=0)
+                ax.plot(t[a:b + 1], ds[variable].values[a:b + 1], lw=2.5,
+                        color=line.get_color(), solid_capstyle="butt")
+            n_marked += len(spans)
+    if mark_stick and variable == "l1":
+        ax.text(0.01, 0.01, f"stick phases marked (shaded): {n_marked}", transform=ax.transAxes,
+                fontsize=7, va="bottom")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(LABELS.get(variable, variable))
     ax.set_title(title, fontsize=9)
@@ -90,9 +101,13 @@ def family_plot(runs: list[tuple[str, object]], variable: str, path: Path, title
 
 
 def stick_phases(t: np.ndarray, v: np.ndarray, vtol: float = 1e-3,
-                 min_duration: float = 0.05) -> list[tuple[int, int]]:
-    """Index ranges where |v| < vtol (m/s) for at least ``min_duration`` (s)."""
-    slow = np.abs(v) < vtol
+                 min_duration: float = 0.05, exact: bool = False) -> list[tuple[int, int]]:
+    """Index ranges where |v| < vtol (m/s) for at least ``min_duration`` (s); with ``exact``,
+    every range of at least two samples where v is exactly 0 (the stick-slip model's stick of
+    O2; a single exact zero is only a crossing), of any duration."""
+    slow = (np.asarray(v) == 0.0) if exact else np.abs(v) < vtol
+    if exact:
+        min_duration = 1e-300
     out = []
     i = 0
     n = len(v)

@@ -90,7 +90,8 @@ class Excitation:
 
 @dataclass(frozen=True)
 class Coil:
-    """One of the two identical coils: length, radii (m), turns, resistance (ohm), inductance (H)."""
+    """One of the two identical coils: length, radii (m), turns, resistance (ohm), inductance
+    (H)."""
 
     length: float = 0.040
     inner_radius: float = 0.015

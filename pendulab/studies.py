@@ -62,9 +62,12 @@ def family(scenario: Scenario, backend: str, outdir: Path) -> list[Path]:
     labels = list(opts.get("labels", [f"{key} = {v}" for v in values]))
     variable = str(opts.get("variable", "l1"))
     runs = []
+    exact = []
     for label, value in zip(labels, values):
         sc = scenario.replace(**{key: value})
         runs.append((label, pendulab.simulate(sc, backend=backend)))
+        # the exact stick-slip model holds l1' at exactly 0 in a stick: mark those intervals
+        exact.append(sc.friction.model == "stick_slip" and backend == "reference")
     combined = xr.concat([ds for _, ds in runs], dim="member", join="outer",
                          combine_attrs="drop_conflicts")
     combined = combined.assign_coords(member=np.arange(len(runs)))
@@ -73,5 +76,6 @@ def family(scenario: Scenario, backend: str, outdir: Path) -> list[Path]:
     combined.attrs["member_status"] = "; ".join(ds.attrs["status"] for _, ds in runs)
     paths = [write_trajectory(combined, outdir / "family.nc")]
     paths.append(family_plot(runs, variable, outdir / f"family_{variable}.png",
-                             f"{scenario.full_name}: {variable} for {key} ({backend})"))
+                             f"{scenario.full_name}: {variable} for {key} ({backend})",
+                             exact_stick=exact))
     return paths

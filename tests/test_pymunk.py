@@ -292,3 +292,18 @@ def test_registered_and_capabilities():
             "unilateral_cable", "connection_cable"} <= BACKEND.capabilities
     assert "lugre" not in BACKEND.capabilities
     assert math.isclose(ACCURATE_OPTIONS["timestep"], 4e-5)
+
+
+def test_render_pymunk_writes_video(tmp_path):
+    import imageio.v2 as imageio
+    from pendulab.backends.pymunk.render import RenderError, render_pymunk
+
+    out = render_pymunk(load(QUICK), tmp_path / "rig.mp4", fps=20, size=(96, 64), seconds=0.2)
+    assert out["frames"] == 4 and out["status"] == "completed"
+    frames = [f for f in imageio.get_reader(str(out["video"]))]
+    assert len(frames) == 4 and frames[0].shape == (64, 96, 3)
+    # something is drawn: not a blank frame
+    assert frames[0].min() < 128
+    with pytest.raises(RenderError, match="size"):
+        render_pymunk(load(QUICK), tmp_path / "bad.mp4", size=(95, 64), seconds=0.2)
+    assert not (tmp_path / "bad.mp4").exists()

@@ -25,8 +25,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from pendulab.scenario import ScenarioError
 from pendulab.validation.metrics import HIGHER_IS_BETTER, INFORMATIONAL
+
+from pendulab.scenario import ScenarioError
 
 __all__ = ["DEFAULT_PATH", "GATED", "Regression", "load_baselines", "save_baselines",
            "threshold_from", "check", "update"]

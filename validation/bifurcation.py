@@ -23,6 +23,7 @@ CI uses :data:`CI` (20 omega values over the Fig. 9 range, few periods); ``--ful
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -50,8 +51,9 @@ class OrbitSettings:
         return np.linspace(self.omega_start, self.omega_stop, self.num)
 
 
-# The Fig. 9 range (7.9 ... 8.996 rad/s). CI: 20 values, 60 periods, the last 24 recorded.
-CI = OrbitSettings(7.9, 8.996, 20, 60, 24)
+# The Fig. 9 range (7.9 ... 8.996 rad/s). CI: 20 values, 30 periods, the last 12 recorded
+# (sized for the CI budget: about 460 simulated seconds per backend).
+CI = OrbitSettings(7.9, 8.996, 20, 30, 12)
 # Offline: the paper's grid of 250 values, 400 periods, the last 100 recorded.
 FULL = OrbitSettings(7.9, 8.996, 250, 400, 100)
 
@@ -77,7 +79,10 @@ def _stroboscopic_run(scenario, backend: str, omega: float, settings: OrbitSetti
     t = t0 + T * np.arange(settings.periods + 1)
     sc = scenario.replace(**{"excitation.omega": float(omega), "simulation.t_end": float(t[-1]),
                              "simulation.horizon": 0.0})
-    traj = pendulab.simulate(sc, backend=backend, t_eval=t)
+    try:
+        traj = pendulab.simulate(sc, backend=backend, t_eval=t)
+    except Exception as exc:  # an engine failing at one omega is a gap, not a crash
+        return None, None, f"failed: {type(exc).__name__}: {exc}"
     status = str(traj.attrs.get("status"))
     n = traj.sizes["time"]
     if status != "completed" or n < settings.periods + 1:
@@ -88,30 +93,69 @@ def _stroboscopic_run(scenario, backend: str, omega: float, settings: OrbitSetti
     return pts, traj["l1"].values[-settings.record:], status
 
 
-def orbit_diagram(scenario, backend: str, settings: OrbitSettings = CI) -> OrbitDiagram:
-    """The orbit diagram of ``scenario`` on ``backend`` (fresh start per omega)."""
-    from pendulab import progress as prog
+_WORKER: dict = {}
+
+
+def _init_worker(data: dict, source: str, variant: str, backend: str,
+                 settings: OrbitSettings) -> None:
+    from pendulab.scenario import _build
+
+    # A Scenario holds read-only mappings that do not pickle; its plain dict does.
+    _WORKER.update(scenario=_build(data, source, variant), backend=backend, settings=settings)
+
+
+def _worker_run(omega: float):
+    return _stroboscopic_run(_WORKER["scenario"], _WORKER["backend"], omega,
+                             _WORKER["settings"])
+
+
+def default_workers() -> int:
+    """Processes for an orbit diagram: ``PENDULAB_WORKERS`` or the usable CPUs, at most 2
+    (the CI budget is set for 2 cores)."""
+    env = os.environ.get("PENDULAB_WORKERS")
+    if env:
+        return max(1, int(env))
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(2, n or 1))
+
+
+def orbit_diagram(scenario, backend: str, settings: OrbitSettings = CI, *,
+                  workers: int | None = None) -> OrbitDiagram:
+    """The orbit diagram of ``scenario`` on ``backend`` (fresh start per omega), computed in
+    ``workers`` processes (default :func:`default_workers`; 1: in this process)."""
+    import concurrent.futures as cf
+    import multiprocessing
+
     from pendulab.analysis.periods import detect_period
 
+    from pendulab import progress as prog
+
     omegas = settings.omegas
-    pts: list[np.ndarray | None] = []
-    l1s: list[np.ndarray | None] = []
-    statuses: list[str] = []
-    periods = np.zeros(omegas.size, dtype=int)
+    workers = min(workers or default_workers(), omegas.size)
     t_wall = time.perf_counter()
     with prog.bar(omegas.size, f"orbit diagram {backend}", unit="omega") as bar:
-        for i, om in enumerate(omegas):
-            try:
-                p, l1, status = _stroboscopic_run(scenario, backend, float(om), settings)
-            except Exception as exc:  # an engine failing at one omega is a gap, not a crash
-                p, l1, status = None, None, f"failed: {exc}"
-            pts.append(p)
-            l1s.append(l1)
-            statuses.append(status)
-            periods[i] = detect_period(p, settings.max_period) if p is not None else -1
-            bar.update(1)
-    return OrbitDiagram(backend, omegas, pts, l1s, statuses, periods,
-                        time.perf_counter() - t_wall)
+        if workers <= 1:
+            results = []
+            for om in omegas:
+                results.append(_stroboscopic_run(scenario, backend, float(om), settings))
+                bar.update(1)
+        else:
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods
+                                              else "spawn")
+            with cf.ProcessPoolExecutor(
+                    workers, mp_context=ctx, initializer=_init_worker,
+                    initargs=(scenario.to_dict(), scenario.source, scenario.variant, backend,
+                              settings)) as pool:
+                futures = [pool.submit(_worker_run, float(om)) for om in omegas]
+                for _ in cf.as_completed(futures):
+                    bar.update(1)
+                results = [f.result() for f in futures]
+    pts = [r[0] for r in results]
+    periods = np.array([detect_period(p, settings.max_period) if p is not None else -1
+                        for p in pts], dtype=int)
+    return OrbitDiagram(backend, omegas, pts, [r[1] for r in results], [r[2] for r in results],
+                        periods, time.perf_counter() - t_wall)
 
 
 @dataclass

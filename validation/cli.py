@@ -58,8 +58,9 @@ def print_regressions(regs, out=sys.stdout) -> None:
 
 
 def validate_cli(args) -> int:
-    from pendulab.scenario import parse_overrides
     from pendulab.validation import baselines as B
+
+    from pendulab.scenario import parse_overrides
 
     overrides = parse_overrides(getattr(args, "set", None))
     res = run_validation(getattr(args, "scenarios", None) or None,

@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-
 from pendulab.validation.suite import ValidationResults, fmt
 
 __all__ = ["write_report"]

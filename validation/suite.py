@@ -18,14 +18,16 @@ to the truth too.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from pendulab.scenario import ScenarioError
 from pendulab.validation.bifurcation import CI, FULL, OrbitComparison, OrbitSettings
 from pendulab.validation.convergence import ConvergenceStudy
 from pendulab.validation.horizon import Horizon
+
+from pendulab.scenario import ScenarioError
 
 __all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "ScenarioResult",
            "ValidationResults", "run_validation", "resolve_backends", "split_overrides"]
@@ -43,7 +45,9 @@ QUICK_SET = (
 FULL_SET = (*QUICK_SET[:-2], "convergence:engine_agreement", "orbit:engine_agreement")
 # In CI the orbit diagram runs for the reference and the first of these engines that loads
 # (cheapest first, by the measured wall time of the CI diagram); --full runs every backend.
-ORBIT_CI_PREFERENCE = ("pymunk", "mujoco", "exudyn")
+# Measured on the CI orbit diagram's runs (accurate options, 2 shared cores): exudyn 0.41,
+# mujoco 0.54, pymunk 1.0 s of wall time per simulated second.
+ORBIT_CI_PREFERENCE = ("exudyn", "mujoco", "pymunk")
 TEST_ONLY_PREFIXES = ("backends.",)
 TEST_ONLY_KEYS = frozenset({"simulation.rtol", "simulation.atol", "simulation.integrator",
                             "simulation.max_steps"})
@@ -82,6 +86,7 @@ class ValidationResults:
     orbits: list[OrbitComparison] = field(default_factory=list)
     capabilities: dict[str, tuple[frozenset, str]] = field(default_factory=dict)
     wall_time: float = 0.0
+    entry_times: dict[str, float] = field(default_factory=dict)
 
     def measured(self) -> dict[tuple[str, str], dict[str, float]]:
         """{(backend, entry name): metrics}: what the gate checks."""
@@ -147,9 +152,10 @@ def _engine_overrides(backend: str, test: dict[str, Any]) -> dict[str, Any]:
 
 
 def _run_one(sc_test, backend: str, ref, sc_truth, horizon: Horizon, name: str) -> BackendRun:
+    from pendulab.validation.metrics import compare
+
     import pendulab
     from pendulab.backend import UnsupportedScenario
-    from pendulab.validation.metrics import compare
 
     try:
         traj = pendulab.simulate(sc_test, backend=backend)
@@ -167,8 +173,9 @@ def _run_one(sc_test, backend: str, ref, sc_truth, horizon: Horizon, name: str) 
 
 
 def _scenario_entry(name: str, backends: list[str], phys, test) -> ScenarioResult:
-    import pendulab
     from pendulab.validation.horizon import comparison_horizon
+
+    import pendulab
 
     truth = pendulab.load_scenario(name, phys)
     ref = pendulab.simulate(truth, backend="reference")
@@ -183,9 +190,10 @@ def _scenario_entry(name: str, backends: list[str], phys, test) -> ScenarioResul
 
 def _convergence_entry(name: str, backends: list[str], phys, test,
                        full: bool) -> list[ConvergenceStudy]:
-    import pendulab
     from pendulab.validation.convergence import convergence_study
     from pendulab.validation.horizon import comparison_horizon
+
+    import pendulab
 
     truth = pendulab.load_scenario(name, phys)
     ref = pendulab.simulate(truth, backend="reference")
@@ -208,8 +216,9 @@ def _convergence_entry(name: str, backends: list[str], phys, test,
 
 def _orbit_entry(name: str, backends: list[str], phys, test,
                  settings: OrbitSettings, full: bool) -> list[OrbitComparison]:
-    import pendulab
     from pendulab.validation.bifurcation import compare_orbit_diagrams, orbit_diagram
+
+    import pendulab
 
     truth = pendulab.load_scenario(name, phys)
     ref_od = orbit_diagram(truth, "reference", settings)
@@ -230,8 +239,9 @@ def _orbit_entry(name: str, backends: list[str], phys, test,
 def _capabilities(backends: list[str]) -> dict[str, tuple[frozenset, str]]:
     import inspect
 
-    from pendulab.registry import get_backend
     from pendulab.validation.convergence import engine_package
+
+    from pendulab.registry import get_backend
 
     out = {}
     for b in backends:
@@ -244,8 +254,8 @@ def _capabilities(backends: list[str]) -> dict[str, tuple[frozenset, str]]:
 
 
 def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | None = None,
-                   full: bool = False, *, orbit_settings: OrbitSettings | None = None
-                   ) -> ValidationResults:
+                   full: bool = False, *, orbit_settings: OrbitSettings | None = None,
+                   verbose: bool = True) -> ValidationResults:
     """Run the validation (see the module docstring) and return its results.
 
     ``scenarios``: entry names (default :data:`QUICK_SET`, or :data:`FULL_SET` with ``full``);
@@ -258,6 +268,7 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
     res = ValidationResults(names, skipped, dict(overrides or {}), full)
     settings = orbit_settings or (FULL if full else CI)
     for entry in entries:
+        t_entry = time.perf_counter()
         if entry.startswith("convergence:"):
             res.convergence += _convergence_entry(entry.split(":", 1)[1], names, phys, test,
                                                   full)
@@ -266,6 +277,9 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
                                        full)
         else:
             res.scenarios.append(_scenario_entry(entry, names, phys, test))
+        res.entry_times[entry] = time.perf_counter() - t_entry
+        if verbose:
+            print(f"validate: {entry} done in {res.entry_times[entry]:.1f} s", file=sys.stderr)
     res.capabilities = _capabilities(names)
     res.wall_time = time.perf_counter() - t0
     return res

@@ -28,7 +28,7 @@ from pendulab.backend import (
 )
 from pendulab.scenario import Scenario
 
-from .scene import STOP_L1_LOWER, STOP_L1_UPPER, STOP_NONE, RigScene, build_scene
+from .scene import STOP_L1_LOWER, STOP_NONE, RigScene, build_scene
 
 OPTIONS = {
     "timestep": Option(float, 1e-5, positive,
@@ -142,8 +142,9 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
             # times from the interval start, not accumulated: no drift over 1e6 steps
             t1 = ta + i * hk if i < n else float(t_out[k])
             X0n, X0dn = excitation(t1)
-            # pymunk moves the kinematic slider by its velocity times the step: this lands
-            # it on X0(t1) and gives the cable constraint the slider's motion
+            # pymunk moves the kinematic slider by its velocity times the step, which lands
+            # it on X0(t1); the cable element takes the same X0(t1) and X0'(t1) as numbers,
+            # so the pulley O2 it pulls over is exactly the shared excitation's
             set_velocity(slider, ((X0n - X0) / hk, 0.0))
             cable.t = t1
             cable.X0 = X0n
@@ -169,7 +170,6 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         slack[k] = cable.slack_seen or row[12] <= 0.0
         k_done = k + 1
     wall = _time.perf_counter() - start
-    assert cable.stop in (STOP_NONE, STOP_L1_LOWER, STOP_L1_UPPER)
     return RawRun(t_out[:k_done], z[:k_done], slack[:k_done], status, n_steps, wall)
 
 

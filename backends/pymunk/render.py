@@ -5,9 +5,10 @@
 
 The scenario is simulated once on the pymunk backend at the frame times; each frame then puts
 the bodies of a space built with drawing shapes (non-colliding circles, the slider rail) at
-the run's positions and draws it with ``pymunk.matplotlib_util.DrawOptions`` (bodies, the
-groove joint, the m1-m2 spring or rope), plus the cable M -> O1 -> O2 -> m1 as a polyline
-(it is a force element, not a pymunk constraint, so pymunk cannot draw it). The y axis is
+the run's positions and draws its shapes with ``pymunk.matplotlib_util.DrawOptions`` (M, m1,
+m2, the pulleys, the slider rail); the m1-m2 link, M's guide and the cable M -> O1 -> O2 -> m1
+are drawn as lines (Chipmunk sizes its spring and joint drawings in pixels, and the cable is a
+force element, not a pymunk constraint). The y axis is
 inverted: the space uses the model frame (Y down), so gravity points down on screen too.
 No GL context is needed (matplotlib's Agg backend).
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time as _time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +37,24 @@ def _scenario(scenario: Scenario | str) -> Scenario:
 
         return load_scenario(scenario)
     return scenario
+
+
+def _draw_options(base: type, ax, scale: float):
+    """pymunk's matplotlib DrawOptions with its dots scaled from pixels to metres.
+
+    Chipmunk sizes the dots of constraint anchors in pixels, which the matplotlib utility
+    draws as circles of that radius in data units (metres here: they would fill the frame).
+    The utility is deprecated in pymunk 7 (its warning is silenced here) and pygame is not a
+    dependency of pendulab.
+    """
+
+    class _Options(base):
+        def draw_dot(self, size, pos, color):
+            super().draw_dot(size * scale * 0.5, pos, color)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return _Options(ax)
 
 
 def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
@@ -79,9 +99,6 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     r = sc.rig
     y0 = np.array([float(traj[v].values[0]) for v in
                    ("l1", "l2", "phi1", "phi2", "l1_dot", "l2_dot", "phi1_dot", "phi2_dot")])
-    scene = build_scene(sc, y0, float(traj.time.values[0]), cable_stiffness=1e8,
-                        cable_damping=0.0, with_shapes=True)
-
     dpi = 100
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
@@ -95,6 +112,8 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_hi - 0.3)
     xlim = (cx - 0.5 * scale * width, cx + 0.5 * scale * width)
     ylim = (cy + 0.5 * scale * height, cy - 0.5 * scale * height)  # inverted: Y down
+    scene = build_scene(sc, y0, float(traj.time.values[0]), cable_stiffness=1e8,
+                        cable_damping=0.0, with_shapes=True, shape_radius=7.0 * scale)
 
     tmp = Path(tempfile.mkstemp(prefix="." + path.name + ".", suffix=".mp4",
                                 dir=path.parent)[1])
@@ -104,7 +123,10 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
         writer = imageio.get_writer(str(tmp), format="FFMPEG", fps=fps, codec="libx264",
                                     pixelformat="yuv420p", macro_block_size=1, quality=8)
         try:
-            options = pymunk.matplotlib_util.DrawOptions(ax)
+            options = _draw_options(pymunk.matplotlib_util.DrawOptions, ax, scale)
+            # Chipmunk draws springs as a zigzag sized in pixels (metres here): shapes only,
+            # the link and the cable are drawn below as lines
+            options.flags = pymunk.SpaceDebugDrawOptions.DRAW_SHAPES
             for k in range(traj.time.size):
                 a = _time.perf_counter()
                 X0 = float(traj.X0.values[k])
@@ -113,6 +135,10 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                 scene.m1.position = (float(traj.x1.values[k]), float(traj.y1.values[k]))
                 if scene.m2 is not None:
                     scene.m2.position = (float(traj.x2.values[k]), float(traj.y2.values[k]))
+                for body in (scene.slider, scene.M, scene.m1, scene.m2):
+                    if body is not None:
+                        # shapes draw from their cached transforms, refreshed by a step or this
+                        scene.space.reindex_shapes_for_body(body)
                 ax.clear()
                 ax.set_xlim(*xlim)
                 ax.set_ylim(*ylim)
@@ -122,6 +148,11 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                 ax.plot([-r.s, -r.s, X0, scene.m1.position.x],
                         [scene.M.position.y, 0.0, 0.0, scene.m1.position.y],
                         color="0.2", lw=1.0, ls="--" if traj.slack.values[k] else "-")
+                if scene.m2 is not None:
+                    ax.plot([scene.m1.position.x, scene.m2.position.x],
+                            [scene.m1.position.y, scene.m2.position.y],
+                            color="tab:green", lw=2.0 if r.connection == "spring" else 1.0)
+                ax.plot([-r.s, -r.s], [0.0, y_hi], color="0.8", lw=0.8, zorder=0)
                 ax.text(0.02, 0.97, f"t = {traj.time.values[k]:6.3f} s   pymunk",
                         transform=ax.transAxes, va="top", family="monospace", fontsize=9)
                 fig.canvas.draw()

@@ -186,10 +186,11 @@ def initial_cable_stretch(scenario: Scenario, t0: float, y0: np.ndarray, kc: flo
 
 def build_scene(scenario: Scenario, y0: np.ndarray, t0: float, *, cable_stiffness: float,
                 cable_damping: float, iterations: int = 10,
-                with_shapes: bool = False) -> RigScene:
+                with_shapes: bool = False, shape_radius: float = BODY_RADIUS) -> RigScene:
     """Build the space at time t0 (s) from the generalized state y0 (SI, taut cable).
 
-    ``with_shapes`` adds non-colliding circles and segments for pymunk's drawing utilities.
+    ``with_shapes`` adds non-colliding circles (radius about ``shape_radius``, m) and the
+    slider rail for pymunk's drawing utilities; they take no part in the dynamics.
     """
     r = scenario.rig
     act = ActuatorSet.from_scenario(scenario)
@@ -247,13 +248,17 @@ def build_scene(scenario: Scenario, y0: np.ndarray, t0: float, *, cable_stiffnes
         for b in bodies:
             if b is slider:
                 continue
-            c = pymunk.Circle(b, BODY_RADIUS * (3.0 if b is M else 2.0))
+            c = pymunk.Circle(b, shape_radius * (1.5 if b is M else 1.0))
             c.filter = no_collisions
+            c.color = (200, 60, 40, 255) if b is M else (40, 90, 200, 255)
             space.add(c)
-        pulley = pymunk.Circle(slider, BODY_RADIUS)
-        pulley.filter = no_collisions
-        rail = pymunk.Segment(space.static_body, (-r.s - 0.2, 0.0), (0.6, 0.0), 0.002)
-        rail.filter = no_collisions
-        space.add(pulley, rail)
+        pulley = pymunk.Circle(slider, 0.6 * shape_radius)
+        fixed = pymunk.Circle(space.static_body, 0.6 * shape_radius, (-r.s, 0.0))
+        rail = pymunk.Segment(space.static_body, (-r.s - 0.2, 0.0), (0.6, 0.0),
+                              0.1 * shape_radius)
+        for shape in (pulley, fixed, rail):
+            shape.filter = no_collisions
+            shape.color = (90, 90, 90, 255)
+        space.add(pulley, fixed, rail)
 
     return RigScene(space, M, m1, m2, slider, groove, link, cable, act, sine)

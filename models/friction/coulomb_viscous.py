@@ -4,7 +4,8 @@ Per pulley T_i = T_{i-1} + f_i T_N,i sqrt(2 (1 - cos alpha_i)) + d_i v_i with th
 coefficient f_i = mu_i tanh(v_i / eps) (eps in m/s, the regularization width) and T_N,i the mean
 of the two tensions; solved, T_i = [(2 + kappa_i) T_{i-1} + 2 d_i v_i] / (2 - kappa_i). The
 sliding speeds are v1 = cs X0' + l1' (O1) and v2 = l1' (O2). The compiled kernel
-(:func:`pendulab.models.kernel.friction_coefficients`, :func:`~pendulab.models.kernel.friction_jump`)
+(:func:`pendulab.models.kernel.friction_coefficients`,
+:func:`~pendulab.models.kernel.friction_jump`)
 is the implementation; this class only wraps it.
 """
 
@@ -13,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 

@@ -3,12 +3,16 @@
 Law (dimensionless, it multiplies the normal tension as mu does in the Coulomb law):
 
     z_i' = v_i - sigma0 |v_i| z_i / g(v_i),    g(v) = mu + (mu_s - mu) exp(-(v / v_s)^2)
-    f_i  = sigma0 z_i + sigma1 z_i'
+    f_i  = sigma0 z_i + sigma1 exp(-(v_i / v_s)^2) z_i'
 
 z_i (m) is the bristle deflection at the cable, sigma0 (1/m) the stiffness per unit normal
 force, sigma1 (s/m) the bristle damping, mu_s = static_ratio mu, v_s the Stribeck speed (m/s).
 In steady sliding z = g(v) sgn(v) / sigma0 and f = g(v) sgn(v): the Coulomb law (plus the
 Stribeck dip) at high sliding speed. The viscous part d_i v_i stays in the pulley law.
+
+The bristle damping is faded out above the Stribeck speed (Canudas de Wit et al. 1995): a
+constant sigma1 would add f ~ sigma1 v while the bristle loads after a start or a reversal at
+speed v, kappa beyond the pulley law's pole at 2 for sigma1 v > 1.4.
 
 Parameterization (why not the textbook sigma0 ~ 1e5 1/m): the bristle relaxes at the rate
 sigma0 |v| / g = |v| / z_ps in sliding, with z_ps = mu_s / sigma0 the presliding displacement
@@ -38,7 +42,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 
@@ -91,7 +94,8 @@ class LuGre:
 
     def coefficient(self, z: float, v: float, pulley: int = 2) -> float:
         """Signed friction coefficient sigma0 z + sigma1 z' (-)."""
-        return self.sigma0 * z + self.sigma1 * self.bristle_rate(z, v, pulley)
+        return self.sigma0 * z + float(K.lugre_sigma1(float(v), self.p)) * self.bristle_rate(
+            z, v, pulley)
 
     def steady_deflection(self, v: float, pulley: int = 2) -> float:
         """z (m) of steady sliding at speed v."""
@@ -101,31 +105,44 @@ class LuGre:
 def bristle_energy(scenario, ds) -> np.ndarray:
     """E_b(t) = sum_i 1/2 sigma0 N_i z_i^2 (J) along a reference trajectory of a LuGre scenario.
 
-    N_i = w_i (T_i + T_{i-1}) / 2 is the pulley's normal force from the trajectory's tension at
-    M (dynamic normal tension) and its friction jump; the bristle states come from the
-    trajectory's ``z1``/``z2`` variables when present, else they are recomputed by rerunning.
+    N_i = w_i (T_i + T_{i-1}) / 2 is the pulley's normal force (w_i = sqrt(2 (1 - cos alpha_i)),
+    tensions in the law's normal-tension frame); the bristle states are recomputed by rerunning
+    the scenario on the trajectory's time grid (the Trajectory carries only the 8 coordinates).
     """
+    from pendulab.models.generated.equations import pulley_tensions
+
     f = scenario.friction
-    z = _bristle_states(scenario, ds)
+    z, p = _bristle_states(scenario, ds)
     T0 = ds["tension"].values
-    TR = ds["friction"].values
-    phi1 = ds["phi1"].values
-    w1 = math.sqrt(2.0)
-    w2 = np.sqrt(np.maximum(2.0 * (1.0 - np.sin(phi1)), 0.0))
-    # T1 from f1 = sigma0 z1 + sigma1 z1' is not stored: share the jump by the two wraps
-    T1 = T0 + TR * w1 / (w1 + w2)
-    N1 = w1 * (T0 + T1) / 2.0
-    N2 = w2 * (T1 + T0 + TR) / 2.0
-    return 0.5 * f.sigma0 * (N1 * z[:, 0] ** 2 + N2 * z[:, 1] ** 2)
+    phi1, l1d = ds["phi1"].values, ds["l1_dot"].values
+    E = np.zeros(T0.size)
+    for i in range(T0.size):
+        t = float(ds["time"].values[i])
+        X0d_i = K.excitation(t, p)[1]
+        y = np.zeros(int(p[P.N_STATE]))
+        y[2], y[4] = phi1[i], l1d[i]
+        iz = int(p[P.IDX_Z])
+        y[iz], y[iz + 1] = z[i]
+        f1, f2, _, _ = K.friction_coefficients(y, X0d_i, p)
+        T0n = T0[i] if f.normal_tension == "dynamic" else scenario.rig.M * scenario.rig.g - (
+            ds["F_em"].values[i])
+        P1, Q1, P2, Q2 = pulley_tensions(phi1[i], l1d[i], X0d_i, f1, f2, f.d[0], f.d[1],
+                                         p[P.CS])
+        T1 = P1 * T0n + Q1
+        T2 = P2 * T0n + Q2
+        w2 = math.sqrt(max(2.0 * (1.0 - math.sin(phi1[i])), 0.0))
+        N1 = math.sqrt(2.0) * (T0n + T1) / 2.0
+        N2 = w2 * (T1 + T2) / 2.0
+        E[i] = 0.5 * f.sigma0 * (N1 * z[i, 0] ** 2 + N2 * z[i, 1] ** 2)
+    return E
 
 
-def _bristle_states(scenario, ds) -> np.ndarray:
-    if "z1" in ds and "z2" in ds:
-        return np.stack([ds["z1"].values, ds["z2"].values], axis=1)
-    from pendulab.backend import initial_vector
+def _bristle_states(scenario, ds) -> tuple[np.ndarray, np.ndarray]:
     from pendulab.backends.reference.backend import integrate_scenario
 
-    t = ds["time"].values
+    from pendulab.backend import initial_vector
+
+    t = np.array(ds["time"].values, dtype=float)
     raw = integrate_scenario(scenario, t, initial_vector(scenario, None))
     iz = int(raw.p[P.IDX_Z])
-    return raw.y[:, iz:iz + 2]
+    return raw.y[:, iz:iz + 2], raw.p

@@ -36,7 +36,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 
@@ -108,6 +107,7 @@ def integrate_stick_slip(scenario, t_eval: np.ndarray, y0: np.ndarray, **opts):
     from pendulab.models.parameters import pack
 
     packed = pack(scenario)
+    t_eval = np.array(t_eval, dtype=float)  # writable, contiguous: the kernel's signature
     y0 = np.asarray(y0, dtype=float)
     y = full_state(packed, y0[:8]) if y0.size == 8 else y0.copy()
     t0 = float(t_eval[0])

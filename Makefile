@@ -1,0 +1,41 @@
+# The two commands of a fresh clone:
+#   make demo   installs (virtual environment in .venv) and runs the main job into out/
+#   make test   installs and passes the tests (what CI runs, through .ci/run)
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.pendulab-installed
+
+.PHONY: demo test install system-deps lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+# system libraries for off-screen rendering (Mesa EGL) and the report test (Chromium)
+system-deps:
+	sh .ci/system-deps.sh
+
+demo: $(STAMP) system-deps
+	MUJOCO_GL=egl $(BIN)/pendulab demo -o out
+
+test: $(STAMP) system-deps
+	$(BIN)/ruff check .
+	MUJOCO_GL=egl $(BIN)/pytest -q -m "not slow" -p no:cacheprovider
+	$(BIN)/pendulab --no-progress validate --check
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/reference_speed.py
+	$(BIN)/python benchmarks/engines_speed.py
+	$(BIN)/python benchmarks/sweep_speed.py
+
+clean:
+	rm -rf out build *.egg-info .pytest_cache .ruff_cache
+	find . -path ./$(VENV) -prune -o -name '__pycache__' -type d -print | xargs rm -rf

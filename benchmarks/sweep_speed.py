@@ -1,0 +1,169 @@
+"""Speed of the Fig. 9 orbit diagram on this machine, and the scipy baseline.
+
+    .venv/bin/python benchmarks/sweep_speed.py [--quick] [--no-lyapunov] [--scipy-periods N]
+
+1. the full diagram: 250 omega values x 8000 periods at rtol = atol = 1.5e-6 (the up pass,
+   split into 2 continuation chains so that both cores work; each chain starts fresh at its
+   first omega), through ``run_sweep`` with the local process executor, worker start-up and
+   numba cache loading included (target <= 3 min);
+2. the same with lambda1 for every omega (QR on the variational equations at the scenario's
+   ``lyapunov.rtol`` over the recorded window of 2000 periods, block-spread error; no
+   convergence reruns: ``pendulab sweep --lyapunov`` adds a 10x tighter rerun, about 2.5x the
+   exponent cost) (target <= 10 min);
+3. scipy ``solve_ivp`` RK45 with a plain-Python right-hand side (the generated equations'
+   ``.py_func``, ``numpy.linalg.solve``, tanh friction; checked against
+   ``pendulab.models.kernel.rhs`` first) on 2 omega values, against the compiled stroboscopic
+   map on the same omegas and periods in this process: the ratio (target >= 50x).
+
+Prints one line per measurement and a JSON summary (``--json PATH`` writes it too).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import tempfile
+import time
+
+import numpy as np
+
+from pendulab import load_scenario
+from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
+from pendulab.analysis.stroboscopic import stroboscopic_map
+from pendulab.analysis.sweep_runner import collect, continuation_chains, run_sweep
+from pendulab.models import kernel as K
+from pendulab.models.generated.equations import eom_spring
+from pendulab.models.parameters import pack
+
+SCENARIO = "fig09_bifurcation"
+
+
+def python_rhs(scenario):
+    """Plain-Python f(t, y) of the taut rig with tanh friction (spring link, sine slider)."""
+    r, f, e = scenario.rig, scenario.friction, scenario.excitation
+    eom = eom_spring.py_func
+    nd = 1.0 if f.normal_tension == "dynamic" else 0.0
+    cs = 1.0 if f.cable_speed == "per_pulley" else 0.0
+    mu1, mu2 = f.mu
+    d1, d2 = f.d
+
+    def rhs(t, y):
+        ph = e.omega * t + e.theta
+        X0d = e.f0 * e.omega * math.cos(ph)
+        X0dd = -e.f0 * e.omega ** 2 * math.sin(ph)
+        l1d = y[4]
+        f1 = mu1 * math.tanh((cs * X0d + l1d) / f.eps)
+        f2 = mu2 * math.tanh(l1d / f.eps)
+        A, b = eom(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, 0.0, f1, f2,
+                   r.M, r.m1, r.m2, r.l20, r.k, r.c, r.g, r.s, r.Ln, d1, d2, nd, cs)
+        qdd = np.linalg.solve(A, b)
+        return np.concatenate([y[4:], qdd])
+
+    return rhs
+
+
+def check_python_rhs(scenario) -> float:
+    """Largest difference between the plain-Python and the kernel's right-hand side."""
+    f = python_rhs(scenario)
+    p = pack(scenario).p
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(5):
+        y = np.array(scenario.initial_state()) + 0.2 * rng.standard_normal(8)
+        t = float(rng.uniform(0, 10))
+        d = np.zeros(8)
+        K.rhs(t, y, p, 0, d)
+        worst = max(worst, float(np.max(np.abs(f(t, y) - d) / (1 + np.abs(d)))))
+    return worst
+
+
+def timed_sweep(values, lyapunov: int, workers: int) -> tuple[float, object]:
+    ctx = OrbitContext(SCENARIO, {}, lyapunov=lyapunov, lyapunov_checks=())
+    chains = continuation_chains("excitation.omega", values, both_directions=False,
+                                 n_chunks=workers)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        run_sweep(orbit_point, chains, os.path.join(tmp, "store"), context=ctx,
+                  executor="local", n_workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        ds = collect(os.path.join(tmp, "store")).load()
+    return wall, ds
+
+
+def scipy_vs_compiled(omegas, periods: int) -> list[dict]:
+    from scipy.integrate import solve_ivp
+
+    rows = []
+    stroboscopic_map(load_scenario(SCENARIO), periods=2, record_from=0)  # load the caches
+    for om in omegas:
+        sc = load_scenario(SCENARIO, {"excitation.omega": om})
+        T = 2 * math.pi / om
+        t_eval = np.arange(1, periods + 1) * T
+        t0 = time.perf_counter()
+        sol = solve_ivp(python_rhs(sc), (0.0, t_eval[-1]), np.array(sc.initial_state()),
+                        method="RK45", t_eval=t_eval, rtol=sc.simulation.rtol,
+                        atol=sc.simulation.atol)
+        t_scipy = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = stroboscopic_map(sc, periods=periods, record_from=0)
+        t_comp = time.perf_counter() - t0
+        rows.append({"omega": om, "periods": periods, "scipy_s": t_scipy,
+                     "scipy_nfev": int(sol.nfev), "compiled_s": t_comp,
+                     "compiled_nrhs": res.n_rhs, "ratio": t_scipy / t_comp,
+                     "l1_last_scipy": float(sol.y[0, -1]), "l1_last_compiled": float(res.y[-1, 0])})
+        print(f"omega {om}: scipy RK45 + Python RHS {t_scipy:.1f} s ({sol.nfev} RHS), "
+              f"compiled {t_comp:.2f} s ({res.n_rhs} RHS): ratio {t_scipy / t_comp:.0f}x",
+              flush=True)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="20 omegas instead of 250")
+    ap.add_argument("--no-lyapunov", action="store_true")
+    ap.add_argument("--no-diagram", action="store_true")
+    ap.add_argument("--scipy-periods", type=int, default=8000)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    summary: dict = {"machine_cpus": os.cpu_count(), "load_avg_start": os.getloadavg()}
+    err = check_python_rhs(load_scenario(SCENARIO))
+    print(f"plain-Python RHS vs kernel rhs: max rel. difference {err:.1e}", flush=True)
+    assert err < 1e-10, err
+    summary["python_rhs_error"] = err
+    sc = load_scenario(SCENARIO)
+    values = np.linspace(sc.sweep.values.start, sc.sweep.values.stop, sc.sweep.values.num)
+    if args.quick:
+        values = values[::12][:20]
+    if not args.no_diagram:
+        wall, ds = timed_sweep(list(values), 0, args.workers)
+        n_gap = int(np.sum(ds["gap"].values))
+        print(f"diagram: {values.size} omegas x {sc.sweep.periods} periods: {wall:.1f} s "
+              f"({n_gap} gaps)", flush=True)
+        summary["diagram_s"] = wall
+        summary["diagram_gaps"] = n_gap
+    if not args.no_lyapunov:
+        wall, ds = timed_sweep(list(values), 1, args.workers)
+        lam = ds["lyapunov"].values[:, 0]
+        print(f"diagram + lambda1: {wall:.1f} s; lambda1 > 0 at {np.sum(lam > 0)} of "
+              f"{np.sum(np.isfinite(lam))} omegas", flush=True)
+        summary["diagram_lyapunov_s"] = wall
+        om = ds["excitation.omega"].values
+        for name, target in (("omega_62", 8.168), ("omega_230", 8.908)):
+            i = int(np.argmin(np.abs(om - target)))
+            summary[name] = {"omega": float(om[i]), "lambda1": float(lam[i]),
+                             "error": float(ds["lyapunov_error"].values[i, 0])}
+    rows = scipy_vs_compiled([8.168, 8.908], args.scipy_periods)
+    summary["scipy"] = rows
+    summary["scipy_ratio_min"] = min(r["ratio"] for r in rows)
+    summary["load_avg_end"] = os.getloadavg()
+    print(json.dumps(summary, indent=1))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(summary, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()

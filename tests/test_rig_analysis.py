@@ -1,0 +1,177 @@
+"""The analyses applied to the rig: fast equations, stroboscopic map, sections, exponents."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pendulab import load_scenario
+from pendulab.analysis import rig_system as R
+from pendulab.analysis.lyapunov import lyapunov_spectrum
+from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point, parse_values
+from pendulab.analysis.poincare import Hyperplane
+from pendulab.analysis.rig_lyapunov import EXPONENT_CONVENTION, checked_spectrum, rig_spectrum
+from pendulab.analysis.stroboscopic import poincare_section, stroboscopic_map
+from pendulab.backends.reference.backend import integrate_scenario
+from pendulab.models import kernel as K
+from pendulab.models.parameters import pack
+
+FIG9 = "fig09_bifurcation"
+
+
+@pytest.mark.parametrize("overrides", [
+    {},
+    {"friction.model": "none"},
+    {"friction.cable_speed": "paper", "friction.d": [0.05, 0.02]},
+    {"rig.connection": "cable"},
+    {"rig.connection": "none"},
+])
+def test_fast_equations_equal_the_kernel(overrides):
+    sc = load_scenario(FIG9, overrides)
+    assert R.supports(sc)
+    p = pack(sc).p
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        y = np.array(sc.initial_state()) + 0.1 * rng.standard_normal(8)
+        if sc.rig.connection != "spring":
+            y[[1, 5]] = 0.0
+        if sc.rig.connection == "none":
+            y[[3, 7]] = 0.0
+        t = float(rng.uniform(0, 5))
+        d_ref, d = np.zeros(8), np.zeros(8)
+        K.rhs(t, y, p, 0, d_ref)
+        R.rhs(t, y, p, 0, d)
+        np.testing.assert_allclose(d, d_ref, rtol=1e-12, atol=1e-12)
+        J_ref, J = np.zeros((8, 8)), np.zeros((8, 8))
+        K.jacobian(t, y, p, J_ref)
+        R.jacobian(t, y, p, J)
+        np.testing.assert_allclose(J, J_ref, rtol=1e-11, atol=1e-10)
+
+
+def test_fast_equations_refuse_slack_and_lugre():
+    assert not R.supports(load_scenario(FIG9, {"rig.cable": "unilateral"}))
+    assert not R.supports(load_scenario(FIG9, {"friction.model": "lugre"}))
+
+
+def test_stroboscopic_samples_land_on_the_periods_and_match_the_reference():
+    sc = load_scenario(FIG9, {"excitation.omega": 8.3})
+    res = stroboscopic_map(sc, periods=30, record_from=10, rtol=1e-11, atol=1e-11)
+    T = 2 * math.pi / 8.3
+    assert res.completed and res.n[0] == 11 and res.n[-1] == 30
+    np.testing.assert_allclose(res.t, res.n * T, rtol=0, atol=1e-12)
+    ref = integrate_scenario(sc, np.arange(1, 31) * T, np.array(sc.initial_state()),
+                             land_on_eval=True, t0=0.0, rtol=1e-11, atol=1e-11)
+    np.testing.assert_allclose(res.y, ref.y[10:, :8], atol=1e-7)
+    np.testing.assert_array_equal(res.y_final, res.y[-1])
+
+
+def test_poincare_crossings_lie_on_the_plane_in_the_chosen_sense():
+    sc = load_scenario(FIG9)
+    sec = Hyperplane.coordinate("phi1", 0.0, +1)
+    out = poincare_section(sc, sec, t_end=30.0, t_record=5.0, dt_output=0.05)
+    assert out.status == "completed" and out.t.size > 10
+    assert np.all(out.t >= 5.0)
+    np.testing.assert_allclose(out.points[:, 2], 0.0, atol=1e-9)
+    assert np.all(out.points[:, 6] > 0.0)
+    down = poincare_section(sc, Hyperplane.coordinate("phi1", 0.0, -1), t_end=30.0,
+                            t_record=5.0)
+    assert np.all(down.points[:, 6] < 0.0)
+    assert abs(down.t.size - out.t.size) <= 1
+
+
+def test_liouville_sum_of_exponents_equals_mean_trace():
+    sc = load_scenario(FIG9, {"excitation.omega": 8.5})
+    r = rig_spectrum(sc, t_total=10.0, transient=2.0, n_exponents=8, rtol=1e-10, atol=1e-10)
+    assert r.status == "completed"
+    lam = r.exponents
+    assert np.all(np.diff(lam) <= 0)
+    # The sum is the mean contraction rate, about -2.6 1/s here; both are exact integrals.
+    assert r.trace_average < -1.0
+    assert abs(r.spectrum.sum - r.trace_average) < 1e-6 * abs(r.trace_average)
+    assert r.convention == EXPONENT_CONVENTION and "no structural zero" in r.convention
+
+
+def test_compiled_qr_loop_agrees_with_the_generic_code():
+    sc = load_scenario(FIG9, {"excitation.omega": 8.908})
+    p = pack(sc).p
+    y0 = np.array(sc.initial_state())
+
+    def f(t, y):
+        d = np.zeros(8)
+        K.rhs(t, y, p, 0, d)
+        return d
+
+    def jac(t, y):
+        J = np.zeros((8, 8))
+        K.jacobian(t, y, p, J)
+        return J
+
+    kw = {"t_total": 3.0, "dt": 0.1, "transient": 0.5, "n_exponents": 8}
+    fast = rig_spectrum(sc, y0=y0, rtol=1e-11, atol=1e-11, **kw)
+    slow = lyapunov_spectrum(f, jac, y0, rtol=1e-11, atol=1e-11, **kw)
+    np.testing.assert_allclose(fast.exponents, slow.exponents, atol=2e-5)
+    np.testing.assert_allclose(fast.spectrum.running[-1], slow.running[-1], atol=2e-5)
+
+
+def test_gap_is_recorded_where_the_lower_bound_ends_the_run():
+    # M far heavier than m1 + m2 hauls m1 up to the pulley within a few periods
+    # (phi1' grows like 1/l1^2 as l1 -> 0: the run ends at the bound or where the step
+    # collapses just before it; both are gaps).
+    ctx = OrbitContext(FIG9, {"sweep.periods": 60, "sweep.record_from": 10, "rig.M": 3.0,
+                              "simulation.max_steps": 20000})
+    res = orbit_point({"excitation.omega": 7.9}, None, ctx)
+    assert res.attrs["gap"]
+    assert res.attrs["status"] != "completed"
+    assert res.attrs["periods_done"] < 60 and res.attrs["period"] == -1
+    assert res.final_state is None  # a gap hands on its own (fresh) start
+    assert res.data["l1"].shape == (50,)
+    assert np.isnan(res.data["l1"][-1])
+
+
+def test_orbit_point_with_exponents_and_continuation():
+    ctx = OrbitContext(FIG9, {"sweep.periods": 40, "sweep.record_from": 20,
+                              "lyapunov.transient": 1.0}, lyapunov=2)
+    a = orbit_point({"excitation.omega": 8.3}, None, ctx)
+    assert a.attrs["status"] == "completed" and a.attrs["start"] == "fresh"
+    assert a.data["state"].shape == (20, 8)
+    np.testing.assert_array_equal(a.final_state, a.data["state"][-1])
+    assert a.data["lyapunov"].shape == (2,) and np.all(np.isfinite(a.data["lyapunov_error"]))
+    assert a.data["lyapunov_flagged"].dtype == bool
+    b = orbit_point({"excitation.omega": 8.31}, a.final_state, ctx)
+    assert b.attrs["start"] == "continued"
+    # continuation starts where the previous value ended (the phase reset keeps the phase)
+    assert abs(b.data["l1"][0] - a.final_state[0]) < 0.5
+
+
+def test_checked_spectrum_flags_moving_exponents(monkeypatch):
+    import pendulab.analysis.rig_lyapunov as RLm
+    from pendulab.analysis.lyapunov import LyapunovResult
+
+    def fake(scenario, *, rtol=None, atol=None, **kw):
+        # the tighter rerun moves lambda1 by 0.02 (error 0.005) and lambda2 by 0.001 only
+        lam = np.array([0.025, -0.5]) if rtol == 1e-9 else np.array([0.005, -0.501])
+        err = np.array([0.005, 0.005])
+        spec = LyapunovResult(lam, err, float(lam.sum()), 0.0, np.ones(1), lam[None], 1.0, 0.1,
+                              np.zeros(8), np.eye(8)[:, :2])
+        return RLm.RigLyapunovResult(spec, float(lam.sum()), "completed", 0.0, 1.0, rtol, atol,
+                                     1e-4, 0, 0.0)
+
+    monkeypatch.setattr(RLm, "rig_spectrum", fake)
+    chk = RLm.checked_spectrum(load_scenario(FIG9), checks=("tolerance",), rtol=1e-9,
+                               atol=1e-9, t_total=1.0)
+    np.testing.assert_allclose(chk.delta, [0.02, 0.001], rtol=1e-9)
+    assert chk.flagged.tolist() == [True, False] and not chk.converged
+    assert chk.checks["tolerance"].rtol == pytest.approx(1e-10)
+
+
+def test_chain_builders_and_values():
+    assert parse_values("7.9:8.996:250")[61] == pytest.approx(8.168, abs=5e-4)
+    assert parse_values("8.0, 8.1") == [8.0, 8.1]
+    up_down = orbit_chains("excitation.omega", [1.0, 2.0, 3.0])
+    assert [[p.params["excitation.omega"] for p in c] for c in up_down] == [[1, 2, 3], [3, 2, 1]]
+    grid = orbit_chains("excitation.omega", [1.0, 2.0], param2="excitation.f0",
+                        values2=[0.01, 0.02])
+    assert len(grid) == 2 and all(len(c) == 2 for c in grid)
+    fresh = orbit_chains("excitation.omega", [1.0, 2.0], continuation=False)
+    assert len(fresh) == 2
