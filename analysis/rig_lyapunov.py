@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-
-from pendulab.backend import initial_vector
 from pendulab.backends.reference import integrator as I
 from pendulab.models import kernel as K
 from pendulab.models.parameters import pack
+
+from pendulab.backend import initial_vector
 
 from . import rig_system as R
 from .kaplan_yorke import kaplan_yorke_dimension

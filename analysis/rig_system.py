@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
-from pendulab.backend import initial_vector
 from pendulab.backends.reference import integrator as I
 from pendulab.backends.reference.backend import _status_name
 from pendulab.models import kernel as K
 from pendulab.models.parameters import pack
+
+from pendulab.backend import initial_vector
 
 from . import rig_system as R
 from .poincare import Hyperplane

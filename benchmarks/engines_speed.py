@@ -40,12 +40,15 @@ def main() -> int:
     ap.add_argument("--scenario", default="engine_agreement")
     ap.add_argument("--repeat", type=int, default=2, help="best of N runs")
     args = ap.parse_args()
+    from pendulab import progress
+
+    progress.set_enabled(False)
     base = pendulab.load_scenario(args.scenario)
     sim_s = base.simulation.t_end - base.simulation.t_start
     ref = pendulab.simulate(base, backend="reference")
     print(f"{args.scenario}: {sim_s:g} s simulated; reference at rtol = atol = "
           f"{base.simulation.rtol:g} ({base.simulation.integrator})")
-    print(f"{'backend':10s} {'options':58s} {'wall [s]':>9s} {'sim s / wall s':>15s} "
+    print(f"{'backend':10s} {'options':70s} {'wall [s]':>9s} {'sim s / wall s':>15s} "
           f"{'max pos. error [m]':>19s}")
     for name in backend_names():
         opts = accurate_options(name) if name != "reference" else {}
@@ -64,7 +67,7 @@ def main() -> int:
         wall = min(walls)
         err = position_error(ds, ref)
         text = ", ".join(f"{k}={v}" for k, v in opts.items())
-        print(f"{name:10s} {text:58s} {wall:9.2f} {sim_s / wall:15.2f} {err:19.2e}")
+        print(f"{name:10s} {text:70s} {wall:9.2f} {sim_s / wall:15.2f} {err:19.2e}")
     return 0
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pendulab.backends.reference.backend import integrate_scenario
 
 import pendulab
-from pendulab.backends.reference.backend import integrate_scenario
 
 
 def _max_scaled_error(a, b, rtol, atol, names=("l1", "l2", "phi1", "phi2")):

@@ -6,16 +6,17 @@ import math
 
 import numpy as np
 import pytest
-from pendulab import load_scenario
 from pendulab.analysis import rig_system as R
 from pendulab.analysis.lyapunov import lyapunov_spectrum
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point, parse_values
 from pendulab.analysis.poincare import Hyperplane
-from pendulab.analysis.rig_lyapunov import EXPONENT_CONVENTION, checked_spectrum, rig_spectrum
+from pendulab.analysis.rig_lyapunov import EXPONENT_CONVENTION, rig_spectrum
 from pendulab.analysis.stroboscopic import poincare_section, stroboscopic_map
 from pendulab.backends.reference.backend import integrate_scenario
 from pendulab.models import kernel as K
 from pendulab.models.parameters import pack
+
+from pendulab import load_scenario
 
 FIG9 = "fig09_bifurcation"
 

@@ -35,8 +35,10 @@ def test_overrides_and_replace():
     sc2 = sc.replace(**{"friction.mu": [0.002, 0.003]})
     assert sc2.friction.mu == (0.002, 0.003)
     assert sc2.hash != sc.hash
-    with pytest.raises(Exception):
-        sc.rig.M = 3.0  # frozen
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.rig.M = 3.0
 
 
 def test_engine_options_are_free_form_tables():

@@ -15,6 +15,7 @@ import pytest
 import xarray as xr
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point
 from pendulab.analysis.sweep_runner import collect, run_sweep
+
 from pendulab.cli import main
 
 TINY = ["fig09_bifurcation:quick", "--values", "8.1:8.7:3", "--set", "sweep.periods=600",
