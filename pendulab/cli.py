@@ -119,6 +119,14 @@ def cmd_export_mjcf(args) -> int:
 
 
 def cmd_render(args) -> int:
+    if args.backend == "pymunk":
+        from pendulab.backends.mujoco.render import parse_size
+        from pendulab.backends.pymunk.render import render_pymunk
+
+        out = render_pymunk(_scenario(args), args.output, fps=args.fps,
+                            size=parse_size(args.size), seconds=args.seconds)
+        print(out.get("video", args.output))
+        return 0
     from pendulab.backends.mujoco.render import render_cli
 
     return render_cli(args)
@@ -194,7 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_export_mjcf)
 
-    p = sub.add_parser("render", help="render a video of a scenario (MuJoCo, off-screen)")
+    p = sub.add_parser("render", help="render a video of a scenario (MuJoCo off-screen; "
+                                      "--backend pymunk draws pymunk's scene with matplotlib)")
     _add_scenario(p)
     p.add_argument("-o", "--output", required=True, help="video file (.mp4)")
     p.add_argument("--fps", type=float, default=30.0)

@@ -138,9 +138,10 @@ class Friction:
     eps: float = 1.0e-4
     normal_tension: str = "dynamic"
     cable_speed: str = "per_pulley"
-    # LuGre bristle parameters: stiffness sigma0 (1/m), damping sigma1 (s/m), Stribeck speed (m/s)
-    sigma0: float = 1.0e4
-    sigma1: float = 100.0
+    # LuGre bristles: stiffness sigma0 (1/m), damping sigma1 (s/m), Stribeck speed (m/s); the
+    # defaults give a 10 um presliding displacement at mu = 0.01 (models/friction/lugre.py)
+    sigma0: float = 1.0e3
+    sigma1: float = 7.0
     stribeck_speed: float = 1.0e-3
     static_ratio: float = 1.0
 

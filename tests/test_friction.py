@@ -203,7 +203,6 @@ def test_stick_needs_exactly_the_static_capacity():
     raw = integrate_stick_slip(sc, t, initial_vector(sc, None))
     ss = StickSlip.from_scenario(sc)
     checked = 0
-    modes_before = np.concatenate([[raw.modes[0]], raw.modes])
     for te, k, ye in zip(raw.event_t, raw.event_k, raw.event_y):
         if k != K.EV_PULLEY2:
             continue
@@ -213,7 +212,6 @@ def test_stick_needs_exactly_the_static_capacity():
             assert abs(st["f2"]) == pytest.approx(0.03, abs=1e-9)
             checked += 1
     assert checked >= 1
-    del modes_before
 
 
 def test_cli_writes_the_fig08_family_plot(tmp_path):

@@ -233,6 +233,50 @@ def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,
                "min_tension": float(np.min(diag[:, 3])) if n else float("nan")})
 
 
+CHUNK = 200.0  # s of simulated time per compiled call in long runs (for the progress bar)
+
+
+def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts) -> RawResult:
+    """``integrate_scenario`` in pieces of ``CHUNK`` simulated seconds, with a progress bar.
+
+    The piece boundaries depend only on t_start (not on the output times or on whether a bar
+    is shown), so a run gives the same numbers with and without progress display.
+    """
+    from pendulab.progress import bar
+
+    t0, t1 = float(t[0]), float(t[-1])
+    if t1 - t0 <= CHUNK or scenario.simulation.integrator.startswith("scipy"):
+        return integrate_scenario(scenario, t, y0, **opts)
+    edges = [t0 + CHUNK * k for k in range(int(np.ceil((t1 - t0) / CHUNK)))] + [t1]
+    pieces: list[RawResult] = []
+    y = np.asarray(y0, dtype=float)
+    mode = 0
+    with bar(t1 - t0, desc=f"reference {scenario.full_name}", unit="s") as pb:
+        for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+            sel = (t >= a) & (t <= b) if k == 0 else (t > a) & (t <= b)
+            te = t[sel]
+            ext = te.size == 0 or te[-1] < b
+            te_run = np.append(te, b) if ext else te
+            raw = integrate_scenario(scenario, te_run, y, mode0=mode, t0=a, **opts)
+            if ext and raw.t.size and raw.t[-1] == b:
+                raw.t, raw.y, raw.modes = raw.t[:-1], raw.y[:-1], raw.modes[:-1]
+            pieces.append(raw)
+            pb.update(b - a)
+            if raw.status != "completed":
+                break
+            y, mode = raw.y_final, raw.mode_final
+    last = pieces[-1]
+    return RawResult(
+        t=np.concatenate([r.t for r in pieces]), y=np.concatenate([r.y for r in pieces]),
+        modes=np.concatenate([r.modes for r in pieces]), status=last.status,
+        t_final=last.t_final, y_final=last.y_final, mode_final=last.mode_final,
+        event_t=np.concatenate([r.event_t for r in pieces]),
+        event_k=np.concatenate([r.event_k for r in pieces]),
+        event_y=np.concatenate([r.event_y for r in pieces]),
+        n_rhs=sum(r.n_rhs for r in pieces), n_accepted=sum(r.n_accepted for r in pieces),
+        n_rejected=sum(r.n_rejected for r in pieces), p=last.p)
+
+
 class ReferenceBackend:
     """The verified reference ODE (compiled Dormand-Prince / DOP853, or scipy)."""
 
@@ -262,7 +306,7 @@ class ReferenceBackend:
 
             raw = integrate_stick_slip(scenario, t, y0, **opts)
         else:
-            raw = integrate_scenario(scenario, t, y0, **opts)
+            raw = integrate_chunked(scenario, t, y0, **opts)
         wall = _time.perf_counter() - start
         import numba
 
