@@ -48,11 +48,12 @@ def orbit_diagram_plot(ds, path: str | Path, *, param: str, title: str = "") -> 
     l1 = np.asarray(ds["l1"].values, float)
     chains = np.asarray(ds["chain"].values)
     colours = ["k", "C0", "C2", "C4", "C5", "C6"]
+    n_chains = np.unique(chains).size  # 2: the up and down continuation passes
     for j, c in enumerate(np.unique(chains)):
         sel = chains == c
         xs = np.repeat(x[sel], l1.shape[1])
-        ax.plot(xs, l1[sel].ravel(), ",", color=colours[j % len(colours)], alpha=0.6,
-                rasterized=True)
+        ax.plot(xs, l1[sel].ravel(), ".", ms=0.8, mew=0, color=colours[j % len(colours)],
+                alpha=0.6, rasterized=True, label=("up", "down")[j] if n_chains == 2 else None)
     gap = np.asarray(ds["gap"].values, bool) if "gap" in ds else np.zeros(x.size, bool)
     if gap.any():
         top = np.nanmax(l1) if np.isfinite(l1).any() else 1.0
@@ -74,8 +75,7 @@ def orbit_diagram_plot(ds, path: str | Path, *, param: str, title: str = "") -> 
         ax2.axhline(0.0, color="C1", lw=0.5, ls=":")
         ax2.set_ylabel(r"$\lambda_1$ [1/s]", color="C1")
         ax2.legend(loc="upper left", fontsize=7)
-    if gap.any():
-        ax.legend(loc="lower left", fontsize=7)
+    ax.legend(loc="lower left", fontsize=7, markerscale=8)
     ax.set_title(title or "orbit diagram (stroboscopic)")
     return _save(fig, path)
 

@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from pendulab.models import parameters as P
+from pendulab.models.linalg import solve_small, solve_spd_inplace
 from pendulab.models.actuators.crank import servo_sine_slider
 from pendulab.models.actuators.solenoid import current_fraction
 from pendulab.models.generated.equations import (
@@ -209,18 +210,28 @@ def regular(y, p):
 @njit(cache=True)
 def solve(A, b, y, p):
     """A^-1 b, or NaN (which the integrator treats as a failed trial step) when singular."""
-    if not regular(y, p) or not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
+    if not regular(y, p):
         return np.full(b.shape, np.nan)
-    return np.linalg.solve(A, b)
+    return solve_spd_inplace(A, b)  # A and b are temporaries of the generated equations
+
+
+@njit(cache=True)
+def solve_keep(A, b, y, p):
+    """:func:`solve` that leaves A intact (for several right-hand sides)."""
+    if not regular(y, p):
+        return np.full(b.shape, np.nan)
+    return solve_small(A, b)
+
+
+# active coordinates of each connection (spring, cable, none), padded with -1
+ACTIVE_TABLE = np.array([[0, 1, 2, 3], [0, 2, 3, -1], [0, 2, -1, -1]], dtype=np.int64)
+N_ACTIVE = np.array([4, 3, 2], dtype=np.int64)
 
 
 @njit(cache=True)
 def active_indices(conn):
-    if conn == 0:
-        return np.array([0, 1, 2, 3])
-    if conn == 1:
-        return np.array([0, 2, 3])
-    return np.array([0, 2])
+    """Indices (into q) of the connection's coordinates: a view of a constant table."""
+    return ACTIVE_TABLE[conn, : N_ACTIVE[conn]]
 
 
 @njit(cache=True)
@@ -331,7 +342,7 @@ def ss_state(t, y, p, mode):
     if stick == 0:
         f1, f2 = s1 * mu1, s2 * mu2
         A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M)
-        sol = np.linalg.solve(A, b)
+        sol = solve_small(A, b)
         for j in range(n):
             qdd[idx[j]] = sol[j]
         T0 = M * (g + X0dd + qdd[0]) - Fem
@@ -344,7 +355,7 @@ def ss_state(t, y, p, mode):
     if n > 1:
         Ar = np.ascontiguousarray(A0[1:, 1:])
         br = b0[1:] - A0[1:, 0] * l1dd
-        sol = np.linalg.solve(Ar, br)
+        sol = solve_small(Ar, br)
         for j in range(1, n):
             qdd[idx[j]] = sol[j - 1]
     # the frictionless l1 row leaves exactly the tension jump the bearings must supply
@@ -677,7 +688,7 @@ def jacobian(t, y, p, J):
     Fem, dF_dyM = solenoid(t, yM, p)
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
     A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    qdd_r = solve(A, b, y, p)
+    qdd_r = solve_keep(A, b, y, p)
     dA_dy, db_dy, dA_df, db_df, db_dF = _jac(conn, y, X0d, X0dd, Fem, f1, f2, p)
     idx = active_indices(conn)
     n = idx.size
@@ -704,7 +715,7 @@ def jacobian(t, y, p, J):
         if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
             for i in range(n):
                 rhs_m[i] += db_dF[i] * (-dF_dyM)
-        sol = solve(A, rhs_m, y, p)
+        sol = solve_keep(A, rhs_m, y, p)
         for i in range(n):
             J[4 + idx[i], col] = sol[i]
 

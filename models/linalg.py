@@ -16,10 +16,49 @@ from numba import njit
 @njit(cache=True)
 def solve_small(A, b):
     """x with A x = b for a small square A (partial pivoting); NaN where A is singular."""
-    n = b.shape[0]
-    M = A.copy()
-    x = b.copy()
+    return solve_small_inplace(A.copy(), b.copy())
+
+
+@njit(cache=True)
+def solve_spd_inplace(M, x):
+    """Solve for a symmetric positive definite M (the rig's mass matrix) by unpivoted
+    elimination, about twice as fast as pivoting; falls back to pivoting on a non-positive
+    pivot (which only an extreme friction term on M[0, 0] could cause). Overwrites M and x."""
+    n = x.shape[0]
     for k in range(n):
+        if not (M[k, k] > 0.0):
+            return _pivoted_from(M, x, k)
+        inv = 1.0 / M[k, k]
+        for i in range(k + 1, n):
+            fct = M[i, k] * inv
+            for j in range(k + 1, n):
+                M[i, j] -= fct * M[k, j]
+            x[i] -= fct * x[k]
+    for k in range(n - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, n):
+            acc -= M[k, j] * x[j]
+        x[k] = acc / M[k, k]
+    return x
+
+
+@njit(cache=True)
+def _pivoted_from(M, x, k0):
+    """Finish an elimination with partial pivoting from column k0 on (a valid state of
+    unpivoted elimination is a valid start for it)."""
+    return _eliminate(M, x, k0)
+
+
+@njit(cache=True)
+def solve_small_inplace(M, x):
+    return _eliminate(M, x, 0)
+
+
+@njit(cache=True)
+def _eliminate(M, x, k0):
+    """Gaussian elimination with partial pivoting from column k0; overwrites M, returns x."""
+    n = x.shape[0]
+    for k in range(k0, n):
         piv = k
         best = abs(M[k, k])
         for i in range(k + 1, n):

@@ -22,3 +22,21 @@ def test_solve_small_needs_pivoting_and_flags_singular():
     A = np.array([[0.0, 1.0], [1.0, 0.0]])
     np.testing.assert_allclose(solve_small(A, np.array([2.0, 3.0])), [3.0, 2.0])
     assert np.all(np.isnan(solve_small(np.zeros((3, 3)), np.ones(3))))
+
+
+@given(st.integers(1, 4), st.integers(0, 2**32 - 1))
+def test_spd_solver_matches_numpy_and_falls_back(n, seed):
+    from pendulab.models.linalg import solve_spd_inplace
+
+    rng = np.random.default_rng(seed)
+    B = rng.normal(size=(n, n))
+    A = B @ B.T + 0.1 * np.eye(n)
+    b = rng.normal(size=n)
+    np.testing.assert_allclose(solve_spd_inplace(A.copy(), b.copy()), np.linalg.solve(A, b),
+                               rtol=1e-8, atol=1e-9)
+    if n > 1:  # not positive definite: a zero leading pivot needs the pivoting fallback
+        C = A.copy()
+        C[0, 0] = 0.0
+        if abs(np.linalg.det(C)) > 1e-6:
+            np.testing.assert_allclose(solve_spd_inplace(C.copy(), b.copy()),
+                                       np.linalg.solve(C, b), rtol=1e-7, atol=1e-8)

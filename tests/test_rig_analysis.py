@@ -176,3 +176,29 @@ def test_chain_builders_and_values():
     assert len(grid) == 2 and all(len(c) == 2 for c in grid)
     fresh = orbit_chains("excitation.omega", [1.0, 2.0], continuation=False)
     assert len(fresh) == 2
+
+
+def test_paper_tension_variant_uses_the_row_scale_of_the_generated_equations():
+    """The dynamic closure A00 += s0 (P2 - 1) M validates the scale the T_t0 variant uses."""
+    from pendulab.analysis import paper_variants as PV
+    from pendulab.models.generated.equations import pulley_tensions
+
+    sc = load_scenario(FIG9, {"friction.mu": [0.05, 0.05]})
+    y = np.array(sc.initial_state())
+    y[4] = 0.3
+    pd = pack(sc).p
+    pq = pack(PV.variant_scenario(sc, ("tension",))).p
+    _, X0d, X0dd = K.excitation(0.3, pd)
+    f1, f2, _, _ = K.friction_coefficients(y, X0d, pd)
+    Ad, _ = K._eom(0, y, X0d, X0dd, 0.0, f1, f2, pd, pd[0])
+    Aq, bq = K._eom(0, y, X0d, X0dd, 0.0, f1, f2, pq, pq[0])
+    _, bq1 = K._eom(0, y, X0d, X0dd, 1.0, f1, f2, pq, pq[0])
+    _, _, P2, _ = pulley_tensions(y[2], y[4], X0d, f1, f2, 0.0, 0.0, 1.0)
+    s0 = (bq1[0] - bq[0]) / P2
+    assert Ad[0, 0] - Aq[0, 0] == pytest.approx(s0 * (P2 - 1.0) * sc.rig.M, rel=1e-9)
+    d = np.zeros(8)
+    PV.rhs_paper_tension(0.3, y, pq, 0, d)
+    dq = np.zeros(8)
+    K.rhs(0.3, y, pq, 0, dq)
+    assert 0 < np.max(np.abs(d - dq)) < 0.05  # the -m1 l1'' term: small, but there
+    assert PV.variant_scenario(sc, ("phase",)).excitation.theta == 0.0

@@ -68,8 +68,10 @@ def test_position_error_and_first_exceedance(quick):
     assert m["pos_max_M"] == pytest.approx(1e-4)
     assert m["pos_max_m2"] == 0.0
     assert m["t_exceed"] == pytest.approx(0.5)
+    only_m = ref.copy(deep=True)
+    only_m["yM"].values[:] += 1e-4
     # M moved along its line: the rebuilt cable length is off by the same 1e-4 m
-    assert m["cable_drift"] == pytest.approx(1e-4, rel=1e-6)
+    assert compare(only_m, ref, sc)["cable_drift"] == pytest.approx(1e-4, rel=1e-6)
 
 
 def test_horizon_cuts_and_nan_is_worst(quick):
@@ -83,7 +85,8 @@ def test_horizon_cuts_and_nan_is_worst(quick):
 
 def test_early_stop_lowers_coverage(quick):
     sc, ref = quick
-    short = ref.isel(time=slice(0, 51))
+    short = ref.isel(time=slice(0, 51)).copy(deep=True)
+    short.attrs = {**ref.attrs}
     short.attrs["status"] = "l1_lower_bound"
     m = compare(short, ref, sc)
     assert m["coverage"] == pytest.approx(51 / 101)
@@ -162,7 +165,7 @@ def test_baseline_round_trip_and_check(tmp_path):
     p = B.save_baselines(data, tmp_path / "b.toml")
     back = B.load_baselines(p)
     assert back["mujoco"]["b"]["pos_max"] == 1.0  # pairs not measured are kept
-    assert back["reference"]["a:quick"] == {"pos_max": 2e-6, "t_exceed": 1.0,
+    assert back["reference"]["a:quick"] == {"pos_max": 2e-6, "t_exceed": 0.9,
                                             "orbit_gap_mismatch": 2.0}
     assert B.check(measured, back) == ([], [])
     regs, missing = B.check({("reference", "a:quick"): {"pos_max": 3e-6, "t_exceed": 0.5,

@@ -11,7 +11,7 @@ A threshold is written by ``--update-baselines`` from a measured value with a ma
 (:func:`threshold_from`): twice the value for errors (deterministic runs repeat to the last
 bits on one machine; the margin absorbs other CPUs and library builds, while a real
 regression such as a 10x coarser timestep moves errors by 10x or more), the value itself for
-higher-is-better metrics, and the count plus one tenth of the omega grid for orbit-diagram
+higher-is-better metrics (0.9 times the value for ``t_exceed``), and the count plus one tenth of the omega grid for orbit-diagram
 mismatch counts. The file is rewritten only when asked; entries of (backend, scenario) pairs
 not in the run are kept.
 """
@@ -123,6 +123,9 @@ def threshold_from(metric: str, value: float, n_omega: int = 0) -> float:
         return value
     if metric in COUNT_METRICS:
         return float(value + max(1, math.ceil(0.1 * n_omega)))
+    if metric == "t_exceed":
+        # the crossing moves by a sample or so where an error hovers near the threshold
+        return float(0.9 * value)
     if metric in HIGHER_IS_BETTER:
         return float(value)
     return float(max(MARGIN * value, ABS_FLOOR.get(metric, ERROR_FLOOR)))

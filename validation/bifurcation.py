@@ -16,8 +16,14 @@ distance has one unit. Per omega:
 - a gap where a run did not complete the recorded periods (an l1 bound, divergence): it is
   shown as a gap, and a gap on one side only counts as a disagreement.
 
-CI uses :data:`CI` (20 omega values over the Fig. 9 range, few periods); ``--full`` uses
-:data:`FULL` (the Fig. 9 grid of 250 values, longer runs).
+CI uses :data:`CI` (20 omega values over the Fig. 9 range, 30 periods, the last 12 recorded);
+``pendulab validate orbit:engine_agreement --full`` uses :data:`FULL` (the Fig. 9 grid of 250
+values, 400 periods, the last 100 recorded) for every backend. Wall times measured on 2 shared
+(heavily loaded) cores, 2 worker processes: CI reference 6-7 s, exudyn (the cheapest engine,
+hence the CI one) 145-225 s. FULL is 167 times the CI work per backend: extrapolated, about
+17 min for the reference, 7-10 h for exudyn, 9-13 h for mujoco and 17-25 h for pymunk
+(0.41, 0.54, 1.0 s of wall time per simulated second at their accurate options). Fresh starts
+make every omega independent, so ``PENDULAB_WORKERS`` scales it over more cores.
 """
 
 from __future__ import annotations

@@ -19,7 +19,8 @@ TABLE = ("pos_max", "pos_rms", "cable_drift", "tension_max", "energy_max", "t_ex
          "wall_time")
 
 
-def print_table(res: ValidationResults, out=sys.stdout) -> None:
+def print_table(res: ValidationResults, out=None) -> None:
+    out = out or sys.stdout
     for name, why in res.skipped.items():
         print(f"note: backend '{name}' skipped ({why})", file=out)
     if res.scenarios:
@@ -48,7 +49,8 @@ def print_table(res: ValidationResults, out=sys.stdout) -> None:
     print(f"validation wall time {res.wall_time:.1f} s", file=out)
 
 
-def print_regressions(regs, out=sys.stdout) -> None:
+def print_regressions(regs, out=None) -> None:
+    out = out or sys.stdout
     print("REGRESSED:", file=out)
     print(f"  {'backend':10s} {'scenario':40s} {'metric':24s} {'value':>11s} "
           f"{'threshold':>11s}", file=out)

@@ -33,6 +33,8 @@ __all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "Scenar
            "ValidationResults", "run_validation", "resolve_backends", "split_overrides"]
 
 # The CI set: every agreement variant, the slack case, one refinement study, one orbit diagram.
+# Measured with all four backends on 2 shared, loaded cores: 198-277 s wall in all, of which the
+# orbit diagram (reference + exudyn) 150-230 s, the time histories ~40 s, refinement ~5 s.
 QUICK_SET = (
     "engine_agreement:quick",
     "engine_agreement",
