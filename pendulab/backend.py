@@ -93,3 +93,22 @@ def initial_vector(scenario: Scenario, initial_state=None) -> np.ndarray:
     if scenario.rig.connection == "none":
         y0[[3, 7]] = 0.0
     return y0
+
+
+# what the three multibody engines share (each adds pendulab's force elements on top)
+ENGINE_CAPABILITIES = frozenset({
+    "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
+    "coulomb_viscous", "quasi_static_normal_tension", "dynamic_normal_tension",
+    "unilateral_cable", "bilateral_cable", "connection_spring", "connection_cable",
+    "connection_none",
+})
+
+
+def require_smooth_friction(scenario: Scenario, backend: str, why: str = "") -> None:
+    """Refuse, before any work, the friction laws that need the reference's own state
+    (stick-slip switching, LuGre bristles): engines carry 'none' and 'coulomb_viscous'."""
+    model = scenario.friction.model
+    if model not in ("none", "coulomb_viscous"):
+        raise UnsupportedScenario(
+            f"scenario key 'friction.model' = {model!r}: not supported by the {backend} "
+            f"backend ({why + '; ' if why else ''}supported: 'none', 'coulomb_viscous')")

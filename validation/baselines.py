@@ -11,9 +11,9 @@ A threshold is written by ``--update-baselines`` from a measured value with a ma
 (:func:`threshold_from`): twice the value for errors (deterministic runs repeat to the last
 bits on one machine; the margin absorbs other CPUs and library builds, while a real
 regression such as a 10x coarser timestep moves errors by 10x or more), the value itself for
-higher-is-better metrics (0.9 times the value for ``t_exceed``), and the count plus one tenth of the omega grid for orbit-diagram
-mismatch counts. The file is rewritten only when asked; entries of (backend, scenario) pairs
-not in the run are kept.
+higher-is-better metrics (0.9 times the value for ``t_exceed``), and the count plus one tenth
+of the omega grid for orbit-diagram mismatch counts. The file is rewritten only when asked;
+entries of (backend, scenario) pairs not in the run are kept.
 """
 
 from __future__ import annotations

@@ -38,11 +38,12 @@ from typing import Any
 import numpy as np
 
 from pendulab.backend import (
+    ENGINE_CAPABILITIES,
     Option,
-    UnsupportedScenario,
     initial_vector,
     output_times,
     positive,
+    require_smooth_friction,
     resolve_options,
 )
 from pendulab.scenario import Scenario
@@ -315,22 +316,13 @@ class ExudynBackend:
     """The rig on Exudyn (see the module docstring for what is native and what is added)."""
 
     name = "exudyn"
-    capabilities = frozenset({
-        "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
-        "coulomb_viscous", "quasi_static_normal_tension", "dynamic_normal_tension",
-        "unilateral_cable", "bilateral_cable", "connection_spring", "connection_cable",
-        "connection_none",
-    })
+    capabilities = ENGINE_CAPABILITIES
     OPTIONS = OPTIONS
 
     def check(self, scenario: Scenario) -> dict[str, Any]:
         """Validate options and refuse what the backend cannot do, before it starts."""
         opts = resolve_options(scenario, self.name, OPTIONS)
-        fm = scenario.friction.model
-        if fm not in ("none", "coulomb_viscous"):
-            raise UnsupportedScenario(
-                f"scenario key 'friction.model' = {fm!r}: not supported by the exudyn backend "
-                "(supported: 'none', 'coulomb_viscous')")
+        require_smooth_friction(scenario, self.name)
         return opts
 
     def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):

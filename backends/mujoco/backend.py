@@ -31,11 +31,12 @@ import mujoco
 import numpy as np
 
 from pendulab.backend import (
+    ENGINE_CAPABILITIES,
     Option,
-    UnsupportedScenario,
     initial_vector,
     output_times,
     positive,
+    require_smooth_friction,
     resolve_options,
 )
 from pendulab.scenario import Scenario
@@ -353,23 +354,12 @@ class MujocoBackend:
     """MuJoCo: tendon cable over site pulleys, slide-joint point masses, RK4."""
 
     name = "mujoco"
-    capabilities = frozenset({
-        "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
-        "coulomb_viscous", "quasi_static_normal_tension", "dynamic_normal_tension",
-        "unilateral_cable", "bilateral_cable", "connection_spring", "connection_cable",
-        "connection_none",
-    })
+    capabilities = ENGINE_CAPABILITIES
 
     def check(self, scenario: Scenario) -> dict[str, Any]:
         """Resolve ``[backends.mujoco]``; raise UnsupportedScenario for what is not modelled."""
         opts = resolve_options(scenario, self.name, OPTIONS)
-        model = scenario.friction.model
-        if model in ("stick_slip", "lugre"):
-            why = ("needs the exact stick/slip switching of the reference" if model == "stick_slip"
-                   else "needs the bristle state z integrated with the rig")
-            raise UnsupportedScenario(
-                f"scenario key 'friction.model' = {model!r}: not supported by the mujoco "
-                f"backend ({why}; supported: 'none', 'coulomb_viscous')")
+        require_smooth_friction(scenario, self.name)
         return opts
 
     def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):

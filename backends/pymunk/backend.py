@@ -19,11 +19,13 @@ import numpy as np
 import pymunk
 
 from pendulab.backend import (
+    ENGINE_CAPABILITIES,
     Option,
     UnsupportedScenario,
     initial_vector,
     output_times,
     positive,
+    require_smooth_friction,
     resolve_options,
 )
 from pendulab.scenario import Scenario
@@ -246,21 +248,13 @@ class PymunkBackend:
     """
 
     name = "pymunk"
-    capabilities = frozenset({
-        "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
-        "coulomb_viscous", "quasi_static_normal_tension", "dynamic_normal_tension",
-        "unilateral_cable", "bilateral_cable", "connection_spring", "connection_cable",
-        "connection_none",
-    })
+    capabilities = ENGINE_CAPABILITIES
 
     def check(self, scenario: Scenario) -> dict[str, Any]:
         """Validated options; raises before any work for what the backend cannot do."""
         opts = resolve_options(scenario, self.name, OPTIONS)
-        model = scenario.friction.model
-        if model not in ("none", "coulomb_viscous"):
-            raise UnsupportedScenario(
-                f"scenario key 'friction.model' = {model!r}: not supported by the pymunk "
-                "backend (a fixed-step engine carries only the smooth 'coulomb_viscous' law)")
+        require_smooth_friction(scenario, self.name,
+                                "a fixed-step engine carries only the smooth law")
         if scenario.friction.normal_tension not in ("quasi_static", "dynamic"):
             raise UnsupportedScenario(
                 f"scenario key 'friction.normal_tension' = "
