@@ -222,6 +222,11 @@ def generate() -> str:
         args = sargs + ins + pnames
         parts.append(_emit(f"eom_{conn}", args, [("A", A), ("b", b)]))
         n = len(names)
+        # the same as scalars (upper triangle of the symmetric A, then b): no array allocation
+        # on the hot path of the right-hand side (see kernel.accelerations)
+        upper = [(f"a{i}{j}", A[i, j]) for i in range(n) for j in range(i, n)]
+        parts.append(_emit(f"eom_{conn}_scalars", args,
+                           upper + [(f"b{i}", b[i]) for i in range(n)]))
         dA = sp.MutableDenseNDimArray.zeros(n, n, 2 * n)
         for i in range(n):
             for j in range(n):

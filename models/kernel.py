@@ -27,10 +27,19 @@ import numpy as np
 from numba import njit
 
 from pendulab.models import parameters as P
-from pendulab.models.linalg import solve_small, solve_spd_inplace
+from pendulab.models.linalg import (
+    solve_small,
+    solve_spd_inplace,
+    solve_sym2,
+    solve_sym3,
+    solve_sym4,
+)
 from pendulab.models.actuators.crank import servo_sine_slider
 from pendulab.models.actuators.solenoid import current_fraction
 from pendulab.models.generated.equations import (
+    eom_cable_scalars,
+    eom_none_scalars,
+    eom_spring_scalars,
     energy_cable,
     energy_none,
     energy_spring,
@@ -177,6 +186,35 @@ def _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2):
                          M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
     return eom_none(l1, phi1, l1d, p1d, X0d, X0dd, Fem, f1, f2,
                     M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
+
+
+@njit(cache=True)
+def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """q'' into qdd (4,) from the scalar generated equations and a scalar symmetric solve:
+    the allocation-free hot path of the right-hand side (same numbers as _eom + solve)."""
+    l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
+    l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
+    m1, m2, l20, k, c, g = p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
+    s, Ln, nd, cs = p[P.S], p[P.LN], p[P.ND], p[P.CS]
+    if not regular(y, p):
+        qdd[:] = np.nan
+        return
+    if conn == 0:
+        e = eom_spring_scalars(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
+                               M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
+        x0, x1, x2, x3 = solve_sym4(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8],
+                                    e[9], e[10], e[11], e[12], e[13])
+        qdd[0], qdd[1], qdd[2], qdd[3] = x0, x1, x2, x3
+    elif conn == 1:
+        e = eom_cable_scalars(l1, phi1, phi2, l1d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
+                              M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
+        x0, x2, x3 = solve_sym3(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8])
+        qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, x3
+    else:
+        e = eom_none_scalars(l1, phi1, l1d, p1d, X0d, X0dd, Fem, f1, f2,
+                             M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
+        x0, x2 = solve_sym2(e[0], e[1], e[2], e[3], e[4])
+        qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, 0.0
 
 
 @njit(cache=True)
@@ -553,24 +591,17 @@ def accelerations(t, y, p, mode):
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
-    idx = active_indices(conn)
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
         Fem, _ = solenoid(t, yM, p)
-        A, b = _eom(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0)
-        sol = solve(A, b, y, p)
-        for j in range(idx.size):
-            qdd[idx[j]] = sol[j]
+        _qdd_fast(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
         return qdd, 0.0, 0.0, Fem, 0.0, 0.0
     if p[P.FRICTION] == 2.0:
         out = ss_state(t, y, p, mode)
         return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    sol = solve(A, b, y, p)
-    for j in range(idx.size):
-        qdd[idx[j]] = sol[j]
+    _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     M, g = p[P.M], p[P.G]
     T0 = M * (g + X0dd + qdd[0]) - Fem
     T0n = T0 if p[P.ND] == 1.0 else M * g - Fem

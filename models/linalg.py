@@ -90,3 +90,68 @@ def _eliminate(M, x, k0):
             acc -= M[k, j] * x[j]
         x[k] = acc / M[k, k]
     return x
+
+
+@njit(cache=True)
+def _sym_fallback(A, b):
+    return solve_small_inplace(A, b)
+
+
+@njit(cache=True)
+def solve_sym4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3):
+    """A x = b for a symmetric 4x4 A given by its upper triangle (LDL^T in scalars, no
+    allocation; the pivoted array solver when a pivot is not positive)."""
+    d0 = a00
+    if not (d0 > 0.0):
+        return _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3)
+    l10 = a01 / d0
+    l20 = a02 / d0
+    l30 = a03 / d0
+    d1 = a11 - l10 * a01
+    if not (d1 > 0.0):
+        return _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3)
+    u12 = a12 - l10 * a02
+    u13 = a13 - l10 * a03
+    l21 = u12 / d1
+    l31 = u13 / d1
+    d2 = a22 - l20 * a02 - l21 * u12
+    if not (d2 > 0.0):
+        return _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3)
+    u23 = a23 - l20 * a03 - l21 * u13
+    l32 = u23 / d2
+    d3 = a33 - l30 * a03 - l31 * u13 - l32 * u23
+    if not (d3 > 0.0):
+        return _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3)
+    z0 = b0
+    z1 = b1 - l10 * z0
+    z2 = b2 - l20 * z0 - l21 * z1
+    z3 = b3 - l30 * z0 - l31 * z1 - l32 * z2
+    x3 = z3 / d3
+    x2 = z2 / d2 - l32 * x3
+    x1 = z1 / d1 - l21 * x2 - l31 * x3
+    x0 = z0 / d0 - l10 * x1 - l20 * x2 - l30 * x3
+    return x0, x1, x2, x3
+
+
+@njit(cache=True)
+def _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3):
+    A = np.array([[a00, a01, a02, a03], [a01, a11, a12, a13], [a02, a12, a22, a23],
+                  [a03, a13, a23, a33]])
+    x = _sym_fallback(A, np.array([b0, b1, b2, b3]))
+    return x[0], x[1], x[2], x[3]
+
+
+@njit(cache=True)
+def solve_sym3(a00, a01, a02, a11, a12, a22, b0, b1, b2):
+    """:func:`solve_sym4` for 3x3 (returns three values)."""
+    x0, x1, x2, _ = solve_sym4(a00, a01, a02, 0.0, a11, a12, 0.0, a22, 0.0, 1.0,
+                               b0, b1, b2, 0.0)
+    return x0, x1, x2
+
+
+@njit(cache=True)
+def solve_sym2(a00, a01, a11, b0, b1):
+    """:func:`solve_sym4` for 2x2 (returns two values)."""
+    x0, x1, _, _ = solve_sym4(a00, a01, 0.0, 0.0, a11, 0.0, 0.0, 1.0, 0.0, 1.0,
+                              b0, b1, 0.0, 0.0)
+    return x0, x1

@@ -40,3 +40,18 @@ def test_spd_solver_matches_numpy_and_falls_back(n, seed):
         if abs(np.linalg.det(C)) > 1e-6:
             np.testing.assert_allclose(solve_spd_inplace(C.copy(), b.copy()),
                                        np.linalg.solve(C, b), rtol=1e-7, atol=1e-8)
+
+
+@given(st.integers(2, 4), st.integers(0, 2**32 - 1), st.booleans())
+def test_scalar_symmetric_solvers(n, seed, definite):
+    from pendulab.models.linalg import solve_sym2, solve_sym3, solve_sym4
+
+    rng = np.random.default_rng(seed)
+    B = rng.normal(size=(n, n))
+    A = B @ B.T + 0.1 * np.eye(n) if definite else B + B.T
+    if abs(np.linalg.det(A)) < 1e-3:
+        return
+    b = rng.normal(size=n)
+    upper = [A[i, j] for i in range(n) for j in range(i, n)]
+    x = {2: solve_sym2, 3: solve_sym3, 4: solve_sym4}[n](*upper, *b)
+    np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-7, atol=1e-9)

@@ -88,6 +88,73 @@ def eom_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X
 
 
 @njit(cache=True)
+def eom_spring_scalars(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
+    x0 = math.sqrt(2)
+    x1 = math.sin(phi1)
+    x2 = f2*math.sqrt(1 - x1)
+    x3 = M*nd
+    x4 = m1 + m2
+    x5 = f1*x0
+    x6 = x5 - 2
+    x7 = x0*x2
+    x8 = x7 - 2
+    x9 = 1/x8
+    x10 = x9/x6
+    x11 = phi1 - phi2
+    x12 = m2*math.cos(x11)
+    x13 = l2 + l20
+    x14 = m2*math.sin(x11)
+    x15 = m1*x1
+    x16 = m2*x1
+    x17 = math.cos(phi1)
+    x18 = l1*phi1_dot
+    x19 = l1_dot*x1 + x17*x18
+    x20 = -l1_dot*x17 + x1*x18
+    x21 = x1*x20
+    x22 = math.sin(phi2)
+    x23 = math.cos(phi2)
+    x24 = phi2_dot*x13
+    x25 = l2_dot*x22 + x23*x24
+    x26 = X0_dot + x19
+    x27 = x25 + x26
+    x28 = x17*x27
+    x29 = -x28
+    x30 = l2_dot*x23
+    x31 = x22*x24
+    x32 = x20 - x30 + x31
+    x33 = -F_em + M*g
+    x34 = x7 + 2
+    x35 = -x20
+    x36 = x17*x26
+    x37 = -x32
+    x38 = x30 - x31
+    x39 = m2*phi2_dot
+    x40 = x1*x23 - x17*x22
+    x41 = l2_dot*x39
+    x42 = x23*x27
+    x43 = x22*x32 + x42
+    x44 = g*l1
+    x45 = x1*x22 + x17*x23
+    x46 = x1**2*x18 + x17**2*x18
+    x47 = phi1_dot*x13
+    a00 = x10*(4*x0*x3*(f1 + x2) + x6*x8*(M + x4))
+    a01 = x12
+    a02 = 0
+    a03 = x13*x14
+    a11 = m2
+    a12 = -l1*x14
+    a13 = 0
+    a22 = l1**2*x4
+    a23 = l1*x12*x13
+    a33 = m2*x13**2
+    b0 = -X0_ddot*(M + x15 + x16) - 2*d1*x10*x34*(X0_dot*cs + l1_dot) + 2*d2*l1_dot*x9 + g*m1*x17 + g*m2*x17 - m1*phi1_dot*(x1*x35 - x36) - m2*phi1_dot*(x1*x37 + x29) - phi1_dot*(X0_dot*m1*x17 + m2*(x1*x32 - x17*x19 - x21 - x29)) - x33 - x39*(x1*x38 - x17*x25) - x40*x41 + (X0_ddot*x3 + x33)*(-x34*(x5 + 2)/(x6*x8) + 1)
+    b1 = -X0_ddot*m2*x22 - c*l2_dot + g*m2*x23 - k*l2 + l1_dot*m2*phi1_dot*x40 + m2*phi1_dot*(x19*x23 + x20*x22) - x39*(x22*x37 - x42) - x39*(x22*x38 - x23*x25 + x43)
+    b2 = -X0_ddot*l1*x17*x4 - X0_dot*m1*x20 + l1*phi1_dot*(X0_dot*x15 + m2*(-x1*x19 + x1*x27 - x17*x35 + x17*x37)) - l1*x39*(x1*x25 + x17*x38) - l1*x41*x45 - l1_dot*(m1*(x21 + x36 + x46) + m2*(x1*x32 + x28 + x46)) + m2*(x19*x32 - x20*x27) - x15*x44 - x16*x44
+    b3 = m2*(-X0_ddot*x13*x23 - g*x13*x22 - l1_dot*x45*x47 - l2_dot*(x22**2*x24 + x23**2*x24 + x43) + phi2_dot*x13*(-x22*x25 + x22*x27 + x23*x37 - x23*x38) + x25*x32 + x27*x38 - x47*(x19*x22 - x20*x23))
+    return a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3
+
+
+@njit(cache=True)
 def jac_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = M*nd
     x1 = m1 + m2
@@ -371,6 +438,59 @@ def eom_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em,
 
 
 @njit(cache=True)
+def eom_cable_scalars(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
+    x0 = math.sqrt(2)
+    x1 = math.sin(phi1)
+    x2 = f2*math.sqrt(1 - x1)
+    x3 = M*nd
+    x4 = m1 + m2
+    x5 = f1*x0
+    x6 = x5 - 2
+    x7 = x0*x2
+    x8 = x7 - 2
+    x9 = 1/x8
+    x10 = x9/x6
+    x11 = phi1 - phi2
+    x12 = l20*m2
+    x13 = l1*x12
+    x14 = M*g
+    x15 = math.cos(phi1)
+    x16 = m1*x15
+    x17 = m1*x1
+    x18 = m2*x1
+    x19 = math.sin(phi2)
+    x20 = math.cos(phi2)
+    x21 = x1*x19 + x15*x20
+    x22 = phi2_dot**2
+    x23 = l1*phi1_dot
+    x24 = -l1_dot*x15 + x1*x23
+    x25 = -x24
+    x26 = l1_dot*x1 + x15*x23
+    x27 = X0_dot + x26
+    x28 = x15*x27
+    x29 = l20*phi2_dot
+    x30 = x19*x29 + x24
+    x31 = -x30
+    x32 = x20*x29 + x27
+    x33 = x15*x32
+    x34 = -x33
+    x35 = x7 + 2
+    x36 = x1*x24
+    x37 = g*l1
+    x38 = x1**2*x23 + x15**2*x23
+    a00 = x10*(4*x0*x3*(f1 + x2) + x6*x8*(M + x4))
+    a01 = 0
+    a02 = x12*math.sin(x11)
+    a11 = l1**2*x4
+    a12 = x13*math.cos(x11)
+    a22 = l20**2*m2
+    b0 = F_em - X0_ddot*(M + x17 + x18) - 2*d1*x10*x35*(X0_dot*cs + l1_dot) + 2*d2*l1_dot*x9 + g*m2*x15 + g*x16 - m1*phi1_dot*(x1*x25 - x28) - m2*phi1_dot*(x1*x31 + x34) - phi1_dot*(X0_dot*x16 + m2*(x1*x30 - x15*x26 - x34 - x36)) + x12*x21*x22 - x14 + (-x35*(x5 + 2)/(x6*x8) + 1)*(-F_em + X0_ddot*x3 + x14)
+    b1 = -X0_ddot*l1*x15*x4 - X0_dot*m1*x24 + l1*phi1_dot*(X0_dot*x17 + m2*(-x1*x26 + x1*x32 - x15*x25 + x15*x31)) - l1_dot*(m1*(x28 + x36 + x38) + m2*(x1*x30 + x33 + x38)) + m2*(-x24*x32 + x26*x30) - x13*x22*(x1*x20 - x15*x19) - x17*x37 - x18*x37
+    b2 = x12*(-X0_ddot*x20 - g*x19 - l1_dot*phi1_dot*x21 - phi1_dot*(x19*x26 - x20*x24))
+    return a00, a01, a02, a11, a12, a22, b0, b1, b2
+
+
+@njit(cache=True)
 def jac_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = M*nd
     x1 = m1 + m2
@@ -544,6 +664,32 @@ def eom_none(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m
     b[0] = -X0_ddot*(M + m1*x1) - X0_dot*m1*phi1_dot*x12 - 2*d1*x11*x9*(X0_dot*cs + l1_dot) + 2*d2*l1_dot*x8 + g*m1*x12 - m1*phi1_dot*(-x1*x14 - x15) - x10 + (X0_ddot*x3 + x10)*(-x11*(x4 + 2)/(x5*x7) + 1)
     b[1] = m1*(-X0_ddot*l1*x12 + X0_dot*l1*phi1_dot*x1 - X0_dot*x14 - g*l1*x1 - l1_dot*(x1**2*x13 + x1*x14 + x12**2*x13 + x15))
     return A, b
+
+
+@njit(cache=True)
+def eom_none_scalars(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
+    x0 = math.sqrt(2)
+    x1 = math.sin(phi1)
+    x2 = f2*math.sqrt(1 - x1)
+    x3 = M*nd
+    x4 = f1*x0
+    x5 = x4 - 2
+    x6 = x0*x2
+    x7 = x6 - 2
+    x8 = 1/x7
+    x9 = x8/x5
+    x10 = -F_em + M*g
+    x11 = x6 + 2
+    x12 = math.cos(phi1)
+    x13 = l1*phi1_dot
+    x14 = -l1_dot*x12 + x1*x13
+    x15 = x12*(X0_dot + l1_dot*x1 + x12*x13)
+    a00 = x9*(4*x0*x3*(f1 + x2) + x5*x7*(M + m1))
+    a01 = 0
+    a11 = l1**2*m1
+    b0 = -X0_ddot*(M + m1*x1) - X0_dot*m1*phi1_dot*x12 - 2*d1*x11*x9*(X0_dot*cs + l1_dot) + 2*d2*l1_dot*x8 + g*m1*x12 - m1*phi1_dot*(-x1*x14 - x15) - x10 + (X0_ddot*x3 + x10)*(-x11*(x4 + 2)/(x5*x7) + 1)
+    b1 = m1*(-X0_ddot*l1*x12 + X0_dot*l1*phi1_dot*x1 - X0_dot*x14 - g*l1*x1 - l1_dot*(x1**2*x13 + x1*x14 + x12**2*x13 + x15))
+    return a00, a01, a11, b0, b1
 
 
 @njit(cache=True)
