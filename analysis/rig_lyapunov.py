@@ -189,13 +189,22 @@ def rig_spectrum(
     # diagnostic and would otherwise cost ~15 % more steps; state and tangents are controlled.
     atol_vec = np.full(Y.size, atol)
     atol_vec[-1] = 1e30
-    status, done, logs, traces, Yf, t_end, n_rhs = _qr_loop(
-        Y, p, _NO_SECTION, float(t0), dt, n_tr, n_steps, k, max(rtol, 100 * np.finfo(float).eps),
-        atol_vec, I.METHODS["dopri5"], scenario.simulation.max_steps)
-    wall = time.perf_counter() - start
     from pendulab.backends.reference.backend import _status_name
 
-    status_name = _status_name(int(status))
+    try:
+        status, done, logs, traces, Yf, t_end, n_rhs = _qr_loop(
+            Y, p, _NO_SECTION, float(t0), dt, n_tr, n_steps, k,
+            max(rtol, 100 * np.finfo(float).eps), atol_vec, I.METHODS["dopri5"],
+            scenario.simulation.max_steps)
+        status_name = _status_name(int(status))
+    except ZeroDivisionError:
+        # Seen once in a 250-omega sweep (omega = 7.98): compiled code raises on x / 0.0 where
+        # C would give inf, here inside the kernel's event root finder when the orbit meets
+        # an l1 bound (the secant step of Brent's method with equal end values). The orbit
+        # reached a bound either way: report no exponents rather than lose the sweep.
+        status, done, logs, traces, Yf, n_rhs = -4, 0, None, None, Y, 0
+        status_name = "failed: division by zero in the kernel (l1 bound event)"
+    wall = time.perf_counter() - start
     spectrum = None
     trace_avg = math.nan
     if status == 0 and done == n_steps:

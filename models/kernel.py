@@ -25,31 +25,30 @@ import math
 
 import numpy as np
 from numba import njit
-
 from pendulab.models import parameters as P
+from pendulab.models.actuators.crank import servo_sine_slider
+from pendulab.models.actuators.solenoid import current_fraction
+from pendulab.models.generated.equations import (
+    energy_cable,
+    energy_none,
+    energy_spring,
+    eom_cable,
+    eom_cable_scalars,
+    eom_none,
+    eom_none_scalars,
+    eom_spring,
+    eom_spring_scalars,
+    jac_cable,
+    jac_none,
+    jac_spring,
+    pulley_tensions,
+)
 from pendulab.models.linalg import (
     solve_small,
     solve_spd_inplace,
     solve_sym2,
     solve_sym3,
     solve_sym4,
-)
-from pendulab.models.actuators.crank import servo_sine_slider
-from pendulab.models.actuators.solenoid import current_fraction
-from pendulab.models.generated.equations import (
-    eom_cable_scalars,
-    eom_none_scalars,
-    eom_spring_scalars,
-    energy_cable,
-    energy_none,
-    energy_spring,
-    eom_cable,
-    eom_none,
-    eom_spring,
-    jac_cable,
-    jac_none,
-    jac_spring,
-    pulley_tensions,
 )
 
 SLACK = 1

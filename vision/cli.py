@@ -4,8 +4,9 @@ from __future__ import annotations
 
 
 def track_cli(args) -> int:
-    from pendulab import progress
     from pendulab.vision.track import track_main
+
+    from pendulab import progress
 
     return track_main(args.video, args.markers, args.calibration, args.output, l20=args.l20,
                       progress=progress.enabled())

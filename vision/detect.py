@@ -134,6 +134,10 @@ def detect_marker(frame: NDArray[np.uint8], hsv: NDArray[np.uint8], spec: Marker
     lx, ly, bw, bh = (int(s) for s in stats[label, :4])  # in the labelled box
     x, y = lx + bx, ly + by  # in the frame
     H, W = full.shape
+    if x <= 0 or y <= 0 or x + bw >= W or y + bh >= H:
+        # cut by the image border: its centre would be biased towards the inside, so the
+        # marker counts as not found (NaN + flag) rather than as a wrong position
+        return Detection.missing()
     x0, y0 = max(x - pad, 0), max(y - pad, 0)
     x1, y1 = min(x + bw + pad, W), min(y + bh + pad, H)
     # The blob inside a padded ROI: the padding holds the anti-aliased rim and background ring.

@@ -123,15 +123,47 @@ def _rod_hinge_rate(alpha: float, alpha_dot: float, beta: float, beta_dot: float
     return float(beta_dot - alpha_dot)
 
 
-def camera_view(scenario: Scenario, aspect: float = 4.0 / 3.0) -> CameraView:
-    """A camera that frames O1, the slider's stroke and the pendulum's reach (m)."""
+def pendulum_extent(scenario: Scenario) -> tuple[float, float, float]:
+    """(x_min, x_max, y_max) (m) that m1 and m2 reach over the scenario's run, from a quick
+    reference simulation (cached), so a video frames the whole motion, not only the start;
+    the initial reach when the reference cannot run the scenario."""
+    key = scenario.hash
+    if key not in _EXTENTS:
+        r, i = scenario.rig, scenario.initial
+        reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
+        ext = (-reach, reach, reach)
+        try:
+            import pendulab
+
+            sc = scenario.replace(**{"simulation.dt_output": 0.01, "simulation.rtol": 1e-6,
+                                     "simulation.atol": 1e-6})
+            ds = pendulab.simulate(sc, backend="reference")
+            xs = np.concatenate([ds["x1"].values, ds["x2"].values])
+            ys = np.concatenate([ds["y1"].values, ds["y2"].values])
+            ext = (min(ext[0], float(xs.min())), max(ext[1], float(xs.max())),
+                   max(ext[2], float(ys.max())))
+        except Exception:  # framing is cosmetic: never let it break a model build
+            pass
+        _EXTENTS.clear()
+        _EXTENTS[key] = ext
+    return _EXTENTS[key]
+
+
+_EXTENTS: dict[str, tuple[float, float, float]] = {}
+
+
+def camera_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
+                whole_run: bool = False) -> CameraView:
+    """A camera that frames O1, the slider's stroke and the pendulum's reach (m): at the
+    start, or (``whole_run``, for videos) over the whole run."""
     r = scenario.rig
     i = scenario.initial
     reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
     stroke = abs(scenario.excitation.f0)
-    x_lo = min(-r.s, -reach) - 0.15
-    x_hi = max(stroke, 0.0) + reach + 0.15
-    y_lo, y_hi = -0.15, reach + 0.15
+    x_min, x_max, y_max = pendulum_extent(scenario) if whole_run else (-reach, reach, reach)
+    x_lo = min(-r.s, x_min) - 0.15
+    x_hi = max(stroke, 0.0, x_max) + 0.15
+    y_lo, y_hi = -0.15, y_max + 0.15
     half_h = 0.5 * max(y_hi - y_lo, (x_hi - x_lo) / aspect)
     dist = half_h / math.tan(math.radians(CAMERA_FOVY) / 2)
     return CameraView(((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), dist, CAMERA_FOVY)
@@ -234,7 +266,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
         spec.delete(spec.body("crank"))
         spec.joint("slider_x").armature = SLIDER_ARMATURE
 
-    view = camera_view(scenario, aspect)
+    view = camera_view(scenario, aspect, whole_run=offscreen is not None)
     cam = spec.camera("front")
     cam.pos = list(view.world_pos)
     cam.fovy = view.fovy_deg
