@@ -150,6 +150,7 @@ def poincare_cli(args) -> int:
 
     from pendulab.output import staged_output
 
+    from .orbit_diagram import period_features
     from .periods import detect_period
     from .plots import section_figure
     from .stroboscopic import forcing_period, poincare_section, stroboscopic_map
@@ -170,7 +171,7 @@ def poincare_cli(args) -> int:
             label = args.section
     except ValueError as exc:
         raise _user_error(str(exc)) from None
-    period = detect_period(pts[:, :4]) if pts.shape[0] >= 4 else -1
+    period = detect_period(period_features(pts)) if pts.shape[0] >= 4 else -1
     from pendulab.trajectory import COORDINATES, RATES
 
     names = [*COORDINATES, *RATES]

@@ -39,7 +39,8 @@ from .sweep_runner import (
     split_chain,
 )
 
-__all__ = ["OrbitContext", "orbit_point", "orbit_chains", "parse_values", "BASIS_TRANSIENT"]
+__all__ = ["OrbitContext", "orbit_point", "orbit_chains", "parse_values", "period_features",
+           "BASIS_TRANSIENT"]
 
 BASIS_TRANSIENT = 50.0
 """Longest tangent-basis transient (s) of a sweep point. Its orbit starts on the attractor
@@ -80,11 +81,22 @@ def _scenario_for(ctx: OrbitContext, params: dict[str, Any]):
     return base.replace(**params) if params else base
 
 
+def period_features(y: np.ndarray) -> np.ndarray:
+    """Bounded, continuous coordinates of 8-D samples for period detection:
+    [l1, l2, sin phi1, cos phi1, sin phi2, cos phi2] (m and dimensionless).
+
+    The angles must be wrapped: m1 can whirl over the top (phi1 ~ 2456 rad after 8000 periods
+    at omega = 8.3), and raw unwrapped angles would both split one cluster into many and
+    inflate the RMS scale of the relative cluster-size test."""
+    return np.column_stack([y[:, 0], y[:, 1], np.sin(y[:, 2]), np.cos(y[:, 2]),
+                            np.sin(y[:, 3]), np.cos(y[:, 3])])
+
+
 def _period_of(y: np.ndarray, max_period: int) -> int:
-    """Detected period (0: none) on the positions (m, rad) of the recorded samples."""
+    """Detected period (0: none) of the recorded samples, see :func:`period_features`."""
     if y.shape[0] < 4:
         return -1
-    return detect_period(y[:, :4], max_period=max_period)
+    return detect_period(period_features(y), max_period=max_period)
 
 
 def _simulate_other(sc, backend: str, y0, periods: int, record_from: int):

@@ -64,7 +64,7 @@ def variant_scenario(scenario, variants: tuple[str, ...]):
     return scenario.replace(**over) if over else scenario
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_paper_tension(t, y, p, mode, dydt):
     """Spring rig with the friction normal tension T_t0 = M g - m1 l1'' (paper, sec. 3.3).
 

@@ -48,12 +48,12 @@ def orbit_diagram_plot(ds, path: str | Path, *, param: str, title: str = "") -> 
     l1 = np.asarray(ds["l1"].values, float)
     chains = np.asarray(ds["chain"].values)
     colours = ["k", "C0", "C2", "C4", "C5", "C6"]
-    n_chains = np.unique(chains).size  # 2: the up and down continuation passes
+    n_chains = np.unique(chains).size  # e.g. the up and down continuation passes
     for j, c in enumerate(np.unique(chains)):
         sel = chains == c
         xs = np.repeat(x[sel], l1.shape[1])
         ax.plot(xs, l1[sel].ravel(), ".", ms=0.8, mew=0, color=colours[j % len(colours)],
-                alpha=0.6, rasterized=True, label=("up", "down")[j] if n_chains == 2 else None)
+                alpha=0.6, rasterized=True, label=f"chain {c}" if n_chains <= 4 else None)
     gap = np.asarray(ds["gap"].values, bool) if "gap" in ds else np.zeros(x.size, bool)
     if gap.any():
         top = np.nanmax(l1) if np.isfinite(l1).any() else 1.0

@@ -55,7 +55,7 @@ _KERN = I.kernel()
 _NO_SECTION = np.array(K.DIRECTIONS, dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _qr_impl(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, max_steps):
     """The compiled QR loop; returns (status, blocks done, logs, trace integrals, Y, t, n_rhs)."""
     logs = np.zeros((n_steps, k))

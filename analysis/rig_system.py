@@ -51,7 +51,7 @@ def tangent_size(k: int) -> int:
     return 8 + 8 * k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu(A, n, piv):
     """In-place LU with partial pivoting of the leading n x n block; returns False if singular."""
     for c in range(n):
@@ -79,7 +79,7 @@ def _lu(A, n, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu_solve(A, n, piv, x):
     """Solve with the factors of ``_lu`` in place on x."""
     for c in range(n):
@@ -100,7 +100,7 @@ def _lu_solve(A, n, piv, x):
         x[i] = acc / A[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _active(conn, j):
     """Index in q = [l1, l2, phi1, phi2] of the j-th active coordinate of a connection."""
     if conn == 0:
@@ -110,12 +110,12 @@ def _active(conn, j):
     return 0 if j == 0 else 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _n_active(conn):
     return 4 if conn == 0 else (3 if conn == 1 else 2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the taut rig with smooth friction; same values as ``kernel.rhs`` in mode 0."""
     conn = int(p[P.CONNECTION])
@@ -140,7 +140,7 @@ def rhs(t, y, p, mode, dydt):
         dydt[i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
     """The kernel's event list without the tension watch (inactive: 1.0) for a bilateral cable."""
     X0, _, _ = K.excitation(t, p)
@@ -156,7 +156,7 @@ def events(t, y, p, mode, g):
         g[3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jump(t, y, p, mode, k):
     """l1 bounds end the run (kernel status codes); the section only records."""
     if k == K.EV_L1_LOWER:
@@ -166,7 +166,7 @@ def jump(t, y, p, mode, k):
     return mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian(t, y, p, J):
     """d f / d y (8 x 8) of ``rhs``; the kernel's ``jacobian`` with one LU for all columns."""
     conn = int(p[P.CONNECTION])
@@ -213,7 +213,7 @@ def jacobian(t, y, p, J):
             J[4 + _active(conn, i), col] = col_rhs[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_tangent(t, Y, p, mode, dYdt):
     """State, k tangent vectors (Phi' = J Phi) and the running integral of tr J (see module)."""
     k = (Y.size - 9) // 8

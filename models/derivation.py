@@ -161,7 +161,7 @@ def _emit(fname: str, args: list[str], outputs: list[tuple[str, sp.Expr | sp.Mat
             shapes.append(())
             flat.append(sp.sympify(expr))
     repl, reduced = sp.cse(flat, symbols=sp.numbered_symbols("x"), optimizations="basic")
-    lines = ["@njit(cache=True)", f"def {fname}({', '.join(args)}):"]
+    lines = ['@njit(cache=True, error_model="numpy")', f"def {fname}({', '.join(args)}):"]
     for sym, val in repl:
         lines.append(f"    {sym} = {pycode(val, fully_qualified_modules=True)}")
     pos = 0

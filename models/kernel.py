@@ -68,7 +68,7 @@ STATUS_L1_UPPER = 2
 ACTIVE = ((0, 1, 2, 3), (0, 2, 3), (0, 2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def excitation(t, p):
     """(X0, X0', X0'') in m, m/s, m/s^2."""
     kind = int(p[P.EXC_KIND])
@@ -82,7 +82,7 @@ def excitation(t, p):
     return 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solenoid(t, yM, p):
     """Solenoid force on M (N, positive upward) and its derivative d F / d yM (N/m)."""
     if p[P.COILS_ON] == 0.0:
@@ -106,13 +106,13 @@ def solenoid(t, yM, p):
     return frac * F, frac * dF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cable_speeds(y, X0d, p):
     """Cable speed over O1 and over O2 (m/s)."""
     return p[P.CS] * X0d + y[4], y[4]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lugre_g(v, mu, p):
     """Stribeck curve of the LuGre model (dimensionless friction coefficient)."""
     mus = mu * p[P.LUGRE_STATIC]
@@ -120,7 +120,7 @@ def lugre_g(v, mu, p):
     return mu + (mus - mu) * math.exp(-(v / vs) ** 2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lugre_zdot(z, v, mu, p):
     g = lugre_g(v, mu, p)
     if g <= 0.0:
@@ -128,7 +128,7 @@ def lugre_zdot(z, v, mu, p):
     return v - p[P.LUGRE_SIGMA0] * abs(v) * z / g
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lugre_sigma1(v, p):
     """Bristle damping (s/m), faded out above the Stribeck speed: sigma1 exp(-(v / v_s)^2).
 
@@ -141,7 +141,7 @@ def lugre_sigma1(v, p):
     return p[P.LUGRE_SIGMA1] * math.exp(-(v / vs) ** 2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_coefficients(y, X0d, p):
     """Signed friction coefficients f1, f2 and df_i / dv_i (s/m) of the smooth laws."""
     model = int(p[P.FRICTION])
@@ -162,7 +162,7 @@ def friction_coefficients(y, X0d, p):
     return 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M):
     """(A, b) of the active coordinates; M = 0 gives the slack cable (no pulley forces)."""
     if M == 0.0:
@@ -170,7 +170,7 @@ def _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M):
     return _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, p[P.D1], p[P.D2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2):
     """(A, b) as :func:`_eom`, with the viscous pulley coefficients d1, d2 (N s/m) given."""
     l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
@@ -187,7 +187,7 @@ def _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2):
                     M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
     """q'' into qdd (4,) from the scalar generated equations and a scalar symmetric solve:
     the allocation-free hot path of the right-hand side (same numbers as _eom + solve)."""
@@ -216,7 +216,7 @@ def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
         qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _jac(conn, y, X0d, X0dd, Fem, f1, f2, p):
     l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
     l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
@@ -232,7 +232,7 @@ def _jac(conn, y, X0d, X0dd, Fem, f1, f2, p):
                     M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def regular(y, p):
     """False where the mass matrix is singular (det A ~ l1^2 L2^2: l1 = 0 or L2 = 0), where
     LAPACK would raise. RK stages may probe l1 < 0 just past the bound; the equations stay
@@ -244,7 +244,7 @@ def regular(y, p):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve(A, b, y, p):
     """A^-1 b, or NaN (which the integrator treats as a failed trial step) when singular."""
     if not regular(y, p):
@@ -252,7 +252,7 @@ def solve(A, b, y, p):
     return solve_spd_inplace(A, b)  # A and b are temporaries of the generated equations
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_keep(A, b, y, p):
     """:func:`solve` that leaves A intact (for several right-hand sides)."""
     if not regular(y, p):
@@ -265,13 +265,13 @@ ACTIVE_TABLE = np.array([[0, 1, 2, 3], [0, 2, 3, -1], [0, 2, -1, -1]], dtype=np.
 N_ACTIVE = np.array([4, 3, 2], dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def active_indices(conn):
     """Indices (into q) of the connection's coordinates: a view of a constant table."""
     return ACTIVE_TABLE[conn, : N_ACTIVE[conn]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def taut_yM(y, X0, p):
     return p[P.LN] - p[P.S] - X0 - y[0]
 
@@ -300,19 +300,19 @@ SS_SPEED_EPS = 1e-12
 SS_MARGIN_EPS = 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wraps(phi1):
     """sqrt(2 (1 - cos alpha_i)) of O1 (alpha1 = pi/2) and O2 (alpha2 = pi/2 - phi1)."""
     return math.sqrt(2.0), math.sqrt(max(2.0 * (1.0 - math.sin(phi1)), 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pulley(kappa, d, v):
     """(P, Q) of one pulley: T_out = P T_in + Q (N)."""
     return (2.0 + kappa) / (2.0 - kappa), 2.0 * d * v / (2.0 - kappa)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _kappa_for_ratio(r):
     """kappa with (2 + kappa) / (2 - kappa) = r: the pulley law inverted (no viscous part)."""
     if not math.isfinite(r):
@@ -322,7 +322,7 @@ def _kappa_for_ratio(r):
     return 2.0 * (r - 1.0) / (r + 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _coefficient(kappa, w):
     """f = kappa / w, or a huge value of kappa's sign where the wrap vanishes."""
     if w > 0.0 and abs(kappa) < _HUGE:
@@ -332,7 +332,7 @@ def _coefficient(kappa, w):
     return math.copysign(_HUGE, kappa)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _linked_lambda(r, a, b):
     """lam with P(lam a) P(lam b) = r, P(k) = (2 + k)/(2 - k): the root nearest 0 (signed huge
     when none exists); a, b >= 0 are the static capacities mu_s,i w_i of the two pulleys."""
@@ -356,7 +356,7 @@ def _linked_lambda(r, a, b):
     return qc / q
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ss_state(t, y, p, mode):
     """Stick-slip accelerations in a (taut) mode: q'' (4,), T0, T_R, F_em (N), f1, f2 (the slip
     values +-mu_i, or the coefficient a stuck pulley must supply) and the static capacity
@@ -427,7 +427,7 @@ def ss_state(t, y, p, mode):
     return qdd, T0, T_R, Fem, f1, f2, margin1, margin2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _set_stuck_speed(t, y, p, mode):
     """Make the stuck pulley's sliding speed exactly zero (y changed in place)."""
     if mode & STICK2:
@@ -437,7 +437,7 @@ def _set_stuck_speed(t, y, p, mode):
         y[4] = -p[P.CS] * X0d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _speed_rate(t, y, p, mode, i):
     """dv_i/dt (m/s^2) of pulley i (1 or 2) in a mode."""
     out = ss_state(t, y, p, mode)
@@ -447,7 +447,7 @@ def _speed_rate(t, y, p, mode, i):
     return out[0][0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _with_slip(mode, i, s):
     """mode with pulley i (1, 2) slipping in direction s; linked: both pulleys."""
     neg = NEG1 if i == 1 else NEG2
@@ -461,7 +461,7 @@ def _with_slip(mode, i, s):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ss_release(t, y, p, mode, i):
     """Pulley i (0: the linked pair) just lost its stick: slip towards the unbalanced force."""
     out = ss_state(t, y, p, mode)
@@ -471,7 +471,7 @@ def ss_release(t, y, p, mode, i):
     return _with_slip(mode, i, 1.0 if f >= 0.0 else -1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ss_decide(t, y, p, mode, i):
     """Pulley i (1, 2; 0: the linked pair) is at rest now (its speed reached zero): stick if
     the static capacity holds, else slip the way the forces push (y's stuck speed set to 0)."""
@@ -531,7 +531,7 @@ def ss_decide(t, y, p, mode, i):
     return _with_slip(mode, i, sgn)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ss_initial_mode(t, y, p):
     """Stick-slip mode of an initial state (y's stuck speed set exactly to zero)."""
     X0, X0d, X0dd = excitation(t, p)
@@ -552,7 +552,7 @@ def ss_initial_mode(t, y, p):
     return mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ss_events(t, y, p, mode, g):
     """Events 4, 5 of the stick-slip model (and the tension event 2)."""
     out = ss_state(t, y, p, mode)
@@ -569,7 +569,7 @@ def _ss_events(t, y, p, mode, g):
     g[5] = out[7] + SS_MARGIN_EPS if mode & STICK2 else s2 * v2 + SS_SPEED_EPS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ss_jump(t, y, p, mode, k):
     i = 1 if k == EV_PULLEY1 else 2
     if p[P.SS_LINKED] == 1.0:
@@ -581,7 +581,7 @@ def _ss_jump(t, y, p, mode, k):
     return ss_decide(t, y, p, mode, i)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations(t, y, p, mode):
     """q'' (4,), cable tension at M T0 (N), friction jump T_R (N), F_em (N), f1, f2.
 
@@ -609,7 +609,7 @@ def accelerations(t, y, p, mode):
     return qdd, T0, T_R, Fem, f1, f2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
     for i in range(4):
@@ -633,7 +633,7 @@ def rhs(t, y, p, mode, dydt):
         dydt[iz + 1] = lugre_zdot(y[iz + 1], v2, p[P.MU2], p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
     X0, X0d, X0dd = excitation(t, p)
     g[0] = y[0]
@@ -661,7 +661,7 @@ def events(t, y, p, mode, g):
         g[3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def retension(t, y, p):
     """Inelastic jerk that makes the cable inextensible again: y changed in place.
 
@@ -685,7 +685,7 @@ def retension(t, y, p):
     y[iy + 1] -= lam / M
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jump(t, y, p, mode, k):
     if k == EV_L1_LOWER:
         return -STATUS_L1_LOWER
@@ -709,7 +709,7 @@ def jump(t, y, p, mode, k):
     return mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian(t, y, p, J):
     """d f / d y (8x8, taut mode, smooth friction) from the generated derivatives."""
     conn = int(p[P.CONNECTION])
@@ -750,7 +750,7 @@ def jacobian(t, y, p, J):
             J[4 + idx[i], col] = sol[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_variational(t, Y, p, mode, dYdt):
     """State (8) plus k tangent vectors (8 x k, row-major after the state): Phi' = J Phi."""
     y = Y[:8]
@@ -765,17 +765,17 @@ def rhs_variational(t, Y, p, mode, dYdt):
     dYdt[8:] = dPhi.ravel()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def no_events(t, y, p, mode, g):
     g[0] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def no_jump(t, y, p, mode, k):
     return mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy(t, y, p, mode):
     """Mechanical energy T + U (J) of the rig (M's own terms from yM while slack)."""
     conn = int(p[P.CONNECTION])
@@ -800,7 +800,7 @@ def energy(t, y, p, mode):
     return E
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def diagnostics(ts, ys, modes, p, out):
     """Per output sample: [X0, X0', X0'', T0, T_R, F_em, energy, l1'', l2'', phi1'', phi2'',
     yM, yM', power_friction, power_damping, power_em] into out[n, 16]."""
@@ -836,7 +836,7 @@ def diagnostics(ts, ys, modes, p, out):
         out[i, 15] = Fem * -out[i, 12]  # solenoid power: upward force times upward speed
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_jump(phi1, l1d, X0d, T0n, p):
     """T_R = T2 - T0 (N) for the smooth friction laws, given the normal tension T0n (N)."""
     model = int(p[P.FRICTION])

@@ -13,13 +13,13 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_small(A, b):
     """x with A x = b for a small square A (partial pivoting); NaN where A is singular."""
     return solve_small_inplace(A.copy(), b.copy())
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_spd_inplace(M, x):
     """Solve for a symmetric positive definite M (the rig's mass matrix) by unpivoted
     elimination, about twice as fast as pivoting; falls back to pivoting on a non-positive
@@ -42,19 +42,19 @@ def solve_spd_inplace(M, x):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pivoted_from(M, x, k0):
     """Finish an elimination with partial pivoting from column k0 on (a valid state of
     unpivoted elimination is a valid start for it)."""
     return _eliminate(M, x, k0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_small_inplace(M, x):
     return _eliminate(M, x, 0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eliminate(M, x, k0):
     """Gaussian elimination with partial pivoting from column k0; overwrites M, returns x."""
     n = x.shape[0]
@@ -92,12 +92,12 @@ def _eliminate(M, x, k0):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sym_fallback(A, b):
     return solve_small_inplace(A, b)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_sym4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3):
     """A x = b for a symmetric 4x4 A given by its upper triangle (LDL^T in scalars, no
     allocation; the pivoted array solver when a pivot is not positive)."""
@@ -133,7 +133,7 @@ def solve_sym4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3)
     return x0, x1, x2, x3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3):
     A = np.array([[a00, a01, a02, a03], [a01, a11, a12, a13], [a02, a12, a22, a23],
                   [a03, a13, a23, a33]])
@@ -141,7 +141,7 @@ def _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3
     return x[0], x[1], x[2], x[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_sym3(a00, a01, a02, a11, a12, a22, b0, b1, b2):
     """:func:`solve_sym4` for 3x3 (returns three values)."""
     x0, x1, x2, _ = solve_sym4(a00, a01, a02, 0.0, a11, a12, 0.0, a22, 0.0, 1.0,
@@ -149,7 +149,7 @@ def solve_sym3(a00, a01, a02, a11, a12, a22, b0, b1, b2):
     return x0, x1, x2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_sym2(a00, a01, a11, b0, b1):
     """:func:`solve_sym4` for 2x2 (returns two values)."""
     x0, x1, _, _ = solve_sym4(a00, a01, 0.0, 0.0, a11, 0.0, 0.0, 1.0, 0.0, 1.0,

@@ -202,3 +202,15 @@ def test_paper_tension_variant_uses_the_row_scale_of_the_generated_equations():
     K.rhs(0.3, y, pq, 0, dq)
     assert 0 < np.max(np.abs(d - dq)) < 0.05  # the -m1 l1'' term: small, but there
     assert PV.variant_scenario(sc, ("phase",)).excitation.theta == 0.0
+
+
+def test_period_detection_wraps_whirling_angles():
+    from pendulab.analysis.orbit_diagram import _period_of
+
+    n = np.arange(200)
+    y = np.zeros((200, 8))
+    y[:, 0] = 0.6 + 0.1 * (n % 2)  # period 2 in l1
+    y[:, 2] = 0.3 + 2 * np.pi * n  # m1 whirls one turn per forcing period
+    assert _period_of(y, 32) == 2
+    y[:, 0] = 0.6 + 0.3 * np.sin(0.1 * np.sqrt(2) * n)  # quasi-periodic drift of l1
+    assert _period_of(y, 32) == 0

@@ -11,7 +11,7 @@ cancellation that numpy's BLAS adds up in another order. DOP853 skips the 3 dens
 steps whose only output is the step end. Tableaus are data (``tableaus.py``); there is one
 stepping kernel. Integration runs forward in time only.
 
-The system is three numba-jitted functions (module-level ``@njit(cache=True)`` functions)::
+The system is three numba-jitted functions (module-level ``@njit(cache=True, error_model="numpy")`` functions)::
 
     rhs(t, y, p, mode, dydt) -> None        # writes dy/dt into dydt
     events(t, y, p, mode, g) -> None        # writes the n_events event values into g
@@ -24,7 +24,7 @@ event that is inactive in a mode writes a constant (e.g. 1.0). Use ``no_events``
 system without events.
 
 Caching (measured with numba 0.68, see the test-suite and the report of the founding session):
-a ``@njit(cache=True)`` function that receives other jitted functions as arguments is typed on
+a ``@njit(cache=True, error_model="numpy")`` function that receives other jitted functions as arguments is typed on
 the *dispatcher objects* themselves, so every new process misses the cache, recompiles and
 appends one more ``.nbc`` file to the index (it grows without bound). This kernel therefore
 declares its function arguments as first-class function types (``RHS_TYPE``, ``EVENTS_TYPE``,
@@ -133,19 +133,19 @@ KERNEL_SIGNATURE = (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def no_events(t: float, y: np.ndarray, p: np.ndarray, mode: int, g: np.ndarray) -> None:
     """Events function of a system without events (``n_events = 0``; never called)."""
     return None
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def no_jump(t: float, y: np.ndarray, p: np.ndarray, mode: int, k: int) -> int:
     """Jump function that keeps the mode and the state."""
     return mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tableau(method_code: int) -> tuple:
     # Both branches must have identical numba types, hence the same array kinds everywhere.
     if method_code == DOP853:
@@ -175,7 +175,7 @@ def _tableau(method_code: int) -> tuple:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rms(x: np.ndarray) -> float:
     # scipy: np.linalg.norm(x) / x.size ** 0.5
     s = 0.0
@@ -184,7 +184,7 @@ def _rms(x: np.ndarray) -> float:
     return np.sqrt(s) / x.size**0.5
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _all_finite(x: np.ndarray) -> bool:
     for v in x:
         if not np.isfinite(v):
@@ -192,12 +192,12 @@ def _all_finite(x: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _atol_at(atol: np.ndarray, j: int) -> float:
     return atol[0] if atol.size == 1 else atol[j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _select_initial_step(rhs, t0, y0, p, mode, f0, t_bound, max_step, order, rtol, atol, work):
     """scipy's ``select_initial_step`` (Hairer, Norsett, Wanner, Sec. II.4); one RHS call."""
     n = y0.size
@@ -224,7 +224,7 @@ def _select_initial_step(rhs, t0, y0, p, mode, f0, t_bound, max_step, order, rto
     return min(100 * h0, h1, interval_length, max_step)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stage_state(K, A, s, y, h, out):
     # out = y + (K[:s]^T A[s, :s]) * h, summed in stage order like np.dot; zero coefficients are
     # skipped, which also keeps a non-finite unused stage from poisoning the sum (0 * inf).
@@ -240,7 +240,7 @@ def _stage_state(K, A, s, y, h, out):
         out[j] = y[j] + out[j] * h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _build_dense(rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t_old, h, y_old, y_new, work, F):
     """Fill F with the step's interpolation coefficients; returns the RHS calls it made."""
     n = y_old.size
@@ -277,7 +277,7 @@ def _build_dense(rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t_old, h, y_ol
     return n_ext - n_stages - 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _interpolate(dense_kind, F, n_coef, t_old, h, y_old, t, out):
     """Evaluate the dense output of the step [t_old, t_old + h] at t into out."""
     n = y_old.size
@@ -302,7 +302,7 @@ def _interpolate(dense_kind, F, n_coef, t_old, h, y_old, t, out):
         out[j] = acc + y_old[j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _crossing(g0: float, g1: float, direction: int) -> bool:
     # scipy's find_active_events, except that an identically zero g (no sign information) is
     # not a crossing.
@@ -317,14 +317,14 @@ def _crossing(g0: float, g1: float, direction: int) -> bool:
     return up or down
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _event_value(events, p, mode, k, dense_kind, F, n_coef, t_old, h, y_old, t, y_tmp, g_tmp):
     _interpolate(dense_kind, F, n_coef, t_old, h, y_old, t, y_tmp)
     events(t, y_tmp, p, mode, g_tmp)
     return g_tmp[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _locate(events, p, mode, k, dense_kind, F, n_coef, t_old, h, y_old, ga, tb, gb, y_tmp, g_tmp):
     """Zero of event k in [t_old, tb] (scipy's brentq), on the pre-crossing side of the zero."""
     xpre = t_old
@@ -682,7 +682,7 @@ def kernel() -> Any:
     """
     global _KERNEL
     if _KERNEL is None:
-        _KERNEL = njit(KERNEL_SIGNATURE, cache=True)(_integrate_impl)
+        _KERNEL = njit(KERNEL_SIGNATURE, cache=True, error_model="numpy")(_integrate_impl)
     return _KERNEL
 
 

@@ -355,7 +355,7 @@ class CrankDrive:
                    omega=e.omega, theta=e.theta, alpha_mid=k.alpha_mid, alpha_amp=k.alpha_amp)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def servo_sine_slider(t: float, prm: np.ndarray) -> tuple[float, float, float]:
     """(X0, X0', X0'') in m, m/s, m/s^2 of the servo_sine crank drive at time t (s).
 

@@ -247,7 +247,7 @@ def single_coil_force(x: ArrayLike, coil: Any, magnet: Any, model: str = "on_axi
 # switching
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def current_fraction(t: float, period: float, duty: float, tau: float) -> float:
     """i(t)/I (-) of the square-wave drive (compiled scalar; see :func:`current_fraction_array`).
 
@@ -297,7 +297,7 @@ K_SWITCH, K_PERIOD, K_DUTY, K_TAU, K_SINGLE = range(10, 15)
 K_SIZE = 15
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _face_field_scalar(z: float, p: NDArray[np.float64]) -> float:
     Lc, R1, R2 = p[K_LC], p[K_R1], p[K_R2]
     pre = mu_0 * p[K_TURNS] / (2.0 * Lc * (R2 - R1))
@@ -314,13 +314,13 @@ def _face_field_scalar(z: float, p: NDArray[np.float64]) -> float:
     return pre * b
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _single_scalar(x: float, p: NDArray[np.float64]) -> float:
     h = 0.5 * p[K_LM]
     return p[K_Q] * (_face_field_scalar(x - h, p) - _face_field_scalar(x + h, p))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def solenoid_force_kernel(x: float, t: float, p: NDArray[np.float64]) -> float:
     """Force (N, positive upward) at x (m) and t (s) for the parameter vector p of
     ``kernel_params()``: the compiled twin of ``force(x, t)`` for "on_axis"/"corrected"."""

@@ -13,7 +13,7 @@ from numba import njit
 PARAM_NAMES = ('M', 'm1', 'm2', 'l20', 'k', 'c', 'g', 's', 'Ln', 'd1', 'd2', 'nd', 'cs')
 CONNECTIONS = {'spring': ('l1', 'l2', 'phi1', 'phi2'), 'cable': ('l1', 'phi1', 'phi2'), 'none': ('l1', 'phi1')}
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eom_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.sqrt(2)
     x1 = math.sin(phi1)
@@ -87,7 +87,7 @@ def eom_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X
     return A, b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eom_spring_scalars(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.sqrt(2)
     x1 = math.sin(phi1)
@@ -154,7 +154,7 @@ def eom_spring_scalars(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X
     return a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jac_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = M*nd
     x1 = m1 + m2
@@ -364,7 +364,7 @@ def jac_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0_dot, X
     return dA_dy, db_dy, dA_df, db_df, db_dF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0, X0_dot, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.cos(phi1)
     x1 = l1*x0
@@ -379,7 +379,7 @@ def energy_spring(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X0, X0
     return E
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eom_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.sqrt(2)
     x1 = math.sin(phi1)
@@ -437,7 +437,7 @@ def eom_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em,
     return A, b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eom_cable_scalars(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.sqrt(2)
     x1 = math.sin(phi1)
@@ -490,7 +490,7 @@ def eom_cable_scalars(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddo
     return a00, a01, a02, a11, a12, a22, b0, b1, b2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jac_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = M*nd
     x1 = m1 + m2
@@ -627,7 +627,7 @@ def jac_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddot, F_em,
     return dA_dy, db_dy, dA_df, db_df, db_dF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0, X0_dot, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.cos(phi1)
     x1 = l1*x0
@@ -639,7 +639,7 @@ def energy_cable(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0, X0_dot, M, m1, 
     return E
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eom_none(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.sqrt(2)
     x1 = math.sin(phi1)
@@ -666,7 +666,7 @@ def eom_none(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m
     return A, b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eom_none_scalars(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.sqrt(2)
     x1 = math.sin(phi1)
@@ -692,7 +692,7 @@ def eom_none_scalars(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, 
     return a00, a01, a11, b0, b1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jac_none(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = M*nd
     x1 = M + m1
@@ -763,7 +763,7 @@ def jac_none(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, M, m1, m
     return dA_dy, db_dy, dA_df, db_df, db_dF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy_none(l1, phi1, l1_dot, phi1_dot, X0, X0_dot, M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs):
     x0 = math.cos(phi1)
     x1 = math.sin(phi1)
@@ -772,7 +772,7 @@ def energy_none(l1, phi1, l1_dot, phi1_dot, X0, X0_dot, M, m1, m2, l20, k, c, g,
     return E
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pulley_tensions(phi1, l1_dot, X0_dot, f1, f2, d1, d2, cs):
     x0 = math.sqrt(2)
     x1 = f1*x0
