@@ -11,7 +11,8 @@ cancellation that numpy's BLAS adds up in another order. DOP853 skips the 3 dens
 steps whose only output is the step end. Tableaus are data (``tableaus.py``); there is one
 stepping kernel. Integration runs forward in time only.
 
-The system is three numba-jitted functions (module-level ``@njit(cache=True, error_model="numpy")`` functions)::
+The system is three numba-jitted functions (module-level ``@njit(cache=True)`` functions; the
+project compiles everything with ``error_model="numpy"``: IEEE division, no exceptions)::
 
     rhs(t, y, p, mode, dydt) -> None        # writes dy/dt into dydt
     events(t, y, p, mode, g) -> None        # writes the n_events event values into g
@@ -24,7 +25,7 @@ event that is inactive in a mode writes a constant (e.g. 1.0). Use ``no_events``
 system without events.
 
 Caching (measured with numba 0.68, see the test-suite and the report of the founding session):
-a ``@njit(cache=True, error_model="numpy")`` function that receives other jitted functions as arguments is typed on
+a ``@njit(cache=True)`` function that receives other jitted functions as arguments is typed on
 the *dispatcher objects* themselves, so every new process misses the cache, recompiles and
 appends one more ``.nbc`` file to the index (it grows without bound). This kernel therefore
 declares its function arguments as first-class function types (``RHS_TYPE``, ``EVENTS_TYPE``,
