@@ -151,6 +151,7 @@ def rig_spectrum(
     atol: float | None = None,
     n_blocks: int = 10,
     seed: int = 0,
+    method: str = "dopri5",
 ) -> RigLyapunovResult:
     """Leading ``n_exponents`` (default ``lyapunov.n_exponents``) of the rig from ``(t0, y0)``.
 
@@ -194,7 +195,7 @@ def rig_spectrum(
     try:
         status, done, logs, traces, Yf, t_end, n_rhs = _qr_loop(
             Y, p, _NO_SECTION, float(t0), dt, n_tr, n_steps, k,
-            max(rtol, 100 * np.finfo(float).eps), atol_vec, I.METHODS["dopri5"],
+            max(rtol, 100 * np.finfo(float).eps), atol_vec, I.METHODS[method],
             scenario.simulation.max_steps)
         status_name = _status_name(int(status))
     except ZeroDivisionError:
