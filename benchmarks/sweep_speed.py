@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/sweep_speed.py [--quick] [--no-lyapunov] [--scipy-periods N]
 
 1. the full diagram: 250 omega values x 8000 periods at rtol = atol = 1.5e-6 (the up pass,
-   split into 2 continuation chains so that both cores work; each chain starts fresh at its
+   split into 2 continuation chains per core (load balance); each chain starts fresh at its
    first omega), through ``run_sweep`` with the local process executor, worker start-up and
    numba cache loading included (target <= 3 min);
 2. the same with lambda1 for every omega (QR on the variational equations at the scenario's
@@ -82,7 +82,7 @@ def check_python_rhs(scenario) -> float:
 def timed_sweep(values, lyapunov: int, workers: int) -> tuple[float, object]:
     ctx = OrbitContext(SCENARIO, {}, lyapunov=lyapunov, lyapunov_checks=())
     chains = continuation_chains("excitation.omega", values, both_directions=False,
-                                 n_chunks=workers)
+                                 n_chunks=2 * workers)  # 2 chains per core: balance
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         run_sweep(orbit_point, chains, os.path.join(tmp, "store"), context=ctx,
