@@ -98,3 +98,17 @@ def test_demo_quick(tmp_path):
         assert (out / f).exists(), f
     for b in ("reference", "mujoco", "exudyn", "pymunk"):
         assert (out / "backends" / b / "trajectory.nc").exists()
+
+
+@pytest.mark.parametrize("scenario, png", [
+    ("fig05_solenoid_force", "fig05_solenoid_force_distance.png"),
+    ("fig07_crank_kinematics", None),
+    ("fig08_friction:quick", "family_l1.png"),
+])
+def test_paper_figure_scenarios_write_their_plots(tmp_path, scenario, png):
+    out = tmp_path / "fig"
+    assert run_cli("run", scenario, "-o", str(out)) == 0
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs, f"{scenario} wrote no plot"
+    if png:
+        assert png in pngs
