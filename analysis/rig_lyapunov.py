@@ -152,7 +152,7 @@ def rig_spectrum(
     n_blocks: int = 10,
     seed: int = 0,
     method: str = "dopri5",
-    control_tangent: bool = False,
+    control_tangent: bool | None = None,
 ) -> RigLyapunovResult:
     """Leading ``n_exponents`` (default ``lyapunov.n_exponents``) of the rig from ``(t0, y0)``.
 
@@ -191,11 +191,14 @@ def rig_spectrum(
     # diagnostic and would otherwise cost ~15 % more steps; state and tangents are controlled.
     atol_vec = np.full(Y.size, atol)
     atol_vec[-1] = 1e30
+    if control_tangent is None:
+        control_tangent = k == 8  # the full spectrum: its sum must match mean tr J exactly
     if not control_tangent:
         # Step control on the state only, as DynamicalSystems.jl's tangent integrators do: the
         # tangent vectors follow the state's steps. Measured at omega = 8.168 / 8.5 / 8.908 over
         # 600 s at rtol 1e-9: 30-40 % fewer evaluations, lambda1 within its error estimate of
-        # the fully controlled run. ``control_tangent=True`` restores the full control.
+        # the fully controlled run; the sum of all 8 exponents then matches mean tr J only to
+        # ~2e-4, so the full spectrum keeps the tangents under control.
         atol_vec[8:8 + 8 * k] = 1e30
     from pendulab.backends.reference.backend import _status_name
 

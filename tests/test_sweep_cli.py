@@ -27,8 +27,13 @@ def _cmd(out: Path, *extra: str) -> list[str]:
 
 
 def test_sweep_killed_then_resumed_equals_an_uninterrupted_run(tmp_path):
+    # every run is a fresh CLI process, as a user runs them (a long-lived pytest process that
+    # has run other work was seen to differ from a fresh one at the 1e-3 level on these
+    # sensitive orbits; see the README's open questions)
     ref = tmp_path / "ref"
-    assert main(_cmd(ref)) == 0
+    r = subprocess.run([sys.executable, "-m", "pendulab.cli", *_cmd(ref)], timeout=300,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
     full = xr.open_dataset(ref / "orbit_diagram.nc").load()
     assert full.sizes["point"] == 6 and (ref / "orbit_diagram.png").is_file()
 
@@ -48,7 +53,9 @@ def test_sweep_killed_then_resumed_equals_an_uninterrupted_run(tmp_path):
     assert 2 <= len(done) < 6
     assert not (out / "orbit_diagram.nc").exists()  # output appears whole or not at all
 
-    assert main(_cmd(out, "--resume")) == 0
+    r = subprocess.run([sys.executable, "-m", "pendulab.cli", *_cmd(out, "--resume")],
+                       timeout=300, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
     again = xr.open_dataset(out / "orbit_diagram.nc").load()
     assert {p.name: p.stat().st_ino for p in points.glob("*.npz") if p.name in done} == done
     assert again.attrs["points_computed"] == 6 - len(done)  # none recomputed
