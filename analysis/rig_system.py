@@ -154,6 +154,10 @@ def events(t, y, p, mode, g):
         g[3] = acc
     else:
         g[3] = 1.0
+    # the kernel's stick-slip events (4, 5) never fire on this smooth path; every slot must be
+    # written: the integrator compares all K.N_EVENTS values, and stale memory fired at random
+    for i in range(4, g.size):
+        g[i] = 1.0
 
 
 @njit(cache=True, error_model="numpy")

@@ -214,3 +214,20 @@ def test_period_detection_wraps_whirling_angles():
     assert _period_of(y, 32) == 2
     y[:, 0] = 0.6 + 0.3 * np.sin(0.1 * np.sqrt(2) * n)  # quasi-periodic drift of l1
     assert _period_of(y, 32) == 0
+
+
+def test_continued_points_are_deterministic_across_processes():
+    """A continued orbit point gives bit-identical samples in fresh processes (a regression
+    test: unwritten event slots once made the integrator fire spurious events at random)."""
+    import subprocess
+    import sys
+
+    code = ("from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point\n"
+            "ctx = OrbitContext('fig09_bifurcation', {'sweep.periods': 300, "
+            "'sweep.record_from': 290})\n"
+            "r0 = orbit_point({'excitation.omega': 8.1}, None, ctx)\n"
+            "r1 = orbit_point({'excitation.omega': 8.4}, r0.final_state, ctx)\n"
+            "print(repr(float(r1.data['l1'][-1])), repr(float(r1.data['state'][-1, 7])))\n")
+    outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           timeout=300).stdout for _ in range(3)}
+    assert len(outs) == 1 and outs.pop().strip()

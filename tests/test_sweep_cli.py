@@ -27,9 +27,7 @@ def _cmd(out: Path, *extra: str) -> list[str]:
 
 
 def test_sweep_killed_then_resumed_equals_an_uninterrupted_run(tmp_path):
-    # every run is a fresh CLI process, as a user runs them (a long-lived pytest process that
-    # has run other work was seen to differ from a fresh one at the 1e-3 level on these
-    # sensitive orbits; see the README's open questions)
+    # every run is a fresh CLI process, as a user runs them
     ref = tmp_path / "ref"
     r = subprocess.run([sys.executable, "-m", "pendulab.cli", *_cmd(ref)], timeout=300,
                        capture_output=True, text=True)

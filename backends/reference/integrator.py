@@ -433,9 +433,11 @@ def _integrate_impl(
     y_seg = np.empty(n)
     work = np.empty(n)
     F = np.empty((n_coef, n))
-    g_old = np.empty(n_events)
-    g_new = np.empty(n_events)
-    g_tmp = np.empty(n_events)
+    # 1.0, not garbage, in any slot an events function leaves unwritten: it then never fires
+    # (a smooth-path events function that wrote 4 of 6 slots made runs non-deterministic)
+    g_old = np.ones(n_events)
+    g_new = np.ones(n_events)
+    g_tmp = np.ones(n_events)
     fired = np.zeros(n_events, dtype=np.bool_)
     last_fire = np.zeros(n_events)
 
