@@ -38,6 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.constants import mu_0
 from scipy.special import ellipe, ellipk
 
+from pendulab.scenario import Coil, Magnet
+
 __all__ = [
     "MODELS",
     "CoilGeometry",
@@ -65,29 +67,12 @@ FloatArray = NDArray[np.float64]
 
 
 # ---------------------------------------------------------------------------------------------
-# geometry records (duck-type compatible with pendulab.scenario.Coil and Magnet)
+# geometry records: anything with the attributes of pendulab.scenario.Coil and Magnet
 
 
-@dataclass(frozen=True)
-class CoilGeometry:
-    """One coil: length, inner/outer winding radius (m), turns, resistance (ohm), inductance (H)."""
-
-    length: float = 0.040
-    inner_radius: float = 0.015
-    outer_radius: float = 0.030
-    turns: float = 700.0
-    resistance: float = 3.4
-    inductance: float = 0.0121
-
-
-@dataclass(frozen=True)
-class MagnetGeometry:
-    """The ring-magnet plunger: remanence (T), inner/outer diameter and length (m)."""
-
-    remanence: float = 1.2
-    inner_diameter: float = 0.008
-    outer_diameter: float = 0.022
-    length: float = 0.040
+# the scenario's own records (SI units): one coil, and the ring-magnet plunger
+CoilGeometry = Coil
+MagnetGeometry = Magnet
 
 
 def _coil(c: Any) -> CoilGeometry:
