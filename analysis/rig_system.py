@@ -147,13 +147,7 @@ def events(t, y, p, mode, g):
     g[0] = y[0]
     g[1] = p[P.LN] - p[P.S] - X0 - y[0]
     g[2] = 1.0
-    if p[P.SECTION_ON] == 1.0:
-        acc = -p[P.SECTION_OFFSET]
-        for i in range(8):
-            acc += p[P.SECTION_NORMAL + i] * y[i]
-        g[3] = acc
-    else:
-        g[3] = 1.0
+    g[3] = K.section_value(y, p)
     # the kernel's stick-slip events (4, 5) never fire on this smooth path; every slot must be
     # written: the integrator compares all K.N_EVENTS values, and stale memory fired at random
     for i in range(4, g.size):

@@ -634,6 +634,17 @@ def rhs(t, y, p, mode, dydt):
 
 
 @njit(cache=True, error_model="numpy")
+def section_value(y, p):
+    """The Poincare hyperplane's value n . y - c (1.0, never zero, when no section is set)."""
+    if p[P.SECTION_ON] != 1.0:
+        return 1.0
+    acc = -p[P.SECTION_OFFSET]
+    for i in range(8):
+        acc += p[P.SECTION_NORMAL + i] * y[i]
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
     X0, X0d, X0dd = excitation(t, p)
     g[0] = y[0]
@@ -652,13 +663,7 @@ def events(t, y, p, mode, g):
     if p[P.FRICTION] != 2.0 or mode & SLACK:
         g[4] = 1.0
         g[5] = 1.0
-    if p[P.SECTION_ON] == 1.0:
-        acc = -p[P.SECTION_OFFSET]
-        for i in range(8):
-            acc += p[P.SECTION_NORMAL + i] * y[i]
-        g[3] = acc
-    else:
-        g[3] = 1.0
+    g[3] = section_value(y, p)
 
 
 @njit(cache=True, error_model="numpy")

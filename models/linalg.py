@@ -27,26 +27,15 @@ def solve_spd_inplace(M, x):
     n = x.shape[0]
     for k in range(n):
         if not (M[k, k] > 0.0):
-            return _pivoted_from(M, x, k)
+            # a valid state of unpivoted elimination is a valid start for pivoting
+            return _eliminate(M, x, k)
         inv = 1.0 / M[k, k]
         for i in range(k + 1, n):
             fct = M[i, k] * inv
             for j in range(k + 1, n):
                 M[i, j] -= fct * M[k, j]
             x[i] -= fct * x[k]
-    for k in range(n - 1, -1, -1):
-        acc = x[k]
-        for j in range(k + 1, n):
-            acc -= M[k, j] * x[j]
-        x[k] = acc / M[k, k]
-    return x
-
-
-@njit(cache=True, error_model="numpy")
-def _pivoted_from(M, x, k0):
-    """Finish an elimination with partial pivoting from column k0 on (a valid state of
-    unpivoted elimination is a valid start for it)."""
-    return _eliminate(M, x, k0)
+    return _back_substitute(M, x)
 
 
 @njit(cache=True, error_model="numpy")
@@ -84,17 +73,7 @@ def _eliminate(M, x, k0):
                 for j in range(k + 1, n):
                     M[i, j] -= fct * M[k, j]
                 x[i] -= fct * x[k]
-    for k in range(n - 1, -1, -1):
-        acc = x[k]
-        for j in range(k + 1, n):
-            acc -= M[k, j] * x[j]
-        x[k] = acc / M[k, k]
-    return x
-
-
-@njit(cache=True, error_model="numpy")
-def _sym_fallback(A, b):
-    return solve_small_inplace(A, b)
+    return _back_substitute(M, x)
 
 
 @njit(cache=True, error_model="numpy")
@@ -137,7 +116,7 @@ def solve_sym4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3)
 def _sym_array4(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33, b0, b1, b2, b3):
     A = np.array([[a00, a01, a02, a03], [a01, a11, a12, a13], [a02, a12, a22, a23],
                   [a03, a13, a23, a33]])
-    x = _sym_fallback(A, np.array([b0, b1, b2, b3]))
+    x = solve_small_inplace(A, np.array([b0, b1, b2, b3]))
     return x[0], x[1], x[2], x[3]
 
 
@@ -155,3 +134,15 @@ def solve_sym2(a00, a01, a11, b0, b1):
     x0, x1, _, _ = solve_sym4(a00, a01, 0.0, 0.0, a11, 0.0, 0.0, 1.0, 0.0, 1.0,
                               b0, b1, 0.0, 0.0)
     return x0, x1
+
+
+@njit(cache=True, error_model="numpy")
+def _back_substitute(M, x):
+    """Solve the upper triangle of an eliminated M in place of x."""
+    n = x.shape[0]
+    for k in range(n - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, n):
+            acc -= M[k, j] * x[j]
+        x[k] = acc / M[k, k]
+    return x
