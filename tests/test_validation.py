@@ -167,12 +167,49 @@ def test_baseline_round_trip_and_check(tmp_path):
     assert back["mujoco"]["b"]["pos_max"] == 1.0  # pairs not measured are kept
     assert back["reference"]["a:quick"] == {"pos_max": 2e-6, "t_exceed": 0.9,
                                             "orbit_gap_mismatch": 2.0}
-    assert B.check(measured, back) == ([], [])
-    regs, missing = B.check({("reference", "a:quick"): {"pos_max": 3e-6, "t_exceed": 0.5,
-                                                        "orbit_gap_mismatch": 2.0},
-                             ("pymunk", "a:quick"): {}}, back)
+    assert B.check(measured, back) == []
+    regs = B.check({("reference", "a:quick"): {"pos_max": 3e-6, "t_exceed": 0.5,
+                                               "orbit_gap_mismatch": 2.0}}, back)
     assert {r.metric for r in regs} == {"pos_max", "t_exceed"}
-    assert missing == [("pymunk", "a:quick")]
+
+
+@pytest.mark.parametrize("baselines", [
+    {},                                                          # an empty file
+    {"pymunk": {"other": {"pos_max": 1.0}}},                     # an unrelated one
+    {"reference": {"a:quick": {"t_exceed": 0.9}}},               # a metric missing
+])
+def test_a_baselines_file_that_does_not_cover_the_run_is_an_error(baselines):
+    measured = {("reference", "a:quick"): {"pos_max": 1e-6, "t_exceed": 1.0}}
+    with pytest.raises(B.BaselineError, match="reference / a:quick"):
+        B.check(measured, baselines)
+
+
+def test_a_metric_measured_as_nan_needs_no_threshold_but_regresses_against_one():
+    assert B.check({("r", "a"): {"pos_max": float("nan")}}, {"r": {"a": {}}}) == []
+    regs = B.check({("r", "a"): {"pos_max": float("nan")}}, {"r": {"a": {"pos_max": 1.0}}})
+    assert [r.metric for r in regs] == ["pos_max"]
+    assert B.update({("r", "a"): {"pos_max": float("nan")}}, {}) == {"r": {"a": {}}}
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_thresholds_are_refused(tmp_path, value):
+    p = tmp_path / "b.toml"
+    p.write_text(f'[reference."x"]\npos_max = {value}\n')
+    with pytest.raises(B.BaselineError, match="pos_max"):
+        B.load_baselines(p)
+
+
+def test_the_gate_refuses_an_empty_baselines_file(tmp_path, capsys):
+    from pendulab.cli import main
+
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    code = main(["--no-progress", "validate", "engine_agreement", "--backends", "mujoco",
+                 "--check", "--set", "backends.mujoco.timestep=1e-3", "--baselines", str(empty),
+                 "--set", "simulation.t_end=0.05"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "no threshold for" in err and "every metric within" not in err
 
 
 def test_bad_baselines_file_is_a_user_error(tmp_path):

@@ -7,6 +7,11 @@
     pos_max = 2.4e-05        # m; a run regresses when its value exceeds the threshold
     t_exceed = 1.0           # s; higher-is-better metrics regress when the value is below
 
+The gate cannot pass by omission: every (backend, scenario) pair a run measures, and every
+gated metric it measures as a finite number, must have a finite threshold in the file; a
+missing pair, a missing metric or a non-finite threshold is a :class:`BaselineError` (a user
+error, exit code 2), never a pass. ``--update-baselines`` is the only way to create entries.
+
 A threshold is written by ``--update-baselines`` from a measured value with a margin
 (:func:`threshold_from`): twice the value for errors (deterministic runs repeat to the last
 bits on one machine; the margin absorbs other CPUs and library builds, while a real
@@ -29,8 +34,8 @@ from pendulab.validation.metrics import HIGHER_IS_BETTER, INFORMATIONAL
 
 from pendulab.scenario import ScenarioError
 
-__all__ = ["DEFAULT_PATH", "GATED", "Regression", "load_baselines", "save_baselines",
-           "threshold_from", "check", "update"]
+__all__ = ["DEFAULT_PATH", "GATED", "BaselineError", "Regression", "load_baselines",
+           "save_baselines", "threshold_from", "check", "update"]
 
 DEFAULT_PATH = Path(__file__).with_name("baselines.toml")
 
@@ -44,6 +49,10 @@ ABS_FLOOR = {"cable_drift": 1e-9, "tension_max": 1e-9, "energy_max": 1e-9}
 ERROR_FLOOR = 1e-12
 MARGIN = 2.0
 COUNT_METRICS = frozenset({"orbit_period_mismatch", "orbit_gap_mismatch"})
+
+
+class BaselineError(ScenarioError):
+    """The baselines file does not cover what the run measured, or holds a meaningless value."""
 
 
 @dataclass(frozen=True)
@@ -78,10 +87,11 @@ def load_baselines(path: str | Path | None = None) -> dict[str, dict[str, dict[s
             if not isinstance(metrics, dict):
                 raise ScenarioError(f"baselines file '{p}': '{backend}.{name}' must be a table")
             for m, v in metrics.items():
+                where = f"baselines file '{p}': '{backend}.\"{name}\".{m}' = {v!r}"
                 if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise ScenarioError(
-                        f"baselines file '{p}': '{backend}.\"{name}\".{m}' = {v!r}: "
-                        "expected a number")
+                    raise BaselineError(f"{where}: expected a number")
+                if not math.isfinite(v):
+                    raise BaselineError(f"{where}: a threshold must be finite")
             out.setdefault(backend, {})[name] = {m: float(v) for m, v in metrics.items()}
     return out
 
@@ -132,8 +142,6 @@ def threshold_from(metric: str, value: float, n_omega: int = 0) -> float:
 
 
 def _regressed(metric: str, value: float, threshold: float) -> bool:
-    if math.isnan(threshold):
-        return False  # nothing was measurable when the baseline was taken
     if math.isnan(value):
         return True
     if metric in HIGHER_IS_BETTER:
@@ -142,23 +150,35 @@ def _regressed(metric: str, value: float, threshold: float) -> bool:
 
 
 def check(measured: dict[tuple[str, str], dict[str, float]],
-          baselines: dict[str, dict[str, dict[str, float]]]
-          ) -> tuple[list[Regression], list[tuple[str, str]]]:
-    """(regressions, pairs without a baseline) of ``measured`` {(backend, scenario): metrics}."""
+          baselines: dict[str, dict[str, dict[str, float]]], *, source: str = "baselines"
+          ) -> list[Regression]:
+    """The regressions of ``measured`` {(backend, scenario): metrics} against ``baselines``.
+
+    Raises :class:`BaselineError` naming every (backend, scenario) pair and every gated,
+    finitely measured metric that has no threshold: an uncovered run is not a pass.
+    """
     regs: list[Regression] = []
-    missing: list[tuple[str, str]] = []
+    uncovered: list[str] = []
     for (backend, name), metrics in measured.items():
         base = baselines.get(backend, {}).get(name)
         if base is None:
-            missing.append((backend, name))
+            uncovered.append(f"{backend} / {name}")
             continue
+        for m in sorted(metrics):
+            if m in GATED and m not in base and math.isfinite(metrics[m]):
+                uncovered.append(f"{backend} / {name} / {m}")
         for m, thr in base.items():
             if m in INFORMATIONAL:
                 continue
             v = metrics.get(m, math.nan)
             if _regressed(m, v, thr):
                 regs.append(Regression(backend, name, m, v, thr))
-    return regs, missing
+    if uncovered:
+        shown = ", ".join(uncovered[:8]) + (f" and {len(uncovered) - 8} more"
+                                            if len(uncovered) > 8 else "")
+        raise BaselineError(f"{source}: no threshold for {shown} (run `pendulab validate "
+                            "--update-baselines` to create them)")
+    return regs
 
 
 def update(measured: dict[tuple[str, str], dict[str, float]],
@@ -170,5 +190,6 @@ def update(measured: dict[tuple[str, str], dict[str, float]],
     for (backend, name), metrics in measured.items():
         k = (n_omega or {}).get((backend, name), 0)
         out.setdefault(backend, {})[name] = {
-            m: threshold_from(m, v, k) for m, v in metrics.items() if m in GATED}
+            m: threshold_from(m, v, k) for m, v in metrics.items()
+            if m in GATED and math.isfinite(v)}
     return out

@@ -65,16 +65,18 @@ def validate_cli(args) -> int:
     from pendulab.scenario import parse_overrides
 
     overrides = parse_overrides(getattr(args, "set", None))
+    path = getattr(args, "baselines", None)
+    checking = bool(getattr(args, "check", False))
+    # read (and so validate) the baselines before the minutes of running, not after
+    baselines = B.load_baselines(path) if checking else None
     res = run_validation(getattr(args, "scenarios", None) or None,
                          getattr(args, "backends", "all") or "all", overrides,
                          bool(getattr(args, "full", False)))
     print_table(res)
-    path = getattr(args, "baselines", None)
     code = 0
-    if getattr(args, "check", False):
-        regs, missing = B.check(res.measured(), B.load_baselines(path))
-        for b, n in missing:
-            print(f"note: no baseline for {b} / {n} (run --update-baselines to add it)")
+    if checking:
+        regs = B.check(res.measured(), baselines,
+                       source=f"baselines file '{path or B.DEFAULT_PATH}'")
         if regs:
             print_regressions(regs)
             code = 1
