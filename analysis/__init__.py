@@ -39,7 +39,7 @@ from .stroboscopic import (
     rig_equations,
     stroboscopic_map,
 )
-from .sweep_runner import (
+from .sweep import (
     Point,
     PointResult,
     StoredPoint,

@@ -67,7 +67,7 @@ def sweep_cli(args) -> int:
 
     from .orbit_diagram import OrbitContext, orbit_chains, orbit_point
     from .plots import orbit_diagram_plot, parameter_map_plot
-    from .sweep_runner import collect, run_sweep
+    from .sweep import collect, run_sweep
 
     sc = _load(args)
     param = args.param or sc.sweep.parameter
@@ -94,15 +94,13 @@ def sweep_cli(args) -> int:
     chains = orbit_chains(param, values, continuation=continuation, param2=param2,
                           values2=values2)
     ctx = OrbitContext(
-        scenario=str(args.scenario), overrides=_overrides(args),
+        scenario=sc,
         lyapunov=(sc.lyapunov.n_exponents if param2 is None else 1) if args.lyapunov else 0,
         backend=args.backend)
     out = Path(args.output)
-    context_hash = "sha256:" + sc.hash + ":" + json.dumps(
-        [ctx.lyapunov, list(ctx.lyapunov_checks), ctx.backend, ctx.max_period])
-    res = run_sweep(orbit_point, chains, out / STORE, context=ctx, context_hash=context_hash,
-                    executor=args.executor, n_workers=args.workers, resume=args.resume,
-                    progress=enabled())
+    # the manifest's context hash is ctx.content_hash: the scenario's content, not its path
+    res = run_sweep(orbit_point, chains, out / STORE, context=ctx, executor=args.executor,
+                    n_workers=args.workers, resume=args.resume, progress=enabled())
     ds = collect(res.store)
     ds.attrs.update(_common_attrs(sc))
     ds.attrs.update({"parameter": param, "parameter2": param2 or "",

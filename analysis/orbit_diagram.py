@@ -1,4 +1,4 @@
-"""Orbit diagrams of the rig: the point function for :mod:`.sweep_runner` and the sweep set-up.
+"""Orbit diagrams of the rig: the point function for :mod:`.sweep` and the sweep set-up.
 
 One point = one value of a scenario key (``excitation.omega`` or any other, and a second key
 for two-parameter maps): ``sweep.periods`` forcing periods on the compiled integrator, the
@@ -12,25 +12,24 @@ excitation phase omega t + theta restarts where it was). A point that ended at a
 the state it started from instead (its own final state lies on the bound), so a gap does not
 break the chain. Fresh starts: every value from the scenario's initial state. Both directions
 run as two chains, which keeps the two cores of the dev machine busy; ``n_chunks`` splits each
-direction further (each chunk begins fresh, see ``sweep_runner.split_chain``).
+direction further (each chunk begins fresh, see ``sweep.split_chain``).
 
 Exponent convention: :data:`.rig_lyapunov.EXPONENT_CONVENTION` (8-D state, no phase variable).
 """
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .periods import detect_period
-from .sweep_runner import (
+from .sweep import (
     Point,
     PointResult,
     continuation_chains,
@@ -38,6 +37,9 @@ from .sweep_runner import (
     make_chains,
     split_chain,
 )
+
+if TYPE_CHECKING:
+    from pendulab.scenario import Scenario
 
 __all__ = ["OrbitContext", "orbit_point", "orbit_chains", "parse_values", "period_features",
            "BASIS_TRANSIENT"]
@@ -51,34 +53,31 @@ log(projection) / window ~ 1e-3 1/s over the 1540 s window, below the block-spre
 
 @dataclass(frozen=True)
 class OrbitContext:
-    """Everything a worker needs, picklable and JSON-hashable.
+    """Everything a worker needs, picklable: the scenario itself travels (a worker never reads
+    the user's file), with the point's parameters applied on top of it.
 
-    ``scenario`` is a scenario name or path and ``overrides`` its dotted overrides (the worker
-    rebuilds the frozen Scenario, which holds read-only mappings that do not pickle).
     ``lyapunov``: number of leading exponents per point (0: none); ``lyapunov_checks``: the
     convergence reruns of :func:`.rig_lyapunov.checked_spectrum`. ``backend``: "reference"
     uses the compiled integrator; any other backend runs through ``pendulab.simulate`` on the
     stroboscopic times (much slower; no exponents).
     """
 
-    scenario: str
-    overrides: dict[str, Any] = field(default_factory=dict)
+    scenario: Scenario
     lyapunov: int = 0
     lyapunov_checks: tuple[str, ...] = ("tolerance",)
     backend: str = "reference"
     max_period: int = 32
 
+    @property
+    def content_hash(self) -> str:
+        """Identity of the sweep's context for its manifest: the scenario's content hash (not
+        its path) and the settings; a resume with anything else refuses."""
+        return "sha256:" + self.scenario.hash + ":" + json.dumps(
+            [self.lyapunov, list(self.lyapunov_checks), self.backend, self.max_period])
 
-@functools.lru_cache(maxsize=8)
-def _base_scenario(name: str, overrides_json: str):
-    from pendulab.scenario import load_scenario
 
-    return load_scenario(name, json.loads(overrides_json))
-
-
-def _scenario_for(ctx: OrbitContext, params: dict[str, Any]):
-    base = _base_scenario(ctx.scenario, json.dumps(ctx.overrides, sort_keys=True))
-    return base.replace(**params) if params else base
+def _scenario_for(ctx: OrbitContext, params: dict[str, Any]) -> Scenario:
+    return ctx.scenario.replace(**params) if params else ctx.scenario
 
 
 def period_features(y: np.ndarray) -> np.ndarray:

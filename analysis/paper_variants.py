@@ -42,7 +42,7 @@ from pendulab.models.parameters import pack
 
 from . import rig_system as R
 from .orbit_diagram import OrbitContext, _period_of, _scenario_for
-from .sweep_runner import PointResult
+from .sweep import PointResult
 
 __all__ = ["VARIANTS", "variant_scenario", "rhs_paper_tension", "paper_point"]
 

@@ -1,7 +1,7 @@
 """Figures of the dynamics analyses (matplotlib, Agg): Fig. 9-style orbit diagrams, parameter
 maps, Poincare sections and phase planes (Figs. 10-11), running Lyapunov estimates.
 
-Every function takes data (an xarray Dataset from :func:`.sweep_runner.collect` or arrays) and a
+Every function takes data (an xarray Dataset from :func:`.sweep.collect` or arrays) and a
 path, draws on its own figure and returns the path.
 """
 

@@ -30,7 +30,7 @@ import time
 import numpy as np
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 from pendulab.analysis.stroboscopic import stroboscopic_map
-from pendulab.analysis.sweep_runner import collect, continuation_chains, run_sweep
+from pendulab.analysis.sweep import collect, continuation_chains, run_sweep
 from pendulab.models import kernel as K
 from pendulab.models.generated.equations import eom_spring
 from pendulab.models.parameters import pack

@@ -29,7 +29,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     except ImportError:
         pass
     try:
-        from pendulab.analysis.sweep_runner import SweepError
+        from pendulab.analysis.sweep import SweepError
 
         errs.append(SweepError)
     except ImportError:

@@ -42,6 +42,22 @@ class ScenarioError(ValueError):
 # the data model
 
 
+class _PicklesAsContent:
+    """Pickles a frozen section as its plain content (:func:`to_dict`) and rebuilds it with the
+    builder that made it, so a worker process or a dask worker gets an equal object without
+    the scenario file. The default pickle fails on the read-only mappings
+    (:class:`types.MappingProxyType`) that the section holds."""
+
+    def __reduce__(self) -> tuple[Any, tuple[type, dict[str, Any]]]:
+        return (_from_content, (type(self), to_dict(self)))
+
+
+def _from_content(cls: type, content: dict[str, Any]) -> Any:
+    # The content was validated when the object was first built; rebuilding only restores the
+    # frozen types (tuples, read-only mappings, nested sections).
+    return _build_dc(cls, content, "")
+
+
 @dataclass(frozen=True)
 class Rig:
     """Masses (kg), geometry (m), link stiffness (N/m) and damping (N s/m), gravity (m/s^2)."""
@@ -206,7 +222,7 @@ class Lyapunov:
 
 
 @dataclass(frozen=True)
-class Study:
+class Study(_PicklesAsContent):
     """What ``pendulab run`` produces: a time history (default), or a figure study.
 
     ``kind``: "time_history" | "family" (one run per value of ``options.key``, overlaid) |
@@ -218,7 +234,7 @@ class Study:
 
 
 @dataclass(frozen=True)
-class Scenario:
+class Scenario(_PicklesAsContent):
     """One validated scenario. ``backends`` maps an engine name to its (raw) option table."""
 
     name: str = "unnamed"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import xarray as xr
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point
-from pendulab.analysis.sweep_runner import collect, run_sweep
+from pendulab.analysis.sweep import collect, run_sweep
 
 from pendulab.cli import main
 

@@ -18,19 +18,22 @@ import pytest
 import xarray as xr
 from hypothesis import given
 from hypothesis import strategies as st
-from pendulab.analysis import sweep_runner as sr
-from pendulab.analysis.sweep_runner import (
+from pendulab.analysis.sweep import (
     Point,
     PointResult,
+    StoredPoint,
     SweepError,
     collect,
     continuation_chains,
     fresh_chains,
     grid_chains,
     load_point,
+    make_chains,
     run_sweep,
     split_chain,
 )
+from pendulab.analysis.sweep.chains import canonical_chains
+from pendulab.analysis.sweep.store import PointStore, sweep_definition
 
 HASH = "toy-logistic-v1"  # explicit context hash: sleep/log settings do not change results
 N_POINTS = 20
@@ -193,7 +196,7 @@ def test_dask_localcluster_matches_local_executor(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     chains = continuation_chains("r", np.linspace(3.0, 3.9, 6), n_chunks=1)  # up + down
     chains += fresh_chains("r", [3.3, 3.7])
-    chains = sr.make_chains([[dict(p.params) for p in c] for c in chains])
+    chains = make_chains([[dict(p.params) for p in c] for c in chains])
     kw: dict[str, Any] = {"context": {"transient": 50}, "progress": False}
     run_sweep(logistic_point, chains, tmp_path / "local", executor="local", n_workers=2, **kw)
     local = collect(tmp_path / "local")
@@ -322,7 +325,7 @@ def test_stale_temp_files_are_not_points_and_are_cleaned(tmp_path: Path) -> None
 
 
 def test_point_file_round_trip(tmp_path: Path) -> None:
-    store = sr._Store(tmp_path)
+    store = PointStore(tmp_path)
     store.prepare()
     result = PointResult(
         data={
@@ -335,7 +338,7 @@ def test_point_file_round_trip(tmp_path: Path) -> None:
         final_state=None,
         dims={"i": ("a", "b")},
     )
-    store.write_point(sr.StoredPoint(7, 2, 1, {"x": 0.1, "mode": "up"}, result))
+    store.write_point(StoredPoint(7, 2, 1, {"x": 0.1, "mode": "up"}, result))
     back = load_point(tmp_path, 7)
     assert (back.index, back.chain, back.step) == (7, 2, 1)
     assert back.params == {"x": 0.1, "mode": "up"}
@@ -386,7 +389,7 @@ def object_point(params: dict[str, Any], state: np.ndarray | None, context: Any)
 
 
 def test_store_is_locked_while_a_sweep_runs(tmp_path: Path) -> None:
-    with sr._Store(tmp_path).lock(), pytest.raises(SweepError, match="another sweep"):
+    with PointStore(tmp_path).lock(), pytest.raises(SweepError, match="another sweep"):
         run_sweep(logistic_point, toy_chains(), tmp_path, executor="serial", progress=False)
 
 
@@ -404,7 +407,7 @@ def test_chain_builders() -> None:
     ]
     assert [len(c) for c in fresh_chains("w", np.arange(4.0))] == [1, 1, 1, 1]
     # numpy scalars are stored as exact Python values, so the manifest is plain JSON
-    assert json.dumps(sr._definition(sr._validate_chains(fresh_chains("w", np.arange(2.0))), None))
+    assert json.dumps(sweep_definition(canonical_chains(fresh_chains("w", np.arange(2.0))), None))
 
 
 @given(st.lists(st.integers(), max_size=40), st.integers(min_value=1, max_value=12))

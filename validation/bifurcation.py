@@ -16,6 +16,13 @@ distance has one unit. Per omega:
 - a gap where a run did not complete the recorded periods (an l1 bound, divergence): it is
   shown as a gap, and a gap on one side only counts as a disagreement.
 
+A diagram is a sweep of :mod:`pendulab.analysis.sweep` (one fresh chain per omega, the point
+function :func:`orbit_agreement_point`), so it runs on the same executors (serial, local
+processes, ``dask://HOST:PORT``) and writes the same atomic per-point store, which a rerun with
+``resume=True`` continues without recomputing a finished omega. Each diagram's store is a
+folder below ``store_root`` named by the content hash of its scenario, backend and settings, so
+a resumed run never mixes points of another request.
+
 CI uses :data:`CI` (20 omega values over the Fig. 9 range, 30 periods, the last 12 recorded);
 ``pendulab validate orbit:engine_agreement --full`` uses :data:`FULL` (the Fig. 9 grid of 250
 values, 400 periods, the last 100 recorded) for every backend. Wall times measured on 2 shared
@@ -23,22 +30,39 @@ values, 400 periods, the last 100 recorded) for every backend. Wall times measur
 hence the CI one) 145-225 s. FULL is 167 times the CI work per backend: extrapolated, about
 17 min for the reference, 7-10 h for exudyn, 9-13 h for mujoco and 17-25 h for pymunk
 (0.41, 0.54, 1.0 s of wall time per simulated second at their accurate options). Fresh starts
-make every omega independent, so ``PENDULAB_WORKERS`` scales it over more cores.
+make every omega independent, so ``PENDULAB_WORKERS`` (or a dask cluster) scales it over more
+cores, and ``--resume`` continues a long run after an interruption.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import hashlib
+import json
 import math
 import os
+import re
+import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from pendulab.analysis.sweep import PointResult, fresh_chains, load_point, run_sweep, usable_cpus
 
-__all__ = ["OrbitSettings", "CI", "FULL", "OrbitDiagram", "OrbitComparison", "orbit_diagram",
-           "compare_orbit_diagrams"]
+if TYPE_CHECKING:
+    import distributed
+
+    from pendulab.scenario import Scenario
+
+__all__ = ["OrbitSettings", "CI", "FULL", "OrbitDiagram", "OrbitComparison", "OrbitPointContext",
+           "orbit_agreement_point", "orbit_diagram", "compare_orbit_diagrams", "default_workers"]
 
 POINT_VARS = ("x1", "y1", "x2", "y2")
+OMEGA = "excitation.omega"
 
 
 @dataclass(frozen=True)
@@ -66,7 +90,10 @@ FULL = OrbitSettings(7.9, 8.996, 250, 400, 100)
 
 @dataclass
 class OrbitDiagram:
-    """Stroboscopic point sets per omega: ``points[i]`` is (record, 4) in m or None (gap)."""
+    """Stroboscopic point sets per omega: ``points[i]`` is (record, 4) in m or None (gap).
+
+    ``wall_time`` (s) is what this call took; ``n_stored`` of the omegas came from the store
+    of an earlier run (resume) and cost nothing now."""
 
     backend: str
     omegas: np.ndarray
@@ -75,6 +102,23 @@ class OrbitDiagram:
     statuses: list[str]
     periods: np.ndarray
     wall_time: float
+    n_stored: int = 0
+
+
+@dataclass(frozen=True)
+class OrbitPointContext:
+    """What every point of one diagram shares: the scenario itself (a worker never reads the
+    user's file), the backend and the settings."""
+
+    scenario: Scenario
+    backend: str
+    settings: OrbitSettings
+
+    @property
+    def content_hash(self) -> str:
+        """The sweep manifest's identity of this context: scenario content, backend, settings."""
+        return "sha256:" + self.scenario.hash + ":" + json.dumps(
+            [self.backend, dataclasses.astuple(self.settings)])
 
 
 def _stroboscopic_run(scenario, backend: str, omega: float, settings: OrbitSettings):
@@ -83,7 +127,7 @@ def _stroboscopic_run(scenario, backend: str, omega: float, settings: OrbitSetti
     T = 2.0 * math.pi / omega
     t0 = scenario.simulation.t_start
     t = t0 + T * np.arange(settings.periods + 1)
-    sc = scenario.replace(**{"excitation.omega": float(omega), "simulation.t_end": float(t[-1]),
+    sc = scenario.replace(**{OMEGA: float(omega), "simulation.t_end": float(t[-1]),
                              "simulation.horizon": 0.0})
     try:
         traj = pendulab.simulate(sc, backend=backend, t_eval=t)
@@ -99,20 +143,21 @@ def _stroboscopic_run(scenario, backend: str, omega: float, settings: OrbitSetti
     return pts, traj["l1"].values[-settings.record:], status
 
 
-_WORKER: dict = {}
+def orbit_agreement_point(params: dict[str, Any], initial_state: np.ndarray | None,
+                          ctx: OrbitPointContext) -> PointResult:
+    """One omega of an orbit diagram (a sweep point function, fresh start): the recorded world
+    positions ``points`` (record, 4) in m and ``l1`` (m), the status and the detected period
+    (-1 and no data: a gap)."""
+    from pendulab.analysis.periods import detect_period
 
-
-def _init_worker(data: dict, source: str, variant: str, backend: str,
-                 settings: OrbitSettings) -> None:
-    from pendulab.scenario import _build
-
-    # A Scenario holds read-only mappings that do not pickle; its plain dict does.
-    _WORKER.update(scenario=_build(data, source, variant), backend=backend, settings=settings)
-
-
-def _worker_run(omega: float):
-    return _stroboscopic_run(_WORKER["scenario"], _WORKER["backend"], omega,
-                             _WORKER["settings"])
+    pts, l1, status = _stroboscopic_run(ctx.scenario, ctx.backend, float(params[OMEGA]),
+                                        ctx.settings)
+    if pts is None:
+        return PointResult(attrs={"status": status, "period": -1})
+    return PointResult(data={"points": pts, "l1": l1},
+                       attrs={"status": status,
+                              "period": detect_period(pts, ctx.settings.max_period)},
+                       dims={"points": ("sample", "coordinate"), "l1": ("sample",)})
 
 
 def default_workers() -> int:
@@ -121,47 +166,55 @@ def default_workers() -> int:
     env = os.environ.get("PENDULAB_WORKERS")
     if env:
         return max(1, int(env))
-    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, min(2, n or 1))
+    return max(1, min(2, usable_cpus()))
+
+
+def _store_name(ctx: OrbitPointContext) -> str:
+    label = re.sub(r"[^\w.-]+", "_", f"{ctx.scenario.full_name}-{ctx.backend}")
+    return f"{label}-{hashlib.sha256(ctx.content_hash.encode()).hexdigest()[:16]}"
+
+
+@contextlib.contextmanager
+def _store_folder(store_root: str | os.PathLike[str] | None,
+                  ctx: OrbitPointContext) -> Iterator[Path]:
+    if store_root is not None:
+        yield Path(store_root) / _store_name(ctx)
+        return
+    with tempfile.TemporaryDirectory(prefix="pendulab-orbit-") as tmp:
+        yield Path(tmp)
 
 
 def orbit_diagram(scenario, backend: str, settings: OrbitSettings = CI, *,
-                  workers: int | None = None) -> OrbitDiagram:
-    """The orbit diagram of ``scenario`` on ``backend`` (fresh start per omega), computed in
-    ``workers`` processes (default :func:`default_workers`; 1: in this process)."""
-    import concurrent.futures as cf
-    import multiprocessing
+                  workers: int | None = None, executor: str | distributed.Client = "local",
+                  store_root: str | os.PathLike[str] | None = None,
+                  resume: bool = False) -> OrbitDiagram:
+    """The orbit diagram of ``scenario`` on ``backend`` (fresh start per omega) as a sweep.
 
-    from pendulab.analysis.periods import detect_period
-
+    ``executor``: ``"local"`` (``workers`` processes, default :func:`default_workers`; 1: in
+    this process), ``"serial"``, ``"dask://HOST:PORT"`` or a ``distributed.Client``.
+    ``store_root``: folder of the per-point stores (None: a temporary store, discarded);
+    ``resume``: continue the stored diagram of this very request instead of recomputing it.
+    """
+    omegas = settings.omegas
+    ctx = OrbitPointContext(scenario, backend, settings)
+    chains = fresh_chains(OMEGA, omegas)
+    n_workers = min(workers or default_workers(), omegas.size)
+    if executor == "local" and n_workers <= 1:
+        executor = "serial"  # one worker: no process to start
     from pendulab import progress as prog
 
-    omegas = settings.omegas
-    workers = min(workers or default_workers(), omegas.size)
     t_wall = time.perf_counter()
-    with prog.bar(omegas.size, f"orbit diagram {backend}", unit="omega") as bar:
-        if workers <= 1:
-            results = []
-            for om in omegas:
-                results.append(_stroboscopic_run(scenario, backend, float(om), settings))
-                bar.update(1)
-        else:
-            methods = multiprocessing.get_all_start_methods()
-            ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods
-                                              else "spawn")
-            with cf.ProcessPoolExecutor(
-                    workers, mp_context=ctx, initializer=_init_worker,
-                    initargs=(scenario.to_dict(), scenario.source, scenario.variant, backend,
-                              settings)) as pool:
-                futures = [pool.submit(_worker_run, float(om)) for om in omegas]
-                for _ in cf.as_completed(futures):
-                    bar.update(1)
-                results = [f.result() for f in futures]
-    pts = [r[0] for r in results]
-    periods = np.array([detect_period(p, settings.max_period) if p is not None else -1
-                        for p in pts], dtype=int)
-    return OrbitDiagram(backend, omegas, pts, [r[1] for r in results], [r[2] for r in results],
-                        periods, time.perf_counter() - t_wall)
+    with _store_folder(store_root, ctx) as store:
+        res = run_sweep(orbit_agreement_point, chains, store, context=ctx, executor=executor,
+                        n_workers=n_workers, resume=resume, overwrite=True,
+                        progress=prog.enabled(), desc=f"orbit diagram {backend}")
+        # one chain per omega, numbered in omega order
+        stored = [load_point(store, p.index).result for chain in chains for p in chain]
+    pts = [r.data.get("points") for r in stored]
+    return OrbitDiagram(backend, omegas, pts, [r.data.get("l1") for r in stored],
+                        [str(r.attrs["status"]) for r in stored],
+                        np.array([r.attrs["period"] for r in stored], dtype=int),
+                        time.perf_counter() - t_wall, res.n_already_done)
 
 
 @dataclass
