@@ -80,7 +80,7 @@ def check_python_rhs(scenario) -> float:
 
 
 def timed_sweep(values, lyapunov: int, workers: int) -> tuple[float, object]:
-    ctx = OrbitContext(SCENARIO, {}, lyapunov=lyapunov, lyapunov_checks=())
+    ctx = OrbitContext(load_scenario(SCENARIO), lyapunov=lyapunov, lyapunov_checks=())
     chains = continuation_chains("excitation.omega", values, both_directions=False,
                                  n_chunks=2 * workers)  # 2 chains per core: balance
     with tempfile.TemporaryDirectory() as tmp:

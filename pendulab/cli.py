@@ -43,6 +43,13 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     return tuple(errs)
 
 
+def _sweep_execution_args(p: argparse.ArgumentParser, resume: str) -> None:
+    """--executor, --workers and --resume: the same for every command that runs a sweep."""
+    p.add_argument("--executor", default="local", help="local | serial | dask://HOST:PORT")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--resume", action="store_true", help=resume)
+
+
 def _scenario(args) -> object:
     return load_scenario(args.scenario, parse_overrides(args.set))
 
@@ -222,6 +229,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", default=None, help="write an HTML report here")
     p.add_argument("--baselines", default=None, help="baselines file (default: checked-in)")
     p.add_argument("--full", action="store_true", help="full (offline) studies")
+    _sweep_execution_args(p, resume="continue the orbit diagrams' stores (recompute nothing "
+                                    "finished)")
+    p.add_argument("--store", default=None,
+                   help="folder of the orbit diagrams' per-point stores (default "
+                        "out/validate/orbit)")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("sweep", help="orbit diagram (and Lyapunov exponents) over a parameter")
@@ -231,9 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param2", default=None)
     p.add_argument("--values2", default=None)
     p.add_argument("--lyapunov", action="store_true")
-    p.add_argument("--executor", default="local", help="local | serial | dask://HOST:PORT")
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--resume", action="store_true")
+    _sweep_execution_args(p, resume="continue the sweep in DIR/store")
     p.add_argument("--fresh", action="store_true", help="fresh starts instead of continuation")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_sweep)

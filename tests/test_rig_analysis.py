@@ -119,8 +119,8 @@ def test_gap_is_recorded_where_the_lower_bound_ends_the_run():
     # M far heavier than m1 + m2 hauls m1 up to the pulley within a few periods
     # (phi1' grows like 1/l1^2 as l1 -> 0: the run ends at the bound or where the step
     # collapses just before it; both are gaps).
-    ctx = OrbitContext(FIG9, {"sweep.periods": 60, "sweep.record_from": 10, "rig.M": 3.0,
-                              "simulation.max_steps": 20000})
+    ctx = OrbitContext(load_scenario(FIG9, {"sweep.periods": 60, "sweep.record_from": 10,
+                                            "rig.M": 3.0, "simulation.max_steps": 20000}))
     res = orbit_point({"excitation.omega": 7.9}, None, ctx)
     assert res.attrs["gap"]
     assert res.attrs["status"] != "completed"
@@ -131,8 +131,8 @@ def test_gap_is_recorded_where_the_lower_bound_ends_the_run():
 
 
 def test_orbit_point_with_exponents_and_continuation():
-    ctx = OrbitContext(FIG9, {"sweep.periods": 40, "sweep.record_from": 20,
-                              "lyapunov.transient": 1.0}, lyapunov=2)
+    ctx = OrbitContext(load_scenario(FIG9, {"sweep.periods": 40, "sweep.record_from": 20,
+                                            "lyapunov.transient": 1.0}), lyapunov=2)
     a = orbit_point({"excitation.omega": 8.3}, None, ctx)
     assert a.attrs["status"] == "completed" and a.attrs["start"] == "fresh"
     assert a.data["state"].shape == (20, 8)
@@ -223,8 +223,9 @@ def test_continued_points_are_deterministic_across_processes():
     import sys
 
     code = ("from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point\n"
-            "ctx = OrbitContext('fig09_bifurcation', {'sweep.periods': 300, "
-            "'sweep.record_from': 290})\n"
+            "from pendulab import load_scenario\n"
+            "ctx = OrbitContext(load_scenario('fig09_bifurcation', {'sweep.periods': 300, "
+            "'sweep.record_from': 290}))\n"
             "r0 = orbit_point({'excitation.omega': 8.1}, None, ctx)\n"
             "r1 = orbit_point({'excitation.omega': 8.4}, r0.final_state, ctx)\n"
             "print(repr(float(r1.data['l1'][-1])), repr(float(r1.data['state'][-1, 7])))\n")

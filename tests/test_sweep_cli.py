@@ -17,6 +17,7 @@ from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_po
 from pendulab.analysis.sweep import collect, run_sweep
 
 from pendulab.cli import main
+from pendulab.scenario import load_scenario
 
 TINY = ["fig09_bifurcation:quick", "--values", "8.1:8.7:3", "--set", "sweep.periods=600",
         "--set", "sweep.record_from=580"]
@@ -74,7 +75,8 @@ def test_sweep_without_resume_refuses_an_existing_store(tmp_path, capsys):
 
 def test_dask_executor_equals_local(tmp_path):
     distributed = pytest.importorskip("distributed")
-    ctx = OrbitContext("fig09_bifurcation", {"sweep.periods": 40, "sweep.record_from": 30})
+    ctx = OrbitContext(load_scenario("fig09_bifurcation",
+                                     {"sweep.periods": 40, "sweep.record_from": 30}))
     chains = orbit_chains("excitation.omega", [8.2, 8.4, 8.6])
     run_sweep(orbit_point, chains, tmp_path / "local", context=ctx, executor="local",
               n_workers=2, progress=False)

@@ -1,9 +1,16 @@
 """``pendulab validate [ENTRY ...] [--backends all] [--set k=v] [--check] [--update-baselines]
-[--report out/report.html] [--baselines FILE] [--full]``.
+[--report out/report.html] [--baselines FILE] [--full] [--executor local|serial|dask://HOST:PORT]
+[--workers N] [--store DIR] [--resume]``.
 
 Prints the agreement table; ``--check`` compares with the baselines and exits 1 with a table of
 what regressed (0 when everything is within its threshold); ``--update-baselines`` rewrites the
 baselines file (after the check, if both are given); ``--report`` writes the HTML report.
+
+The orbit diagrams run as sweeps, on ``--executor`` with ``--workers`` local processes (as in
+``pendulab sweep``), each into its own per-point store below ``--store`` (default
+:data:`ORBIT_STORE`). A run recomputes them (validation measures the code as it is now);
+``--resume`` continues the stores of the same request instead, so an interrupted ``--full``
+run picks up where it stopped and recomputes no finished omega.
 """
 
 from __future__ import annotations
@@ -11,9 +18,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from pendulab.validation.suite import ValidationResults, fmt, run_validation
+from pendulab.validation.suite import OrbitExecution, ValidationResults, fmt, run_validation
 
-__all__ = ["validate_cli", "print_table", "print_regressions"]
+__all__ = ["ORBIT_STORE", "validate_cli", "print_table", "print_regressions"]
+
+ORBIT_STORE = "out/validate/orbit"
 
 TABLE = ("pos_max", "pos_rms", "cable_drift", "tension_max", "energy_max", "t_exceed",
          "wall_time")
@@ -45,8 +54,14 @@ def print_table(res: ValidationResults, out=None) -> None:
               f"{fmt(m['orbit_distance_median'])} m, max {fmt(m['orbit_distance_max'])} m, "
               f"period mismatches {int(m['orbit_period_mismatch'])}, gap mismatches "
               f"{int(m['orbit_gap_mismatch'])}, wall {oc.wall_ref:.1f} s (reference) "
-              f"{oc.wall_eng:.1f} s ({oc.backend})", file=out)
+              f"{oc.wall_eng:.1f} s ({oc.backend}){_stored_note(oc)}", file=out)
     print(f"validation wall time {res.wall_time:.1f} s", file=out)
+
+
+def _stored_note(oc) -> str:
+    stored = {d.backend: d.n_stored for d in (oc.ref, oc.eng) if d is not None and d.n_stored}
+    return "".join(f"; {n} of {oc.omegas.size} omegas from the store ({b})"
+                   for b, n in stored.items())
 
 
 def print_regressions(regs, out=None) -> None:
@@ -60,14 +75,20 @@ def print_regressions(regs, out=None) -> None:
 
 
 def validate_cli(args) -> int:
+    from pendulab.analysis.sweep import executor_kind
     from pendulab.validation import baselines as B
 
     from pendulab.scenario import parse_overrides
 
     overrides = parse_overrides(getattr(args, "set", None))
+    executor = getattr(args, "executor", None) or "local"
+    executor_kind(executor)  # a bad name is refused before any work (exit 2)
+    execution = OrbitExecution(executor, getattr(args, "workers", None),
+                               getattr(args, "store", None) or ORBIT_STORE,
+                               bool(getattr(args, "resume", False)))
     res = run_validation(getattr(args, "scenarios", None) or None,
                          getattr(args, "backends", "all") or "all", overrides,
-                         bool(getattr(args, "full", False)))
+                         bool(getattr(args, "full", False)), orbit_execution=execution)
     print_table(res)
     path = getattr(args, "baselines", None)
     code = 0

@@ -4,7 +4,9 @@ gate and the report read).
 
 Entries of a run are scenario names (``engine_agreement:quick``) or studies of a scenario:
 ``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`) and ``orbit:<scenario>``
-(orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`).
+(orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`). The orbit
+diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as :class:`OrbitExecution` says: on
+which executor, with how many workers, into which store folder, and whether to resume it.
 
 The truth is the reference backend on the scenario as written. Each engine runs at its
 ``ACCURATE_OPTIONS`` (the engine package's dict), then the user's ``--set`` overrides on top.
@@ -29,8 +31,9 @@ from pendulab.validation.horizon import Horizon
 
 from pendulab.scenario import ScenarioError
 
-__all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "ScenarioResult",
-           "ValidationResults", "run_validation", "resolve_backends", "split_overrides"]
+__all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "OrbitExecution",
+           "ScenarioResult", "ValidationResults", "run_validation", "resolve_backends",
+           "split_overrides"]
 
 # The CI set: every agreement variant, the slack case, one refinement study, one orbit diagram.
 # Measured with all four backends on 2 shared, loaded cores: 198-277 s wall in all, of which the
@@ -53,6 +56,19 @@ ORBIT_CI_PREFERENCE = ("exudyn", "mujoco", "pymunk")
 TEST_ONLY_PREFIXES = ("backends.",)
 TEST_ONLY_KEYS = frozenset({"simulation.rtol", "simulation.atol", "simulation.integrator",
                             "simulation.max_steps"})
+
+
+@dataclass(frozen=True)
+class OrbitExecution:
+    """How the orbit diagrams run: ``executor`` ("local", "serial", "dask://HOST:PORT" or a
+    ``distributed.Client``), ``workers`` (local processes; None: ``default_workers()``),
+    ``store_root`` (folder of the per-point stores; None: temporary stores) and ``resume``
+    (continue stored diagrams of the same request instead of recomputing them)."""
+
+    executor: Any = "local"
+    workers: int | None = None
+    store_root: str | None = None
+    resume: bool = False
 
 
 @dataclass
@@ -216,14 +232,19 @@ def _convergence_entry(name: str, backends: list[str], phys, test,
     return out
 
 
-def _orbit_entry(name: str, backends: list[str], phys, test,
-                 settings: OrbitSettings, full: bool) -> list[OrbitComparison]:
+def _orbit_entry(name: str, backends: list[str], phys, test, settings: OrbitSettings,
+                 full: bool, execution: OrbitExecution) -> list[OrbitComparison]:
     from pendulab.validation.bifurcation import compare_orbit_diagrams, orbit_diagram
 
     import pendulab
 
+    def diagram(sc, backend: str):
+        return orbit_diagram(sc, backend, settings, workers=execution.workers,
+                             executor=execution.executor, store_root=execution.store_root,
+                             resume=execution.resume)
+
     truth = pendulab.load_scenario(name, phys)
-    ref_od = orbit_diagram(truth, "reference", settings)
+    ref_od = diagram(truth, "reference")
     chosen = list(backends) if full else (
         (["reference"] if "reference" in backends else [])
         + [b for b in ORBIT_CI_PREFERENCE if b in backends][:1])
@@ -233,7 +254,7 @@ def _orbit_entry(name: str, backends: list[str], phys, test,
         if b == "reference" and not ov:
             eng_od = ref_od  # identical runs: the comparison is exactly zero
         else:
-            eng_od = orbit_diagram(truth.replace(**ov) if ov else truth, b, settings)
+            eng_od = diagram(truth.replace(**ov) if ov else truth, b)
         out.append(compare_orbit_diagrams(ref_od, eng_od, truth.full_name, settings))
     return out
 
@@ -257,11 +278,14 @@ def _capabilities(backends: list[str]) -> dict[str, tuple[frozenset, str]]:
 
 def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | None = None,
                    full: bool = False, *, orbit_settings: OrbitSettings | None = None,
+                   orbit_execution: OrbitExecution | None = None,
                    verbose: bool = True) -> ValidationResults:
     """Run the validation (see the module docstring) and return its results.
 
     ``scenarios``: entry names (default :data:`QUICK_SET`, or :data:`FULL_SET` with ``full``);
-    ``backends``: "all", a comma list or a list of names; ``overrides``: dotted keys.
+    ``backends``: "all", a comma list or a list of names; ``overrides``: dotted keys;
+    ``orbit_execution``: how the orbit diagrams run (default: local processes, temporary
+    stores).
     """
     t0 = time.perf_counter()
     names, skipped = resolve_backends(backends)
@@ -276,7 +300,7 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
                                                   full)
         elif entry.startswith("orbit:"):
             res.orbits += _orbit_entry(entry.split(":", 1)[1], names, phys, test, settings,
-                                       full)
+                                       full, orbit_execution or OrbitExecution())
         else:
             res.scenarios.append(_scenario_entry(entry, names, phys, test))
         res.entry_times[entry] = time.perf_counter() - t_entry

@@ -19,7 +19,7 @@ from .chains import (
 )
 from .collect import collect
 from .errors import SweepError
-from .executors import usable_cpus
+from .executors import executor_kind, usable_cpus
 from .runner import SweepResult, run_sweep
 from .store import PointResult, StoredPoint, hash_context, load_point
 
@@ -31,6 +31,7 @@ __all__ = [
     "SweepResult",
     "collect",
     "continuation_chains",
+    "executor_kind",
     "fresh_chains",
     "grid_chains",
     "hash_context",

@@ -40,6 +40,7 @@ __all__ = [
     "PointFn",
     "ProcessExecutor",
     "SerialExecutor",
+    "executor_kind",
     "make_executor",
     "usable_cpus",
 ]
@@ -187,6 +188,21 @@ def usable_cpus() -> int:
     return os.cpu_count() or 1
 
 
+def executor_kind(name: str) -> str:
+    """``"serial"``, ``"local"`` or ``"dask"`` for an executor name (``"dask://HOST:PORT"``);
+    :class:`SweepError` for anything else, so a command can refuse it before any work."""
+    if name in ("serial", "local"):
+        return name
+    if name.startswith("dask://"):
+        if not name.removeprefix("dask://"):
+            raise SweepError("dask executor needs an address: dask://HOST:PORT")
+        return "dask"
+    raise SweepError(
+        f"unknown executor {name!r}; use 'local', 'serial', 'dask://HOST:PORT' "
+        "or a distributed.Client"
+    )
+
+
 def make_executor(
     executor: str | distributed.Client,
     point_fn: PointFn,
@@ -197,24 +213,17 @@ def make_executor(
     """The executor named by ``executor`` (``"local"``, ``"serial"``, ``"dask://HOST:PORT"``)
     or one on a given ``distributed.Client``; a local pool gets at most ``n_chains`` workers."""
     if isinstance(executor, str):
-        if executor == "serial":
+        kind = executor_kind(executor)
+        if kind == "serial":
             return SerialExecutor(point_fn, context)
-        if executor == "local":
+        if kind == "local":
             # More workers than runnable chains would only sit idle.
             n = min(n_workers or usable_cpus(), n_chains)
             return ProcessExecutor(point_fn, context, max(n, 1))
-        if executor.startswith("dask://"):
-            import distributed
+        import distributed
 
-            address = executor.removeprefix("dask://")
-            if not address:
-                raise SweepError("dask executor needs an address: dask://HOST:PORT")
-            client = distributed.Client(f"tcp://{address}")
-            return DaskExecutor(client, True, point_fn, context)
-        raise SweepError(
-            f"unknown executor {executor!r}; use 'local', 'serial', 'dask://HOST:PORT' "
-            "or a distributed.Client"
-        )
+        client = distributed.Client("tcp://" + executor.removeprefix("dask://"))
+        return DaskExecutor(client, True, point_fn, context)
     try:
         import distributed
     except ImportError:  # pragma: no cover
