@@ -59,9 +59,8 @@ def print_table(res: ValidationResults, out=None) -> None:
 
 
 def _stored_note(oc) -> str:
-    stored = {d.backend: d.n_stored for d in (oc.ref, oc.eng) if d is not None and d.n_stored}
-    return "".join(f"; {n} of {oc.omegas.size} omegas from the store ({b})"
-                   for b, n in stored.items())
+    n = oc.eng.n_stored if oc.eng is not None else 0
+    return f"; {n} of {oc.omegas.size} omegas from the store ({oc.backend})" if n else ""
 
 
 def print_regressions(regs, out=None) -> None:
