@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param2", default=None)
     p.add_argument("--values2", default=None)
     p.add_argument("--lyapunov", action="store_true")
-    _sweep_execution_args(p, resume="continue the sweep in DIR/store")
+    _sweep_execution_args(p, resume="continue the sweep in OUTPUT/store")
     p.add_argument("--fresh", action="store_true", help="fresh starts instead of continuation")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_sweep)
