@@ -30,7 +30,7 @@ import time
 import numpy as np
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 from pendulab.analysis.stroboscopic import stroboscopic_map
-from pendulab.analysis.sweep_runner import collect, continuation_chains, run_sweep
+from pendulab.analysis.sweep import collect, continuation_chains, run_sweep
 from pendulab.models import kernel as K
 from pendulab.models.generated.equations import eom_spring
 from pendulab.models.parameters import pack
@@ -80,7 +80,7 @@ def check_python_rhs(scenario) -> float:
 
 
 def timed_sweep(values, lyapunov: int, workers: int) -> tuple[float, object]:
-    ctx = OrbitContext(SCENARIO, {}, lyapunov=lyapunov, lyapunov_checks=())
+    ctx = OrbitContext(load_scenario(SCENARIO), lyapunov=lyapunov, lyapunov_checks=())
     chains = continuation_chains("excitation.omega", values, both_directions=False,
                                  n_chunks=2 * workers)  # 2 chains per core: balance
     with tempfile.TemporaryDirectory() as tmp:
