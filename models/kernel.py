@@ -7,7 +7,8 @@ bristle states [z1, z2] (m). Unused coordinates of the reduced connections ("cab
 
 Modes (bit flags): ``SLACK`` (unilateral cable, no tension: M falls on its own; the generated
 equations with M = 0 and no cable force describe m1 and m2). The exact stick-slip friction
-(friction code 2) adds ``STICK1`` / ``STICK2`` (the bearing of O1 / O2 sticks: v1 = 0, i.e. M at
+(``P.FRICTION_STICK_SLIP``, compiled in :mod:`pendulab.models.friction.stick_slip`) adds
+``STICK1`` / ``STICK2`` (the bearing of O1 / O2 sticks: v1 = 0, i.e. M at
 rest, / v2 = l1' = 0) and ``NEG1`` / ``NEG2`` (slip direction at O1 / O2 negative: f_i = -mu_i;
 clear: +mu_i). When both pulleys see the same speed (``p[SS_LINKED]``) they stick together
 (``STICK1 | STICK2``) and slip together. Events: 0 l1 at its lower bound,
@@ -16,27 +17,25 @@ clear: +mu_i). When both pulleys see the same speed (``p[SS_LINKED]``) they stic
 hyperplane, 4 / 5 the stick-slip switch of O1 / O2 (slipping: s_i v_i falls through 0; sticking:
 the static capacity margin falls through 0; linked pulleys use event 5 only). Jumps: the bounds
 end the run; re-tensioning is an inelastic jerk along the cable; a stick-slip switch picks the
-next mode (:func:`ss_decide`) and sets the stuck speed exactly to zero.
+next mode (``stick_slip.ss_decide``) and sets the stuck speed exactly to zero.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 from pendulab.models import parameters as P
-from pendulab.models.actuators.crank import servo_sine_slider
-from pendulab.models.actuators.solenoid import current_fraction
+from pendulab.models.friction.coulomb_viscous import tanh_coefficients
+from pendulab.models.friction.lugre import lugre_coefficients, lugre_zdot
+from pendulab.models.friction.stick_slip import STICK1, STICK2, ss_state
+from pendulab.models.friction.stick_slip import event_values as ss_event_values
+from pendulab.models.friction.stick_slip import switch as ss_switch
 from pendulab.models.generated.equations import (
     energy_cable,
     energy_none,
     energy_spring,
-    eom_cable,
     eom_cable_scalars,
-    eom_none,
     eom_none_scalars,
-    eom_spring,
     eom_spring_scalars,
     jac_cable,
     jac_none,
@@ -50,13 +49,19 @@ from pendulab.models.linalg import (
     solve_sym3,
     solve_sym4,
 )
+from pendulab.models.rig_terms import (
+    active_indices,
+    cable_speeds,
+    excitation,
+    solenoid,
+    taut_equations,
+    taut_yM,
+    tension_jump,
+)
 
 SLACK = 1
-STICK1 = 2  # stick-slip: bearing of O1 sticks (v1 = cs X0' + l1' = 0: M at rest)
-STICK2 = 4  # stick-slip: bearing of O2 sticks (v2 = l1' = 0: l1 exactly constant)
-NEG1 = 8  # stick-slip: O1 slips with v1 < 0 (f1 = -mu1)
-NEG2 = 16  # stick-slip: O2 slips with v2 < 0 (f2 = -mu2)
-STICK = STICK1 | STICK2
+# STICK1, STICK2, NEG1, NEG2 (and STICK = STICK1 | STICK2): the stick-slip law's mode bits,
+# imported from models/friction/stick_slip.py
 N_EVENTS = 6
 EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2 = range(6)
 DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1], dtype=np.int64)
@@ -68,96 +73,21 @@ STATUS_L1_UPPER = 2
 ACTIVE = ((0, 1, 2, 3), (0, 2, 3), (0, 2))
 
 
-@njit(cache=True, error_model="numpy")
-def excitation(t, p):
-    """(X0, X0', X0'') in m, m/s, m/s^2."""
-    kind = int(p[P.EXC_KIND])
-    if kind == 1:
-        f0 = p[P.EXC_PRM]
-        w = p[P.EXC_PRM + 1]
-        ph = w * t + p[P.EXC_PRM + 2]
-        return f0 * math.sin(ph), f0 * w * math.cos(ph), -f0 * w * w * math.sin(ph)
-    if kind == 2:
-        return servo_sine_slider(t, p[P.EXC_PRM:P.EXC_PRM + P.N_EXC_PRM])
-    return 0.0, 0.0, 0.0
-
-
-@njit(cache=True, error_model="numpy")
-def solenoid(t, yM, p):
-    """Solenoid force on M (N, positive upward) and its derivative d F / d yM (N/m)."""
-    if p[P.COILS_ON] == 0.0:
-        return 0.0, 0.0
-    x = yM - p[P.COIL_CENTER]
-    x0 = p[P.TABLE_X0]
-    dx = p[P.TABLE_DX]
-    n = int(p[P.TABLE_N])
-    u = (x - x0) / dx
-    if u < 0.0 or u >= n:
-        return 0.0, 0.0
-    i = int(u)
-    h = x - (x0 + i * dx)
-    base = P.TABLE + 4 * i
-    c0, c1, c2, c3 = p[base], p[base + 1], p[base + 2], p[base + 3]
-    F = ((c0 * h + c1) * h + c2) * h + c3
-    dF = (3.0 * c0 * h + 2.0 * c1) * h + c2
-    frac = 1.0
-    if p[P.SWITCHING] == 1.0:
-        frac = current_fraction(t, p[P.SW_PERIOD], p[P.SW_DUTY], p[P.SW_TAU])
-    return frac * F, frac * dF
-
-
-@njit(cache=True, error_model="numpy")
-def cable_speeds(y, X0d, p):
-    """Cable speed over O1 and over O2 (m/s)."""
-    return p[P.CS] * X0d + y[4], y[4]
-
-
-@njit(cache=True, error_model="numpy")
-def lugre_g(v, mu, p):
-    """Stribeck curve of the LuGre model (dimensionless friction coefficient)."""
-    mus = mu * p[P.LUGRE_STATIC]
-    vs = p[P.LUGRE_VS]
-    return mu + (mus - mu) * math.exp(-(v / vs) ** 2)
-
-
-@njit(cache=True, error_model="numpy")
-def lugre_zdot(z, v, mu, p):
-    g = lugre_g(v, mu, p)
-    if g <= 0.0:
-        return v
-    return v - p[P.LUGRE_SIGMA0] * abs(v) * z / g
-
-
-@njit(cache=True, error_model="numpy")
-def lugre_sigma1(v, p):
-    """Bristle damping (s/m), faded out above the Stribeck speed: sigma1 exp(-(v / v_s)^2).
-
-    A constant sigma1 adds sigma1 z' ~ sigma1 v to f while the bristle loads after a start or
-    a reversal at speed v: with sigma1 ~ 10 s/m and v ~ 1 m/s that is f ~ 10, kappa far beyond
-    the pulley law's pole at 2 (Canudas de Wit et al. 1995 and Olsson propose this fading for
-    the same reason: the damping belongs to the presliding regime only).
-    """
-    vs = p[P.LUGRE_VS]
-    return p[P.LUGRE_SIGMA1] * math.exp(-(v / vs) ** 2)
 
 
 @njit(cache=True, error_model="numpy")
 def friction_coefficients(y, X0d, p):
-    """Signed friction coefficients f1, f2 and df_i / dv_i (s/m) of the smooth laws."""
-    model = int(p[P.FRICTION])
+    """Signed friction coefficients f1, f2 and df_i / dv_i (s/m) of the smooth laws.
+
+    The stick-slip law answers with its tanh approximation here (used by the Jacobian and by
+    engines, which do not carry the exact law); its exact coefficients come from its modes.
+    """
+    law = p[P.FRICTION]
     v1, v2 = cable_speeds(y, X0d, p)
-    if model == 1 or model == 2:
-        eps = p[P.EPS]
-        t1 = math.tanh(v1 / eps)
-        t2 = math.tanh(v2 / eps)
-        mu1, mu2 = p[P.MU1], p[P.MU2]
-        return mu1 * t1, mu2 * t2, mu1 * (1.0 - t1 * t1) / eps, mu2 * (1.0 - t2 * t2) / eps
-    if model == 3:
-        iz = int(p[P.IDX_Z])
-        z1, z2 = y[iz], y[iz + 1]
-        s0 = p[P.LUGRE_SIGMA0]
-        f1 = s0 * z1 + lugre_sigma1(v1, p) * lugre_zdot(z1, v1, p[P.MU1], p)
-        f2 = s0 * z2 + lugre_sigma1(v2, p) * lugre_zdot(z2, v2, p[P.MU2], p)
+    if law == P.FRICTION_COULOMB_VISCOUS or law == P.FRICTION_STICK_SLIP:
+        return tanh_coefficients(v1, v2, p)
+    if law == P.FRICTION_LUGRE:
+        f1, f2 = lugre_coefficients(y, v1, v2, p)
         return f1, f2, 0.0, 0.0
     return 0.0, 0.0, 0.0, 0.0
 
@@ -166,25 +96,9 @@ def friction_coefficients(y, X0d, p):
 def _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M):
     """(A, b) of the active coordinates; M = 0 gives the slack cable (no pulley forces)."""
     if M == 0.0:
-        return _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, 0.0, 0.0)
-    return _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, p[P.D1], p[P.D2])
+        return taut_equations(conn, y, X0d, X0dd, Fem, f1, f2, p, M, 0.0, 0.0)
+    return taut_equations(conn, y, X0d, X0dd, Fem, f1, f2, p, M, p[P.D1], p[P.D2])
 
-
-@njit(cache=True, error_model="numpy")
-def _eom_d(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2):
-    """(A, b) as :func:`_eom`, with the viscous pulley coefficients d1, d2 (N s/m) given."""
-    l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
-    l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
-    m1, m2, l20, k, c, g = p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
-    s, Ln, nd, cs = p[P.S], p[P.LN], p[P.ND], p[P.CS]
-    if conn == 0:
-        return eom_spring(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
-                          M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-    if conn == 1:
-        return eom_cable(l1, phi1, phi2, l1d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
-                         M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-    return eom_none(l1, phi1, l1d, p1d, X0d, X0dd, Fem, f1, f2,
-                    M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
 
 
 @njit(cache=True, error_model="numpy")
@@ -260,326 +174,21 @@ def solve_keep(A, b, y, p):
     return solve_small(A, b)
 
 
-# active coordinates of each connection (spring, cable, none), padded with -1
-ACTIVE_TABLE = np.array([[0, 1, 2, 3], [0, 2, 3, -1], [0, 2, -1, -1]], dtype=np.int64)
-N_ACTIVE = np.array([4, 3, 2], dtype=np.int64)
 
-
-@njit(cache=True, error_model="numpy")
-def active_indices(conn):
-    """Indices (into q) of the connection's coordinates: a view of a constant table."""
-    return ACTIVE_TABLE[conn, : N_ACTIVE[conn]]
-
-
-@njit(cache=True, error_model="numpy")
-def taut_yM(y, X0, p):
-    return p[P.LN] - p[P.S] - X0 - y[0]
-
-
-# ---------------------------------------------------------------------------------------------
-# Exact stick-slip friction (friction code 2): Karnopp-type switching with events.
-#
-# Slip: f_i = +-mu_i (exact sgn, constant within a mode). Stick of O2: l1'' = 0 (l1' held at
-# exactly 0); stick of O1: v1' = 0, i.e. l1'' = -cs X0'' (M at rest); linked pulleys (both see
-# l1') stick together. A stick constrains l1'', the other rows of A q'' = b (friction enters only
-# the l1 row) give the other accelerations, and the frictionless l1 row gives the tension jump
-# T_R the bearings must supply. The pulley law T_out = (2 + kappa)/(2 - kappa) T_in + Q is
-# inverted for the stuck pulley's kappa in closed form; the stick holds while |f| <= mu_s =
-# static_ratio * mu. Linked pulleys share the load in proportion to their capacities
-# (f_i = lam mu_s,i, one quadratic for lam); the stick holds while |lam| <= 1.
-# ---------------------------------------------------------------------------------------------
-
-_HUGE = 1e30
-# Event offsets: a switch fires when s_i v_i falls to -SS_SPEED_EPS (m/s) or the capacity
-# margin to -SS_MARGIN_EPS, not at exactly 0. A new mode's event function thus starts strictly
-# positive: at a tangency (the force just touches the capacity, a slip starts with zero
-# acceleration) the motion may go either way, and a function starting at exactly 0 that turned
-# negative would be lost in the integrator's re-fire window (1e-12 relative); with the offset it
-# fires a moment later and the mode is decided again. Stuck speeds are reset to exactly 0.
-SS_SPEED_EPS = 1e-12
-SS_MARGIN_EPS = 1e-12
-
-
-@njit(cache=True, error_model="numpy")
-def _wraps(phi1):
-    """sqrt(2 (1 - cos alpha_i)) of O1 (alpha1 = pi/2) and O2 (alpha2 = pi/2 - phi1)."""
-    return math.sqrt(2.0), math.sqrt(max(2.0 * (1.0 - math.sin(phi1)), 0.0))
-
-
-@njit(cache=True, error_model="numpy")
-def _pulley(kappa, d, v):
-    """(P, Q) of one pulley: T_out = P T_in + Q (N)."""
-    return (2.0 + kappa) / (2.0 - kappa), 2.0 * d * v / (2.0 - kappa)
-
-
-@njit(cache=True, error_model="numpy")
-def _kappa_for_ratio(r):
-    """kappa with (2 + kappa) / (2 - kappa) = r: the pulley law inverted (no viscous part)."""
-    if not math.isfinite(r):
-        return 2.0
-    if r + 1.0 == 0.0:
-        return _HUGE
-    return 2.0 * (r - 1.0) / (r + 1.0)
-
-
-@njit(cache=True, error_model="numpy")
-def _coefficient(kappa, w):
-    """f = kappa / w, or a huge value of kappa's sign where the wrap vanishes."""
-    if w > 0.0 and abs(kappa) < _HUGE:
-        return kappa / w
-    if kappa == 0.0:
-        return 0.0
-    return math.copysign(_HUGE, kappa)
-
-
-@njit(cache=True, error_model="numpy")
-def _linked_lambda(r, a, b):
-    """lam with P(lam a) P(lam b) = r, P(k) = (2 + k)/(2 - k): the root nearest 0 (signed huge
-    when none exists); a, b >= 0 are the static capacities mu_s,i w_i of the two pulleys."""
-    qa = a * b * (1.0 - r)
-    qb = 2.0 * (a + b) * (1.0 + r)
-    qc = 4.0 * (1.0 - r)
-    if not math.isfinite(r):
-        return _HUGE
-    if qc == 0.0:
-        return 0.0
-    if qa == 0.0:
-        if qb == 0.0:
-            return math.copysign(_HUGE, r - 1.0)
-        return -qc / qb
-    disc = qb * qb - 4.0 * qa * qc
-    if disc < 0.0:
-        return math.copysign(_HUGE, r - 1.0)
-    q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
-    if q == 0.0:
-        return math.copysign(_HUGE, r - 1.0)
-    return qc / q
-
-
-@njit(cache=True, error_model="numpy")
-def ss_state(t, y, p, mode):
-    """Stick-slip accelerations in a (taut) mode: q'' (4,), T0, T_R, F_em (N), f1, f2 (the slip
-    values +-mu_i, or the coefficient a stuck pulley must supply) and the static capacity
-    margins of O1, O2 (mu_s,i - |f_i|, or 1 - |lam| for linked pulleys; 1.0 when slipping)."""
-    conn = int(p[P.CONNECTION])
-    X0, X0d, X0dd = excitation(t, p)
-    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
-    M, g, cs = p[P.M], p[P.G], p[P.CS]
-    d1, d2 = p[P.D1], p[P.D2]
-    mu1, mu2 = p[P.MU1], p[P.MU2]
-    ms1, ms2 = p[P.LUGRE_STATIC] * mu1, p[P.LUGRE_STATIC] * mu2
-    s1 = -1.0 if mode & NEG1 else 1.0
-    s2 = -1.0 if mode & NEG2 else 1.0
-    idx = active_indices(conn)
-    n = idx.size
-    qdd = np.zeros(4)
-    margin1 = 1.0
-    margin2 = 1.0
-    stick = mode & STICK
-    if stick == 0:
-        f1, f2 = s1 * mu1, s2 * mu2
-        A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M)
-        sol = solve_small(A, b)
-        for j in range(n):
-            qdd[idx[j]] = sol[j]
-        T0 = M * (g + X0dd + qdd[0]) - Fem
-        T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
-        P1, Q1, P2, Q2 = pulley_tensions(y[2], y[4], X0d, f1, f2, d1, d2, cs)
-        return qdd, T0, (P2 - 1.0) * T0n + Q2, Fem, f1, f2, margin1, margin2
-    l1dd = 0.0 if stick & STICK2 else -cs * X0dd
-    A0, b0 = _eom_d(conn, y, X0d, X0dd, Fem, 0.0, 0.0, p, M, 0.0, 0.0)
-    qdd[0] = l1dd
-    if n > 1:
-        Ar = np.ascontiguousarray(A0[1:, 1:])
-        br = b0[1:] - A0[1:, 0] * l1dd
-        sol = solve_small(Ar, br)
-        for j in range(1, n):
-            qdd[idx[j]] = sol[j - 1]
-    # the frictionless l1 row leaves exactly the tension jump the bearings must supply
-    T_R = b0[0]
-    for j in range(n):
-        T_R -= A0[0, j] * qdd[idx[j]]
-    T0 = M * (g + X0dd + l1dd) - Fem
-    T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
-    w1, w2 = _wraps(y[2])
-    target = T0n + T_R  # = P2 (P1 T0n + Q1) + Q2, the law's output tension
-    if stick == STICK:
-        r = target / T0n if T0n != 0.0 else (1.0 if target == 0.0 else math.inf)
-        lam = _linked_lambda(r, ms1 * w1, ms2 * w2)
-        f1, f2 = lam * ms1, lam * ms2
-        if ms1 == 0.0 and ms2 == 0.0:
-            f1 = f2 = lam
-        margin1 = margin2 = 1.0 - abs(lam)
-    elif stick == STICK2:
-        f1 = s1 * mu1
-        P1, Q1 = _pulley(f1 * w1, d1, cs * X0d + y[4])
-        T1n = P1 * T0n + Q1
-        r = target / T1n if T1n != 0.0 else (1.0 if target == 0.0 else math.inf)
-        f2 = _coefficient(_kappa_for_ratio(r), w2)
-        margin2 = ms2 - abs(f2)
-    else:
-        f2 = s2 * mu2
-        P2, Q2 = _pulley(f2 * w2, d2, y[4])
-        den = P2 * T0n
-        r = (target - Q2) / den if den != 0.0 else (1.0 if target == Q2 else math.inf)
-        f1 = _coefficient(_kappa_for_ratio(r), w1)
-        margin1 = ms1 - abs(f1)
-    return qdd, T0, T_R, Fem, f1, f2, margin1, margin2
-
-
-@njit(cache=True, error_model="numpy")
-def _set_stuck_speed(t, y, p, mode):
-    """Make the stuck pulley's sliding speed exactly zero (y changed in place)."""
-    if mode & STICK2:
-        y[4] = 0.0
-    elif mode & STICK1:
-        X0, X0d, X0dd = excitation(t, p)
-        y[4] = -p[P.CS] * X0d
-
-
-@njit(cache=True, error_model="numpy")
-def _speed_rate(t, y, p, mode, i):
-    """dv_i/dt (m/s^2) of pulley i (1 or 2) in a mode."""
-    out = ss_state(t, y, p, mode)
-    if i == 1:
-        X0, X0d, X0dd = excitation(t, p)
-        return p[P.CS] * X0dd + out[0][0]
-    return out[0][0]
-
-
-@njit(cache=True, error_model="numpy")
-def _with_slip(mode, i, s):
-    """mode with pulley i (1, 2) slipping in direction s; linked: both pulleys."""
-    neg = NEG1 if i == 1 else NEG2
-    st = STICK1 if i == 1 else STICK2
-    if i == 0:
-        neg = NEG1 | NEG2
-        st = STICK
-    m = mode & ~(neg | st)
-    if s < 0.0:
-        m |= neg
-    return m
-
-
-@njit(cache=True, error_model="numpy")
-def ss_release(t, y, p, mode, i):
-    """Pulley i (0: the linked pair) just lost its stick: slip towards the unbalanced force."""
-    out = ss_state(t, y, p, mode)
-    f = out[4] if i == 1 else out[5]
-    if i == 0:
-        f = out[4] + out[5]
-    return _with_slip(mode, i, 1.0 if f >= 0.0 else -1.0)
-
-
-@njit(cache=True, error_model="numpy")
-def ss_decide(t, y, p, mode, i):
-    """Pulley i (1, 2; 0: the linked pair) is at rest now (its speed reached zero): stick if
-    the static capacity holds, else slip the way the forces push (y's stuck speed set to 0)."""
-    yy = y.copy()
-    if i == 0:
-        cand = (mode & ~(NEG1 | NEG2)) | STICK
-        yy[4] = 0.0
-        out = ss_state(t, yy, p, cand)
-        if out[6] >= 0.0:
-            y[4] = 0.0
-            return cand
-        sgn = 1.0 if out[4] + out[5] >= 0.0 else -1.0
-        for s in (sgn, -sgn):
-            cm = _with_slip(mode, 0, s)
-            if s * _speed_rate(t, yy, p, cm, 1) > 0.0:
-                y[4] = 0.0
-                return cm
-        y[4] = 0.0
-        return _with_slip(mode, 0, sgn)
-    sti = STICK1 if i == 1 else STICK2
-    j = 2 if i == 1 else 1
-    stj = STICK2 if i == 1 else STICK1
-    if mode & stj:
-        # both at rest for an instant: j keeps its stick and i slips on, or i takes it over
-        for s in (1.0, -1.0):
-            cm = _with_slip(mode, i, s)
-            out = ss_state(t, y, p, cm)
-            if (out[7] if j == 2 else out[6]) >= 0.0 and s * _speed_rate(t, y, p, cm, i) >= 0.0:
-                return cm
-        for s in (1.0, -1.0):
-            cm = _with_slip(mode, j, s) | sti
-            yy[:] = y
-            _set_stuck_speed(t, yy, p, cm)
-            out = ss_state(t, yy, p, cm)
-            if (out[6] if i == 1 else out[7]) >= 0.0 and s * _speed_rate(t, yy, p, cm, j) >= 0.0:
-                y[:] = yy
-                return cm
-        out = ss_state(t, y, p, mode)
-        fj = out[5] if j == 2 else out[4]
-        cm = _with_slip(mode, j, 1.0 if fj >= 0.0 else -1.0)
-        s = 1.0 if _speed_rate(t, y, p, _with_slip(cm, i, 1.0), i) >= 0.0 else -1.0
-        return _with_slip(cm, i, s)
-    cand = (mode & ~(NEG1 if i == 1 else NEG2)) | sti
-    _set_stuck_speed(t, yy, p, cand)
-    out = ss_state(t, yy, p, cand)
-    if (out[6] if i == 1 else out[7]) >= 0.0:
-        y[:] = yy
-        return cand
-    f = out[4] if i == 1 else out[5]
-    sgn = 1.0 if f >= 0.0 else -1.0
-    for s in (sgn, -sgn):
-        cm = _with_slip(mode, i, s)
-        if s * _speed_rate(t, yy, p, cm, i) > 0.0:
-            y[:] = yy
-            return cm
-    y[:] = yy
-    return _with_slip(mode, i, sgn)
-
-
-@njit(cache=True, error_model="numpy")
-def ss_initial_mode(t, y, p):
-    """Stick-slip mode of an initial state (y's stuck speed set exactly to zero)."""
-    X0, X0d, X0dd = excitation(t, p)
-    v1, v2 = cable_speeds(y, X0d, p)
-    if p[P.SS_LINKED] == 1.0:
-        if v2 != 0.0:
-            return NEG1 | NEG2 if v2 < 0.0 else 0
-        return ss_decide(t, y, p, 0, 0)
-    mode = 0
-    if v1 < 0.0 or (v1 == 0.0 and p[P.CS] * X0dd < 0.0):
-        mode |= NEG1
-    if v2 < 0.0:
-        mode |= NEG2
-    if v2 == 0.0:
-        mode = ss_decide(t, y, p, mode, 2)
-    if v1 == 0.0 and not mode & STICK2:
-        mode = ss_decide(t, y, p, mode, 1)
-    return mode
+# Exact stick-slip friction (P.FRICTION_STICK_SLIP): the law's modes, switch functions and
+# switches are compiled in models/friction/stick_slip.py; these adaptors place its switch
+# functions into the kernel's event slots.
 
 
 @njit(cache=True, error_model="numpy")
 def _ss_events(t, y, p, mode, g):
     """Events 4, 5 of the stick-slip model (and the tension event 2)."""
-    out = ss_state(t, y, p, mode)
-    g[2] = out[1]
-    X0, X0d, X0dd = excitation(t, p)
-    v1, v2 = cable_speeds(y, X0d, p)
-    s1 = -1.0 if mode & NEG1 else 1.0
-    s2 = -1.0 if mode & NEG2 else 1.0
-    if p[P.SS_LINKED] == 1.0:
-        g[4] = 1.0
-        g[5] = out[6] + SS_MARGIN_EPS if mode & STICK else s2 * v2 + SS_SPEED_EPS
-        return
-    g[4] = out[6] + SS_MARGIN_EPS if mode & STICK1 else s1 * v1 + SS_SPEED_EPS
-    g[5] = out[7] + SS_MARGIN_EPS if mode & STICK2 else s2 * v2 + SS_SPEED_EPS
+    g[EV_CABLE], g[EV_PULLEY1], g[EV_PULLEY2] = ss_event_values(t, y, p, mode)
 
 
 @njit(cache=True, error_model="numpy")
 def _ss_jump(t, y, p, mode, k):
-    i = 1 if k == EV_PULLEY1 else 2
-    if p[P.SS_LINKED] == 1.0:
-        if mode & STICK:
-            return ss_release(t, y, p, mode, 0)
-        return ss_decide(t, y, p, mode, 0)
-    if mode & (STICK1 if i == 1 else STICK2):
-        return ss_release(t, y, p, mode, i)
-    return ss_decide(t, y, p, mode, i)
-
+    return ss_switch(t, y, p, mode, 1 if k == EV_PULLEY1 else 2)
 
 @njit(cache=True, error_model="numpy")
 def accelerations(t, y, p, mode):
@@ -595,7 +204,7 @@ def accelerations(t, y, p, mode):
         Fem, _ = solenoid(t, yM, p)
         _qdd_fast(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
         return qdd, 0.0, 0.0, Fem, 0.0, 0.0
-    if p[P.FRICTION] == 2.0:
+    if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
         out = ss_state(t, y, p, mode)
         return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
@@ -622,7 +231,7 @@ def rhs(t, y, p, mode, dydt):
         iy = int(p[P.IDX_YM])
         dydt[iy] = y[iy + 1]
         dydt[iy + 1] = p[P.G] - Fem / p[P.M]
-    if p[P.FRICTION] == 3.0:
+    if p[P.FRICTION] == P.FRICTION_LUGRE:
         X0, X0d, X0dd = excitation(t, p)
         iz = int(p[P.IDX_Z])
         v1, v2 = cable_speeds(y, X0d, p)
@@ -655,12 +264,12 @@ def events(t, y, p, mode, g):
         g[2] = p[P.LN] - (yM + p[P.S] + X0 + y[0])
     else:
         g[1] = p[P.LN] - p[P.S] - X0 - y[0]
-        if p[P.FRICTION] == 2.0:
+        if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
             _ss_events(t, y, p, mode, g)
         else:
             qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
             g[2] = T0
-    if p[P.FRICTION] != 2.0 or mode & SLACK:
+    if p[P.FRICTION] != P.FRICTION_STICK_SLIP or mode & SLACK:
         g[4] = 1.0
         g[5] = 1.0
     g[3] = section_value(y, p)
@@ -709,7 +318,7 @@ def jump(t, y, p, mode, k):
         y[iy] = taut_yM(y, X0, p)
         y[iy + 1] = -X0d - y[4]
         return mode | SLACK
-    if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == 2.0:
+    if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == P.FRICTION_STICK_SLIP:
         return _ss_jump(t, y, p, mode, k)
     return mode
 
@@ -826,12 +435,15 @@ def diagnostics(ts, ys, modes, p, out):
         else:
             out[i, 11] = taut_yM(y, X0, p)
             out[i, 12] = -X0d - y[4]
-        # dissipated power (W) of the pulleys: (T1 - T0) v1 + (T2 - T1) v2
+        # dissipated power (W) of the pulleys: (T1 - T0) v1 + (T2 - T1) v2 at the cable's true
+        # sliding speeds v1 = X0' + l1', v2 = l1'. The law's speeds differ from them only by
+        # the X0' that cable_speed "paper" (cs = 0) leaves out of the law at O1.
         v1, v2 = cable_speeds(y, X0d, p)
-        if mode & STICK1:  # a stuck bearing does no work (its speed is zero up to round-off)
+        if mode & STICK1:  # a stuck bearing's law speed is zero (up to round-off)
             v1 = 0.0
         if mode & STICK2:
             v2 = 0.0
+        v1 += (1.0 - p[P.CS]) * X0d
         T0n = T0 if p[P.ND] == 1.0 else p[P.M] * p[P.G] - Fem
         P1, Q1, P2, Q2 = pulley_tensions(y[2], y[4], X0d, f1, f2, p[P.D1], p[P.D2], p[P.CS])
         T1 = P1 * T0n + Q1 - T0n + T0
@@ -844,12 +456,10 @@ def diagnostics(ts, ys, modes, p, out):
 @njit(cache=True, error_model="numpy")
 def friction_jump(phi1, l1d, X0d, T0n, p):
     """T_R = T2 - T0 (N) for the smooth friction laws, given the normal tension T0n (N)."""
-    model = int(p[P.FRICTION])
-    if model == 0:
+    if p[P.FRICTION] == P.FRICTION_NONE:
         return 0.0
     y = np.zeros(8)
     y[2] = phi1
     y[4] = l1d
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    P1, Q1, P2, Q2 = pulley_tensions(phi1, l1d, X0d, f1, f2, p[P.D1], p[P.D2], p[P.CS])
-    return (P2 - 1.0) * T0n + Q2
+    return tension_jump(phi1, l1d, X0d, f1, f2, T0n, p)

@@ -15,7 +15,7 @@ import numpy as np
 # physical parameters, in models.derivation.PARAM_NAMES order
 M, M1, M2, L20, K, C, G, S, LN, D1, D2, ND, CS = range(13)
 CONNECTION = 13  # 0 spring, 1 cable, 2 none
-FRICTION = 14  # 0 none, 1 coulomb_viscous (tanh), 2 stick_slip, 3 lugre
+FRICTION = 14  # the friction law's code: one of the FRICTION_* constants below
 MU1, MU2, EPS = 15, 16, 17
 EXC_KIND = 18
 EXC_PRM = 19  # 11 slots: 19..29
@@ -39,7 +39,17 @@ SS_LINKED = 59
 TABLE = 64  # spline coefficients start here: 4 per interval
 
 CONNECTION_CODES = {"spring": 0, "cable": 1, "none": 2}
-FRICTION_CODES = {"none": 0, "coulomb_viscous": 1, "stick_slip": 2, "lugre": 3}
+
+# Friction laws: the code p[FRICTION] holds. The compiled kernel branches on these names
+# (models/kernel.py: friction_coefficients for the smooth laws, accelerations / events / jump
+# for the event-switched stick-slip law); a new law gets a constant here, its compiled
+# functions in models/friction/, and its branch there.
+FRICTION_NONE = 0.0
+FRICTION_COULOMB_VISCOUS = 1.0  # mu tanh(v / eps): smooth right-hand side
+FRICTION_STICK_SLIP = 2.0  # exact stick / slip modes switched by events
+FRICTION_LUGRE = 3.0  # one bristle state per pulley (IDX_Z)
+FRICTION_CODES = {"none": FRICTION_NONE, "coulomb_viscous": FRICTION_COULOMB_VISCOUS,
+                  "stick_slip": FRICTION_STICK_SLIP, "lugre": FRICTION_LUGRE}
 
 # solenoid table: force (N) tabulated over x = yM - center in [-X, X]; beyond it F ~ 0
 TABLE_HALF_WIDTH = 0.4

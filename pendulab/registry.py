@@ -1,7 +1,9 @@
-"""Plugin registries found through entry points (``pendulab.backends``, ``pendulab.actuators``).
+"""The backend registry, found through the entry-point group ``pendulab.backends``.
 
 A third party adds an engine by declaring an entry point in its own distribution; nothing in
-this repository changes. The reference backend registers itself the same way.
+this repository changes. The reference backend registers itself the same way. (Friction laws
+and actuators are compiled into the kernel and have no plugin group: README, "Where a change
+goes".)
 """
 
 from __future__ import annotations
@@ -12,7 +14,6 @@ from importlib.metadata import entry_points
 from pendulab.scenario import ScenarioError
 
 BACKEND_GROUP = "pendulab.backends"
-ACTUATOR_GROUP = "pendulab.actuators"
 
 
 @cache
@@ -33,14 +34,3 @@ def get_backend(name: str):
     if name not in eps:
         raise ScenarioError(f"backend '{name}': unknown (registered: {', '.join(backend_names())})")
     return eps[name].load()()
-
-
-def actuator_names() -> list[str]:
-    return sorted(_entry_points(ACTUATOR_GROUP))
-
-
-def get_actuator(name: str):
-    eps = _entry_points(ACTUATOR_GROUP)
-    if name not in eps:
-        raise ScenarioError(f"actuator '{name}': unknown (registered: {', '.join(eps)})")
-    return eps[name].load()

@@ -3,12 +3,21 @@ stick phases and step counts, agreement of the three laws where they should agre
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
-from pendulab.backends.reference.backend import trajectory_from_raw
+from pendulab.backends.reference.backend import (
+    integrate_scenario,
+    integrate_stick_slip,
+    trajectory_from_raw,
+)
 from pendulab.models import kernel as K
-from pendulab.models.friction import CoulombViscous, LuGre, StickSlip, integrate_stick_slip
+from pendulab.models import parameters as P
+from pendulab.models.friction import CoulombViscous, LuGre, StickSlip
+from pendulab.models.friction import stick_slip as SS
 from pendulab.models.friction.lugre import bristle_energy, presliding_parameters
+from pendulab.models.generated.equations import pulley_tensions
 from scipy.integrate import cumulative_simpson
 
 import pendulab
@@ -55,7 +64,10 @@ def test_energy_lost_equals_work_dissipated(model):
         t = np.unique(np.concatenate([t, breaks]))
         raw = integrate_stick_slip(sc, t, y0)
         ds = trajectory_from_raw(sc, raw, 0.0)
-        assert np.any(raw.modes & K.STICK)  # and really sticks
+        assert np.any(raw.modes & SS.STICK)  # and really sticks
+    elif model == "lugre":
+        raw = integrate_scenario(sc, t, y0, land_on_eval=True)
+        ds = trajectory_from_raw(sc, raw, 0.0)
     else:
         ds = pendulab.simulate(sc)
     assert ds.attrs["status"] == "completed"
@@ -67,9 +79,95 @@ def test_energy_lost_equals_work_dissipated(model):
     print(f"{model}: max |E(0) - E - W| = {err:.2e} J of W = {W[-1]:.3f} J")
     assert err < 1e-8
     if model == "lugre":
-        Eb = bristle_energy(sc, ds)
+        iz = int(raw.p[P.IDX_Z])
+        Eb = bristle_energy(sc, ds, raw.y[:, iz:iz + 2])
         assert np.max(Eb) < 1e-3 * W[-1]  # the bristles store next to nothing
         assert np.max(Eb) > 0.0
+
+
+def _slider_power(raw) -> np.ndarray:
+    """Power (W) the slider's drive puts in: (T1 - T2 sin phi1) X0'. The massless slider
+    carries O2; the cable pulls it towards O1 with T1 and towards m1 with T2."""
+    p = raw.p
+    out = np.empty(raw.t.size)
+    for i in range(raw.t.size):
+        t, y, mode = float(raw.t[i]), np.ascontiguousarray(raw.y[i]), int(raw.modes[i])
+        X0d = K.excitation(t, p)[1]
+        qdd, T0, T_R, Fem, f1, f2 = K.accelerations(t, y, p, mode)
+        T0n = T0 if p[P.ND] == 1.0 else p[P.M] * p[P.G] - Fem
+        P1, Q1, _, _ = pulley_tensions(y[2], y[4], X0d, f1, f2, p[P.D1], p[P.D2], p[P.CS])
+        T1 = T0 + (P1 - 1.0) * T0n + Q1
+        out[i] = (T1 - (T0 + T_R) * math.sin(y[2])) * X0d
+    return out
+
+
+@pytest.mark.parametrize("cable_speed", ["per_pulley", "paper"])
+@pytest.mark.parametrize("model", ["coulomb_viscous", "stick_slip"])
+def test_energy_balance_with_the_slider_driving(model, cable_speed):
+    """E(0) - E(t) + W_slider + W_em = W_friction + W_damping on the forced Fig. 8 rig: the
+    reported friction power is the friction forces times the cable's true sliding speeds
+    (X0' + l1' over O1 even where cable_speed "paper" feeds l1' to the law)."""
+    sc = pendulab.load_scenario("fig08_friction", overrides={
+        "friction.model": model, "friction.cable_speed": cable_speed,
+        "friction.mu": [0.02, 0.03], "friction.d": [0.2, 0.1], "friction.eps": 1e-2,
+        "simulation.t_end": 4.0, "simulation.dt_output": 2.5e-4, "simulation.rtol": 1e-12,
+        "simulation.atol": 1e-12, "simulation.integrator": "dop853"})
+    t = output_times(sc, None)
+    y0 = initial_vector(sc, None)
+    breaks = np.zeros(0)
+    if model == "stick_slip":
+        raw = integrate_stick_slip(sc, t, y0)
+        breaks = raw.event_t[raw.event_k >= K.EV_PULLEY1]
+        assert breaks.size >= 5
+        t = np.unique(np.concatenate([t, breaks]))
+        raw = integrate_stick_slip(sc, t, y0)
+    else:
+        raw = integrate_scenario(sc, t, y0)
+    ds = trajectory_from_raw(sc, raw, 0.0)
+    assert ds.attrs["status"] == "completed"
+    t = ds["time"].values
+    E = ds["energy"].values
+    p_in = _slider_power(raw) + ds["power_em"].values
+    W_in = _piecewise_work(t, p_in, breaks)
+    W_out = _piecewise_work(t, ds["power_friction"].values + ds["power_damping"].values, breaks)
+    err = np.max(np.abs(E[0] - E + W_in - W_out))
+    print(f"{model}, {cable_speed}: max |E(0) - E + W_in - W_out| = {err:.2e} J")
+    assert err < 1e-7
+    if cable_speed == "paper":
+        # the law's speed l1' at both pulleys would book T_R l1' instead: a joule off
+        W_law = _piecewise_work(t, ds["friction"].values * ds["l1_dot"].values, breaks)
+        W_friction = _piecewise_work(t, ds["power_friction"].values, breaks)
+        assert abs(W_law[-1] - W_friction[-1]) > 0.1
+
+
+@pytest.mark.parametrize("l1_dot", [-1.0, -0.5, 0.5])
+def test_models_rhs_of_stick_slip_slips_the_way_the_state_moves(l1_dot):
+    """pendulab.models.rhs picks each bearing's slip direction from its sliding speed
+    (at t = 0, X0' = 0.7 m/s: v1 = 0.7 + l1', v2 = l1'), as the tanh law does far from 0."""
+    from pendulab.models import rhs
+
+    y = [0.49, 0.1, math.pi / 6, -math.pi / 6, l1_dot, 0.0, 0.0, 0.0]
+    over = {"friction.mu": [0.02, 0.03]}
+    exact = rhs(pendulab.load_scenario("fig08_friction", overrides={
+        **over, "friction.model": "stick_slip"}), 0.0, y)
+    tanh = rhs(pendulab.load_scenario("fig08_friction", overrides={
+        **over, "friction.eps": 1e-9}), 0.0, y)
+    np.testing.assert_allclose(exact, tanh, rtol=1e-12, atol=1e-12)
+
+
+def test_models_rhs_of_stick_slip_sticks_where_the_capacity_holds():
+    """A rig at rest whose static friction holds it: l1'' = 0 exactly (the tanh law, whose
+    coefficient vanishes at rest, lets it slide)."""
+    from pendulab.models import rhs, tensions
+
+    over = {"friction.mu": [0.3, 0.3], "excitation.f0": 0.0}
+    y = [0.49, 0.1, math.pi / 6, -math.pi / 6, 0.0, 0.0, 0.0, 0.0]
+    sc = pendulab.load_scenario("fig08_friction", overrides={
+        **over, "friction.model": "stick_slip"})
+    assert rhs(sc, 0.0, y)[4] == 0.0
+    assert tensions(sc, 0.0, y)["qdd"][0] == 0.0
+    tanh = pendulab.load_scenario("fig08_friction", overrides=over)
+    assert abs(rhs(tanh, 0.0, y)[4]) > 0.01
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +202,7 @@ def test_plain_sgn_collapses_the_step_size_where_stick_exists():
 
 def test_stick_phases_are_exactly_flat(fig08_mu002):
     _, raw = fig08_mu002
-    st = (raw.modes & K.STICK2) != 0
+    st = (raw.modes & SS.STICK2) != 0
     assert st.sum() >= 2
     assert np.all(raw.y[st, 4] == 0.0)
     from pendulab.models.friction.stick_slip import stick_intervals
@@ -115,12 +213,13 @@ def test_stick_phases_are_exactly_flat(fig08_mu002):
 
 
 def test_forced_fig08_has_no_long_stick(fig08_mu002):
-    """PHYSICS.md: the Fig. 8 forcing leaves no room for the paper's long flat segments."""
+    """The Fig. 8 forcing (tension swing M f0 w^2 ~ 12.7 N against a friction capacity of
+    0.3-0.7 N) leaves no room for the paper's long flat segments; the bearings do stick, but
+    briefly (a law that never sticks fails here)."""
     _, raw = fig08_mu002
-    from pendulab.models.friction.stick_slip import stick_intervals
-
-    spans = [b - a for a, b in stick_intervals(raw.t, raw.modes)]
-    assert max(spans, default=0.0) < 0.1
+    spans = [b - a for a, b in SS.stick_intervals(raw.t, raw.modes, SS.STICK)]
+    assert spans  # measured: one sampled stick of O2, 0.025 s, in 60 s
+    assert max(spans) < 0.1
 
 
 def _final_l1(model, extra=None):
@@ -207,8 +306,8 @@ def test_stick_needs_exactly_the_static_capacity():
         if k != K.EV_PULLEY2:
             continue
         m = int(raw.modes[min(np.searchsorted(raw.t, te), raw.t.size - 1) - 1])
-        if m & K.STICK:
-            st = ss.state(te, ye, K.STICK)
+        if m & SS.STICK:
+            st = ss.state(te, ye, SS.STICK)
             assert abs(st["f2"]) == pytest.approx(0.03, abs=1e-9)
             checked += 1
     assert checked >= 1

@@ -23,8 +23,9 @@ def test_pip_install_target_has_data_and_entry_points(tmp_path):
     assert not (target / "models").exists()  # no generic top-level module names installed
     eps = next(target.glob("pendulab-*.dist-info")) / "entry_points.txt"
     text = eps.read_text()
-    for name in ("reference", "mujoco", "exudyn", "pymunk", "solenoid_pair", "crank"):
+    for name in ("reference", "mujoco", "exudyn", "pymunk"):
         assert name in text
+    assert "pendulab.actuators" not in text  # no plugin group the code never loads
     code = ("import pendulab, sys; print(pendulab.__file__); "
             "print(len(pendulab.list_scenarios()))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

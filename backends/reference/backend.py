@@ -233,6 +233,28 @@ def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,
                "min_tension": float(np.min(diag[:, 3])) if n else float("nan")})
 
 
+def integrate_stick_slip(scenario: Scenario, t_eval: np.ndarray, y0: np.ndarray,
+                         **opts) -> RawResult:
+    """Integrate a ``friction.model = "stick_slip"`` scenario on the compiled integrator.
+
+    The initial mode follows from y0 (a bearing at rest starts stuck if its static capacity holds
+    it; ``stick_slip.ss_initial_mode``). Its ``modes`` carry the stick flags and its events
+    (indices 4, 5) the switching times.
+    """
+    from pendulab.models.friction.stick_slip import ss_initial_mode
+    from pendulab.models.parameters import pack
+
+    packed = pack(scenario)
+    t_eval = np.array(t_eval, dtype=float)  # writable, contiguous: the kernel's signature
+    y0 = np.asarray(y0, dtype=float)
+    y = full_state(packed, y0[:8]) if y0.size == 8 else y0.copy()
+    t0 = float(t_eval[0])
+    mode0 = int(opts.pop("mode0", -1))
+    if mode0 < 0:
+        mode0 = int(ss_initial_mode(t0, y, packed.p))
+    return integrate_scenario(scenario, t_eval, y, mode0=mode0, **opts)
+
+
 CHUNK = 200.0  # s of simulated time per compiled call in long runs (for the progress bar)
 
 
@@ -302,8 +324,6 @@ class ReferenceBackend:
         y0 = initial_vector(scenario, initial_state)
         start = _time.perf_counter()
         if scenario.friction.model == "stick_slip":
-            from pendulab.models.friction.stick_slip import integrate_stick_slip
-
             raw = integrate_stick_slip(scenario, t, y0, **opts)
         else:
             raw = integrate_chunked(scenario, t, y0, **opts)

@@ -42,8 +42,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pendulab.models import kernel as K
+from numba import njit
 from pendulab.models import parameters as P
+from pendulab.models.generated.equations import pulley_tensions
+from pendulab.models.rig_terms import cable_speeds, excitation
 
 PRESLIDING_DISPLACEMENT = 1.0e-5
 """z_ps (m): the chosen presliding displacement of the cable over a pulley."""
@@ -59,6 +61,49 @@ def presliding_parameters(mu_static: float, normal_force: float, mass: float,
     sigma0 = mu_static / z_ps
     sigma1 = 2.0 * zeta * math.sqrt(sigma0 * mass / normal_force)
     return sigma0, sigma1
+
+
+@njit(cache=True, error_model="numpy")
+def lugre_g(v, mu, p):
+    """Stribeck curve of the LuGre model (dimensionless friction coefficient)."""
+    mus = mu * p[P.LUGRE_STATIC]
+    vs = p[P.LUGRE_VS]
+    return mu + (mus - mu) * math.exp(-(v / vs) ** 2)
+
+
+@njit(cache=True, error_model="numpy")
+def lugre_zdot(z, v, mu, p):
+    """Bristle rate z' (m/s) at deflection z (m), sliding speed v (m/s), kinetic mu (-)."""
+    g = lugre_g(v, mu, p)
+    if g <= 0.0:
+        return v
+    return v - p[P.LUGRE_SIGMA0] * abs(v) * z / g
+
+
+@njit(cache=True, error_model="numpy")
+def lugre_sigma1(v, p):
+    """Bristle damping (s/m), faded out above the Stribeck speed: sigma1 exp(-(v / v_s)^2).
+
+    A constant sigma1 adds sigma1 z' ~ sigma1 v to f while the bristle loads after a start or
+    a reversal at speed v: with sigma1 ~ 10 s/m and v ~ 1 m/s that is f ~ 10, kappa far beyond
+    the pulley law's pole at 2 (Canudas de Wit et al. 1995 and Olsson propose this fading for
+    the same reason: the damping belongs to the presliding regime only).
+    """
+    vs = p[P.LUGRE_VS]
+    return p[P.LUGRE_SIGMA1] * math.exp(-(v / vs) ** 2)
+
+
+
+@njit(cache=True, error_model="numpy")
+def lugre_coefficients(y, v1, v2, p):
+    """Signed friction coefficients f1, f2 (-) of both pulleys from the bristle states in y
+    (at p[IDX_Z]) and the sliding speeds v1, v2 (m/s)."""
+    iz = int(p[P.IDX_Z])
+    z1, z2 = y[iz], y[iz + 1]
+    s0 = p[P.LUGRE_SIGMA0]
+    f1 = s0 * z1 + lugre_sigma1(v1, p) * lugre_zdot(z1, v1, p[P.MU1], p)
+    f2 = s0 * z2 + lugre_sigma1(v2, p) * lugre_zdot(z2, v2, p[P.MU2], p)
+    return f1, f2
 
 
 @dataclass(frozen=True)
@@ -86,15 +131,15 @@ class LuGre:
 
     def stribeck(self, v: float, pulley: int = 2) -> float:
         """g(v) (-), the steady sliding coefficient at speed v (m/s)."""
-        return float(K.lugre_g(float(v), self.mu[pulley - 1], self.p))
+        return float(lugre_g(float(v), self.mu[pulley - 1], self.p))
 
     def bristle_rate(self, z: float, v: float, pulley: int = 2) -> float:
         """z' (m/s) at deflection z (m) and sliding speed v (m/s)."""
-        return float(K.lugre_zdot(float(z), float(v), self.mu[pulley - 1], self.p))
+        return float(lugre_zdot(float(z), float(v), self.mu[pulley - 1], self.p))
 
     def coefficient(self, z: float, v: float, pulley: int = 2) -> float:
         """Signed friction coefficient sigma0 z + sigma1 z' (-)."""
-        return self.sigma0 * z + float(K.lugre_sigma1(float(v), self.p)) * self.bristle_rate(
+        return self.sigma0 * z + float(lugre_sigma1(float(v), self.p)) * self.bristle_rate(
             z, v, pulley)
 
     def steady_deflection(self, v: float, pulley: int = 2) -> float:
@@ -102,28 +147,29 @@ class LuGre:
         return float(np.sign(v)) * self.stribeck(v, pulley) / self.sigma0
 
 
-def bristle_energy(scenario, ds) -> np.ndarray:
+def bristle_energy(scenario, ds, z: np.ndarray) -> np.ndarray:
     """E_b(t) = sum_i 1/2 sigma0 N_i z_i^2 (J) along a reference trajectory of a LuGre scenario.
 
-    N_i = w_i (T_i + T_{i-1}) / 2 is the pulley's normal force (w_i = sqrt(2 (1 - cos alpha_i)),
-    tensions in the law's normal-tension frame); the bristle states are recomputed by rerunning
-    the scenario on the trajectory's time grid (the Trajectory carries only the 8 coordinates).
+    z (n, 2) are the bristle states (m) at the trajectory's samples (the Trajectory carries only
+    the 8 coordinates: take them from the integrator's full state, columns p[IDX_Z] and the
+    next). N_i = w_i (T_i + T_{i-1}) / 2 is the pulley's normal force
+    (w_i = sqrt(2 (1 - cos alpha_i)), tensions in the law's normal-tension frame).
     """
-    from pendulab.models.generated.equations import pulley_tensions
-
     f = scenario.friction
-    z, p = _bristle_states(scenario, ds)
+    p = P.pack(scenario).p
+    z = np.asarray(z, dtype=float)
     T0 = ds["tension"].values
     phi1, l1d = ds["phi1"].values, ds["l1_dot"].values
     E = np.zeros(T0.size)
+    y = np.zeros(int(p[P.N_STATE]))
+    iz = int(p[P.IDX_Z])
     for i in range(T0.size):
         t = float(ds["time"].values[i])
-        X0d_i = K.excitation(t, p)[1]
-        y = np.zeros(int(p[P.N_STATE]))
+        X0d_i = excitation(t, p)[1]
         y[2], y[4] = phi1[i], l1d[i]
-        iz = int(p[P.IDX_Z])
         y[iz], y[iz + 1] = z[i]
-        f1, f2, _, _ = K.friction_coefficients(y, X0d_i, p)
+        v1, v2 = cable_speeds(y, X0d_i, p)
+        f1, f2 = lugre_coefficients(y, v1, v2, p)
         T0n = T0[i] if f.normal_tension == "dynamic" else scenario.rig.M * scenario.rig.g - (
             ds["F_em"].values[i])
         P1, Q1, P2, Q2 = pulley_tensions(phi1[i], l1d[i], X0d_i, f1, f2, f.d[0], f.d[1],
@@ -135,14 +181,3 @@ def bristle_energy(scenario, ds) -> np.ndarray:
         N2 = w2 * (T1 + T2) / 2.0
         E[i] = 0.5 * f.sigma0 * (N1 * z[i, 0] ** 2 + N2 * z[i, 1] ** 2)
     return E
-
-
-def _bristle_states(scenario, ds) -> tuple[np.ndarray, np.ndarray]:
-    from pendulab.backends.reference.backend import integrate_scenario
-
-    from pendulab.backend import initial_vector
-
-    t = np.array(ds["time"].values, dtype=float)
-    raw = integrate_scenario(scenario, t, initial_vector(scenario, None))
-    iz = int(raw.p[P.IDX_Z])
-    return raw.y[:, iz:iz + 2], raw.p
