@@ -85,6 +85,30 @@ def test_energy_lost_equals_work_dissipated(model):
         assert np.max(Eb) > 0.0
 
 
+JUMP_GAP = 1e-9
+"""s: a sample this long after each switch carries the power's right-hand limit there."""
+
+
+def _work_across_jumps(t, power, breaks):
+    """Integral of power (W) over t (s) for a power that jumps at the switching times: t holds
+    each switch time b (the state before the switch) and b + JUMP_GAP (after it); Simpson
+    between them, the trapezoid across each JUMP_GAP."""
+    ends = np.searchsorted(t, breaks)
+    starts = np.searchsorted(t, breaks + JUMP_GAP)
+    lo = np.concatenate([[0], starts])
+    hi = np.concatenate([ends, [t.size - 1]])
+    W = np.zeros(t.size)
+    for k, (a, b) in enumerate(zip(lo, hi)):
+        if k > 0:  # across the gap before this piece
+            W[a] = W[a - 1] + 0.5 * (t[a] - t[a - 1]) * (power[a] + power[a - 1])
+        seg = slice(a, b + 1)
+        if b - a >= 2:
+            W[seg] = W[a] + cumulative_simpson(power[seg], x=t[seg], initial=0.0)
+        elif b > a:
+            W[b] = W[a] + 0.5 * (t[b] - t[a]) * (power[a] + power[b])
+    return W
+
+
 def _slider_power(raw) -> np.ndarray:
     """Power (W) the slider's drive puts in: (T1 - T2 sin phi1) X0'. The massless slider
     carries O2; the cable pulls it towards O1 with T1 and towards m1 with T2."""
@@ -119,8 +143,12 @@ def test_energy_balance_with_the_slider_driving(model, cable_speed):
         raw = integrate_stick_slip(sc, t, y0)
         breaks = raw.event_t[raw.event_k >= K.EV_PULLEY1]
         assert breaks.size >= 5
-        t = np.unique(np.concatenate([t, breaks]))
+        # the tensions jump at a switch while the slider moves: sample both sides
+        t = np.unique(np.concatenate([t, breaks, breaks + JUMP_GAP]))
         raw = integrate_stick_slip(sc, t, y0)
+        again = raw.event_t[raw.event_k >= K.EV_PULLEY1]
+        np.testing.assert_allclose(again, breaks, rtol=0, atol=1e-12)
+        breaks = again
     else:
         raw = integrate_scenario(sc, t, y0)
     ds = trajectory_from_raw(sc, raw, 0.0)
@@ -128,15 +156,16 @@ def test_energy_balance_with_the_slider_driving(model, cable_speed):
     t = ds["time"].values
     E = ds["energy"].values
     p_in = _slider_power(raw) + ds["power_em"].values
-    W_in = _piecewise_work(t, p_in, breaks)
-    W_out = _piecewise_work(t, ds["power_friction"].values + ds["power_damping"].values, breaks)
+    W_in = _work_across_jumps(t, p_in, breaks)
+    W_out = _work_across_jumps(t, ds["power_friction"].values + ds["power_damping"].values,
+                               breaks)
     err = np.max(np.abs(E[0] - E + W_in - W_out))
     print(f"{model}, {cable_speed}: max |E(0) - E + W_in - W_out| = {err:.2e} J")
-    assert err < 1e-7
+    assert err < 1e-6  # Simpson on 2.5e-4 s samples; the old l1' bookkeeping missed 0.5 J
     if cable_speed == "paper":
         # the law's speed l1' at both pulleys would book T_R l1' instead: a joule off
-        W_law = _piecewise_work(t, ds["friction"].values * ds["l1_dot"].values, breaks)
-        W_friction = _piecewise_work(t, ds["power_friction"].values, breaks)
+        W_law = _work_across_jumps(t, ds["friction"].values * ds["l1_dot"].values, breaks)
+        W_friction = _work_across_jumps(t, ds["power_friction"].values, breaks)
         assert abs(W_law[-1] - W_friction[-1]) > 0.1
 
 
