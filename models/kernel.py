@@ -60,8 +60,8 @@ from pendulab.models.rig_terms import (
 )
 
 SLACK = 1
-# STICK1, STICK2, NEG1, NEG2 (and STICK = STICK1 | STICK2): the stick-slip law's mode bits,
-# imported from models/friction/stick_slip.py
+# The stick-slip law's mode bits (STICK1, STICK2, NEG1, NEG2; STICK = STICK1 | STICK2) live in
+# models/friction/stick_slip.py, next to the law.
 N_EVENTS = 6
 EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2 = range(6)
 DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1], dtype=np.int64)
