@@ -3,10 +3,13 @@ stick phases and step counts, agreement of the three laws where they should agre
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 from pendulab.backends.reference.backend import (
     integrate_scenario,
     integrate_stick_slip,
@@ -169,19 +172,28 @@ def test_energy_balance_with_the_slider_driving(model, cable_speed):
         assert abs(W_law[-1] - W_friction[-1]) > 0.1
 
 
-@pytest.mark.parametrize("l1_dot", [-1.0, -0.5, 0.5])
-def test_models_rhs_of_stick_slip_slips_the_way_the_state_moves(l1_dot):
-    """pendulab.models.rhs picks each bearing's slip direction from its sliding speed
-    (at t = 0, X0' = 0.7 m/s: v1 = 0.7 + l1', v2 = l1'), as the tanh law does far from 0."""
+@functools.cache
+def _slip_scenarios():
+    """fig08 with the exact law and with tanh at eps = 1e-9 (tanh(v / eps) = +-1 exactly for
+    |v| > 1e-7 m/s)."""
+    over = {"friction.mu": [0.02, 0.03]}
+    return (pendulab.load_scenario("fig08_friction", overrides={
+                **over, "friction.model": "stick_slip"}),
+            pendulab.load_scenario("fig08_friction", overrides={**over, "friction.eps": 1e-9}))
+
+
+@given(l1_dot=st.floats(-2.0, 2.0), t=st.floats(0.0, 1.0), phi1=st.floats(0.2, 1.0))
+def test_models_rhs_of_stick_slip_slips_the_way_the_state_moves(l1_dot, t, phi1):
+    """pendulab.models.rhs picks each bearing's slip direction from its own sliding speed
+    (v1 = X0'(t) + l1', v2 = l1'), as the tanh law does away from zero speed (regression: it
+    used the +mu mode whatever the state)."""
     from pendulab.models import rhs
 
-    y = [0.49, 0.1, math.pi / 6, -math.pi / 6, l1_dot, 0.0, 0.0, 0.0]
-    over = {"friction.mu": [0.02, 0.03]}
-    exact = rhs(pendulab.load_scenario("fig08_friction", overrides={
-        **over, "friction.model": "stick_slip"}), 0.0, y)
-    tanh = rhs(pendulab.load_scenario("fig08_friction", overrides={
-        **over, "friction.eps": 1e-9}), 0.0, y)
-    np.testing.assert_allclose(exact, tanh, rtol=1e-12, atol=1e-12)
+    exact, tanh = _slip_scenarios()
+    X0d = K.excitation(t, P.pack(exact).p)[1]
+    assume(min(abs(l1_dot), abs(X0d + l1_dot)) > 1e-3)
+    y = [0.49, 0.1, phi1, -0.5, l1_dot, 0.0, 0.3, 0.0]
+    np.testing.assert_allclose(rhs(exact, t, y), rhs(tanh, t, y), rtol=1e-12, atol=1e-12)
 
 
 def test_models_rhs_of_stick_slip_sticks_where_the_capacity_holds():

@@ -62,8 +62,9 @@ def test_readme_states_the_real_path_of_a_friction_law():
     for name in ("FRICTION_CODES", "FRICTION_STICK_SLIP"):
         assert name.split("_", 1)[0] in bullet
         assert hasattr(P, name)
-    for fn in ("friction_coefficients", "accelerations", "events", "jump"):
+    for fn in ("friction_coefficients", "accelerations", "events", "jump", "rhs"):
         assert f"`{fn}`" in bullet and callable(getattr(K, fn))
+    assert "`pack`" in bullet and callable(P.pack)
     # the names a scenario accepts are the names the kernel's code table knows
     from pendulab.scenario import CHOICES
 
