@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pendulab.models import kernel as K
+from pendulab.models.friction.stick_slip import ss_initial_mode
+from pendulab.models.parameters import pack
 
 from pendulab.backend import (
     Option,
@@ -241,9 +243,6 @@ def integrate_stick_slip(scenario: Scenario, t_eval: np.ndarray, y0: np.ndarray,
     it; ``stick_slip.ss_initial_mode``). Its ``modes`` carry the stick flags and its events
     (indices 4, 5) the switching times.
     """
-    from pendulab.models.friction.stick_slip import ss_initial_mode
-    from pendulab.models.parameters import pack
-
     packed = pack(scenario)
     t_eval = np.array(t_eval, dtype=float)  # writable, contiguous: the kernel's signature
     y0 = np.asarray(y0, dtype=float)
