@@ -15,13 +15,15 @@ from typing import Any
 
 import numpy as np
 
+from pendulab.errors import ScenarioError
+
 __all__ = ["sweep_cli", "poincare_cli", "lyapunov_cli", "parse_section"]
 
 STORE = "store"
 
 
 def _user_error(msg: str) -> Exception:
-    from pendulab.cli import UserError
+    from pendulab.errors import UserError
 
     return UserError(msg)
 
@@ -77,7 +79,7 @@ def sweep_cli(args) -> int:
     for key in filter(None, (param, param2)):
         try:
             sc.replace(**{key: values[0] if key == param else values2[0]})
-        except Exception as exc:
+        except ScenarioError as exc:
             raise _user_error(f"--param {key!r}: {exc}") from None
     if not values or (param2 and not values2):
         raise _user_error("the sweep has no values (--values / --values2)")
@@ -86,10 +88,7 @@ def sweep_cli(args) -> int:
     if args.backend != "reference":
         from pendulab.registry import get_backend
 
-        try:
-            get_backend(args.backend)
-        except Exception as exc:
-            raise _user_error(f"--backend {args.backend!r}: {exc}") from None
+        get_backend(args.backend)  # an unknown name is a ScenarioError naming it
     continuation = sc.sweep.continuation and not args.fresh
     chains = orbit_chains(param, values, continuation=continuation, param2=param2,
                           values2=values2)
@@ -159,18 +158,15 @@ def poincare_cli(args) -> int:
     section = parse_section(args.section)
     T = forcing_period(sc)
     t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
-    try:
-        orbit = poincare_section(sc, section or _dummy_section(), t_end=t_end, t_record=t_rec,
-                                 dt_output=min(sc.simulation.dt_output, T / 50))
-        if section is None:
-            strob = stroboscopic_map(sc)
-            t_pts, pts, status = strob.t, strob.y, strob.status
-            label = "stroboscopic"
-        else:
-            t_pts, pts, status = orbit.t, orbit.points, orbit.status
-            label = args.section
-    except ValueError as exc:
-        raise _user_error(str(exc)) from None
+    orbit = poincare_section(sc, section or _dummy_section(), t_end=t_end, t_record=t_rec,
+                             dt_output=min(sc.simulation.dt_output, T / 50))
+    if section is None:
+        strob = stroboscopic_map(sc)
+        t_pts, pts, status = strob.t, strob.y, strob.status
+        label = "stroboscopic"
+    else:
+        t_pts, pts, status = orbit.t, orbit.points, orbit.status
+        label = args.section
     period = detect_period(period_features(pts)) if pts.shape[0] >= 4 else -1
     from pendulab.trajectory import COORDINATES, RATES
 
@@ -215,10 +211,7 @@ def lyapunov_cli(args) -> int:
     T = forcing_period(sc)
     window = (sc.sweep.periods - sc.sweep.record_from) * T
     checks = ("tolerance", "regularization") if args.check_convergence else ()
-    try:
-        chk = checked_spectrum(sc, checks=checks, t_total=window)
-    except ValueError as exc:
-        raise _user_error(str(exc)) from None
+    chk = checked_spectrum(sc, checks=checks, t_total=window)
     b = chk.base
     if b.spectrum is None:
         raise _user_error(f"the orbit ended before the window was averaged: {b.status}")

@@ -32,6 +32,7 @@ from pendulab.models import kernel as K
 from pendulab.models.parameters import pack
 
 from pendulab.backend import initial_vector
+from pendulab.errors import ScenarioError
 
 from . import rig_system as R
 from .kaplan_yorke import kaplan_yorke_dimension
@@ -161,12 +162,12 @@ def rig_spectrum(
     block. PHYSICS.md: exponents need ``rtol <= 1e-9`` with tanh(v / 1e-4) friction.
     """
     if not R.supports(scenario):
-        raise ValueError(
+        raise ScenarioError(
             "the variational equations cover friction.model 'none'/'coulomb_viscous' with "
             f"rig.cable = 'bilateral'; got friction.model = {scenario.friction.model!r}, "
             f"rig.cable = {scenario.rig.cable!r}")
     if scenario.rig.connection != "spring":
-        raise ValueError(f"scenario key 'rig.connection' = {scenario.rig.connection!r}: the "
+        raise ScenarioError(f"scenario key 'rig.connection' = {scenario.rig.connection!r}: the "
                          "8-D spectrum is defined for the spring link only (the reduced "
                          "connections freeze coordinates, giving spurious zero exponents)")
     ly = scenario.lyapunov
@@ -176,11 +177,12 @@ def rig_spectrum(
     rtol = float(ly.rtol if rtol is None else rtol)
     atol = float(ly.atol if atol is None else atol)
     if not 1 <= k <= 8:
-        raise ValueError(f"scenario key 'lyapunov.n_exponents' = {k}: must be in 1..8")
+        raise ScenarioError(f"scenario key 'lyapunov.n_exponents' = {k}: must be in 1..8")
     n_steps = int(round(t_total / dt))
     n_tr = int(round(transient / dt))
     if n_steps < 1:
-        raise ValueError(f"t_total = {t_total} s is shorter than one interval dt = {dt} s")
+        raise ScenarioError(f"scenario key 'lyapunov.dt' = {dt}: longer than the averaging "
+                            f"window t_total = {t_total} s")
     y = initial_vector(scenario, None) if y0 is None else np.asarray(y0, float).ravel()[:8]
     Y = np.zeros(R.tangent_size(k))
     Y[:8] = y

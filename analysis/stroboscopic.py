@@ -29,6 +29,7 @@ from pendulab.models import kernel as K
 from pendulab.models.parameters import pack
 
 from pendulab.backend import initial_vector
+from pendulab.errors import ScenarioError
 
 from . import rig_system as R
 from .poincare import Hyperplane
@@ -47,7 +48,7 @@ def forcing_period(scenario) -> float:
     """Forcing period T = 2 pi / omega (s) of the scenario's excitation."""
     omega = float(scenario.excitation.omega)
     if omega <= 0.0:
-        raise ValueError(f"scenario key 'excitation.omega' = {omega}: needs omega > 0 for a "
+        raise ScenarioError(f"scenario key 'excitation.omega' = {omega}: needs omega > 0 for a "
                          "stroboscopic map")
     return 2.0 * math.pi / omega
 
@@ -56,7 +57,7 @@ def rig_equations(scenario, section: Hyperplane | None = None) -> tuple[Any, Any
                                                                     np.ndarray, int]:
     """(rhs, events, jump, p, directions, n_state) of the scenario for the compiled kernel."""
     if scenario.friction.model == "stick_slip":
-        raise ValueError("scenario key 'friction.model' = 'stick_slip': the exact stick-slip "
+        raise ScenarioError("scenario key 'friction.model' = 'stick_slip': the exact stick-slip "
                          "model runs only through the reference backend; use "
                          "'coulomb_viscous' (tanh) for the analyses")
     packed = pack(scenario, section)
@@ -73,7 +74,7 @@ def _tolerances(scenario, rtol, atol, method):
     sim = scenario.simulation
     method = method or sim.integrator
     if method not in I.METHODS:
-        raise ValueError(f"scenario key 'simulation.integrator' = {method!r}: the analyses run "
+        raise ScenarioError(f"scenario key 'simulation.integrator' = {method!r}: the analyses run "
                          f"on the compiled kernel ({', '.join(sorted(I.METHODS))})")
     return (float(sim.rtol if rtol is None else rtol), float(sim.atol if atol is None else atol),
             I.METHODS[method])

@@ -89,6 +89,8 @@ from typing import IO, TYPE_CHECKING, Any, Protocol, TypeVar
 import numpy as np
 from tqdm import tqdm
 
+from pendulab.errors import UserError
+
 if TYPE_CHECKING:
     import distributed
     import xarray as xr
@@ -132,7 +134,7 @@ _RESERVED = frozenset({"point", "chain", "step", "final_state"})  # coordinates 
 T = TypeVar("T")
 
 
-class SweepError(RuntimeError):
+class SweepError(UserError):
     """A sweep cannot start, resume or finish (bad definition, store mismatch, failed point)."""
 
 

@@ -9,12 +9,13 @@ electromagnetic forcing, described once as physics and run on four backends.
 from __future__ import annotations
 
 from pendulab import models
+from pendulab.errors import UserError
 from pendulab.scenario import Scenario, ScenarioError, list_scenarios, load_scenario
 
 __version__ = "0.1.0"
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "list_scenarios", "simulate", "models",
-           "__version__"]
+__all__ = ["Scenario", "ScenarioError", "UserError", "load_scenario", "list_scenarios",
+           "simulate", "models", "__version__"]
 
 
 def simulate(scenario: Scenario | str, backend: str = "reference", *, t_eval=None,

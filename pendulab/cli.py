@@ -11,36 +11,18 @@ import argparse
 import sys
 from pathlib import Path
 
-from pendulab.scenario import ScenarioError, load_scenario, parse_overrides
+from pendulab.errors import ScenarioError, UserError
+from pendulab.scenario import load_scenario, parse_overrides
 
 EXIT_USER_ERROR = 2
 
 
-class UserError(Exception):
-    """Any error a user can cause; exit code 2."""
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose usage errors are :class:`UserError`, reported like every other user
+    error by :func:`main` (one line, exit 2) instead of argparse's usage block and exit."""
 
-
-def _user_errors() -> tuple[type[BaseException], ...]:
-    errs: list[type[BaseException]] = [ScenarioError, UserError]
-    try:
-        from pendulab.vision import VisionError
-
-        errs.append(VisionError)
-    except ImportError:
-        pass
-    try:
-        from pendulab.analysis.sweep_runner import SweepError
-
-        errs.append(SweepError)
-    except ImportError:
-        pass
-    try:
-        from pendulab.backends.mujoco.render import RenderError
-
-        errs.append(RenderError)
-    except ImportError:
-        pass
-    return tuple(errs)
+    def error(self, message: str):  # type: ignore[override]
+        raise UserError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
 def _scenario(args) -> object:
@@ -174,7 +156,7 @@ def _add_scenario(p: argparse.ArgumentParser, backend: bool = True) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="pendulab", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="pendulab", description=__doc__.splitlines()[0])
     ap.add_argument("--no-progress", action="store_true", help="hide progress bars")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -262,12 +244,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    _progress(not args.no_progress)
+    """Run one command; a :class:`UserError` from anywhere below (a scenario key, an engine's
+    refusal, a video, a sweep store, a render setting, a baselines file, a command-line
+    argument) is one ``error:`` line and exit code 2. Anything else is a bug: a traceback."""
     try:
+        args = build_parser().parse_args(argv)
+        _progress(not args.no_progress)
         return int(args.func(args) or 0)
-    except _user_errors() as exc:
+    except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:

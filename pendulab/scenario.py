@@ -19,14 +19,17 @@ import math
 import tomllib
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pendulab.errors import ScenarioError
+
 __all__ = [
     "Scenario",
     "ScenarioError",
+    "check_section",
     "load_scenario",
     "list_scenarios",
     "scenario_dir",
@@ -34,8 +37,72 @@ __all__ = [
 ]
 
 
-class ScenarioError(ValueError):
-    """A user-caused problem with a scenario: its message names the key and the value."""
+# ---------------------------------------------------------------------------------------------
+# rules: each field states its rule beside its default; a section's rules that tie two of its
+# fields together are its ``_check`` method. Both run once, in one walk (:func:`check_section`).
+
+
+@dataclass(frozen=True)
+class _Rule:
+    """A condition on one value (each element of a tuple) and what the message says if not."""
+
+    holds: Callable[[Any], bool]
+    why: str
+
+
+_RULE = "rule"
+
+
+def _ruled(default: Any, rule: _Rule) -> Any:
+    return field(default=default, metadata={_RULE: rule})
+
+
+def positive(default: Any) -> Any:
+    """A field that must be > 0."""
+    return _ruled(default, _Rule(lambda v: v > 0, "must be > 0"))
+
+
+def non_negative(default: Any, why: str = "must be >= 0") -> Any:
+    """A field that must be >= 0."""
+    return _ruled(default, _Rule(lambda v: v >= 0, why))
+
+
+def one_of(default: str, choices: tuple[str, ...]) -> Any:
+    """A field that must be one of ``choices``."""
+    return _ruled(default, _Rule(lambda v: v in choices, "must be one of " + ", ".join(choices)))
+
+
+def _err(key: str, value: Any, why: str) -> ScenarioError:
+    if isinstance(value, tuple):
+        value = list(value)
+    return ScenarioError(f"scenario key '{key}' = {value!r}: {why}")
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def check_section(section: Any, prefix: str = "") -> None:
+    """Check a section (any scenario dataclass) and everything in it against its rules.
+
+    ``prefix`` is the section's dotted key (``"coils"``), used in the messages. Field rules
+    come first, then the section's own cross-field rules, inner sections before outer ones,
+    so that a cross-field rule may rely on its fields being valid. Raises
+    :class:`ScenarioError` naming the key and the value.
+    """
+    for f in dataclasses.fields(section):
+        key = _join(prefix, f.name)
+        value = getattr(section, f.name)
+        if dataclasses.is_dataclass(value):
+            check_section(value, key)
+            continue
+        rule = f.metadata.get(_RULE)
+        values = value if isinstance(value, tuple) else (value,)
+        if rule is not None and not all(rule.holds(v) for v in values):
+            raise _err(key, value, rule.why)
+    own = getattr(section, "_check", None)
+    if own is not None:
+        own(prefix)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -46,32 +113,40 @@ class ScenarioError(ValueError):
 class Rig:
     """Masses (kg), geometry (m), link stiffness (N/m) and damping (N s/m), gravity (m/s^2)."""
 
-    M: float = 1.135
-    m1: float = 0.6
-    m2: float = 0.52
-    s: float = 1.0
-    Ln: float = 12.0
-    l20: float = 0.5
-    k: float = 80.0
-    c: float = 1.0
-    g: float = 9.81
-    connection: str = "spring"
-    cable: str = "bilateral"
+    M: float = positive(1.135)
+    m1: float = positive(0.6)
+    m2: float = positive(0.52)
+    s: float = positive(1.0)
+    Ln: float = positive(12.0)
+    l20: float = non_negative(0.5)
+    k: float = non_negative(80.0)
+    c: float = non_negative(1.0)
+    g: float = positive(9.81)
+    connection: str = one_of("spring", ("spring", "cable", "none"))
+    cable: str = one_of("bilateral", ("bilateral", "unilateral"))
     # stiffness (N/m) of the tension-only m1-m2 rope used when connection = "cable"
-    link_cable_stiffness: float = 1.0e5
+    link_cable_stiffness: float = positive(1.0e5)
+
+    def _check(self, prefix: str) -> None:
+        if self.connection == "spring" and self.k <= 0:
+            raise _err(_join(prefix, "k"), self.k, "must be > 0 for connection = 'spring'")
 
 
 @dataclass(frozen=True)
 class Crank:
-    """Crank-slider geometry (m): crank a, rod b, servo axis (x0, y0), slider line y = y2."""
+    """Crank-slider geometry (m): crank a, rod b, servo axis (x0, y0), slider line y = y2.
 
-    crank: float = 0.16
-    rod: float = 0.18
+    Whether the stroke is reachable is the crank model's rule
+    (:class:`pendulab.models.actuators.crank.CrankDrive`), checked with the whole scenario.
+    """
+
+    crank: float = positive(0.16)
+    rod: float = positive(0.18)
     x0: float = -0.1
     y0: float = 0.08
     # 0.0903 m puts the crank at alpha = 0 with the slider at x2 = 0 (the stand's alpha(0) = 0)
     y2: float = 0.090334
-    mode: str = "slider_sine"
+    mode: str = one_of("slider_sine", ("slider_sine", "servo_sine"))
     # servo_sine: alpha(t) = alpha_mid + alpha_amp sin(omega t + theta) (rad)
     alpha_mid: float = 0.0
     alpha_amp: float = 0.5
@@ -81,9 +156,9 @@ class Crank:
 class Excitation:
     """Slider motion X0(t) = f0 sin(omega t + theta): f0 in m, omega in rad/s, theta in rad."""
 
-    kind: str = "sine"
-    f0: float = 0.046
-    omega: float = 8.168
+    kind: str = one_of("sine", ("sine", "crank", "none"))
+    f0: float = non_negative(0.046)
+    omega: float = non_negative(8.168)
     theta: float = 0.0873
     crank: Crank = field(default_factory=Crank)
 
@@ -93,22 +168,32 @@ class Coil:
     """One of the two identical coils: length, radii (m), turns, resistance (ohm), inductance
     (H)."""
 
-    length: float = 0.040
-    inner_radius: float = 0.015
-    outer_radius: float = 0.030
-    turns: float = 700.0
-    resistance: float = 3.4
-    inductance: float = 0.0121
+    length: float = positive(0.040)
+    inner_radius: float = positive(0.015)
+    outer_radius: float = positive(0.030)
+    turns: float = positive(700.0)
+    resistance: float = positive(3.4)
+    inductance: float = positive(0.0121)
+
+    def _check(self, prefix: str) -> None:
+        if self.inner_radius >= self.outer_radius:
+            raise _err(_join(prefix, "inner_radius"), self.inner_radius,
+                       f"must be < {_join(prefix, 'outer_radius')} = {self.outer_radius}")
 
 
 @dataclass(frozen=True)
 class Magnet:
     """The ring-magnet plunger: remanence (T), diameters and length (m)."""
 
-    remanence: float = 1.2
-    inner_diameter: float = 0.008
-    outer_diameter: float = 0.022
-    length: float = 0.040
+    remanence: float = positive(1.2)
+    inner_diameter: float = non_negative(0.008)
+    outer_diameter: float = positive(0.022)
+    length: float = positive(0.040)
+
+    def _check(self, prefix: str) -> None:
+        if self.inner_diameter >= self.outer_diameter:
+            raise _err(_join(prefix, "inner_diameter"), self.inner_diameter,
+                       f"must be < {_join(prefix, 'outer_diameter')} = {self.outer_diameter}")
 
 
 @dataclass(frozen=True)
@@ -116,39 +201,53 @@ class Coils:
     """The solenoid pair acting on M. ``center`` is the pair's centre as a yM value (m)."""
 
     enabled: bool = False
-    current: float = 3.0
-    distance: float = 0.083
+    current: float = non_negative(3.0, "must be >= 0 (use coils.sign for the polarity)")
+    distance: float = positive(0.083)
     center: float = 0.0
-    model: str = "on_axis"
-    switching: str = "none"
-    period: float = 1.0
-    duty: float = 0.5
+    model: str = one_of("on_axis", ("on_axis", "corrected", "exact"))
+    switching: str = one_of("none", ("none", "square"))
+    period: float = positive(1.0)
+    duty: float = _ruled(0.5, _Rule(lambda v: 0.0 < v < 1.0, "must lie in (0, 1)"))
     sign: float = 1.0
     coil: Coil = field(default_factory=Coil)
     magnet: Magnet = field(default_factory=Magnet)
+
+    def _check(self, prefix: str) -> None:
+        coil, magnet = self.coil, self.magnet
+        if magnet.outer_diameter >= 2.0 * coil.inner_radius:
+            raise _err(_join(prefix, "magnet.outer_diameter"), magnet.outer_diameter,
+                       f"must be < the coil bore 2 * {_join(prefix, 'coil.inner_radius')} = "
+                       f"{2.0 * coil.inner_radius:.6g} m (the plunger must fit inside the coils)")
+        if self.distance < coil.length:
+            raise _err(_join(prefix, "distance"), self.distance,
+                       f"must be >= {_join(prefix, 'coil.length')} = {coil.length} (the coils "
+                       "would overlap)")
 
 
 @dataclass(frozen=True)
 class Friction:
     """Pulley-bearing friction: mu (-), d (N s/m) per pulley [O1, O2], eps (m/s) tanh width."""
 
-    model: str = "none"
-    mu: tuple[float, float] = (0.0, 0.0)
-    d: tuple[float, float] = (0.0, 0.0)
-    eps: float = 1.0e-4
-    normal_tension: str = "dynamic"
-    cable_speed: str = "per_pulley"
+    model: str = one_of("none", ("none", "coulomb_viscous", "stick_slip", "lugre"))
+    mu: tuple[float, float] = non_negative((0.0, 0.0))
+    d: tuple[float, float] = non_negative((0.0, 0.0))
+    eps: float = positive(1.0e-4)
+    normal_tension: str = one_of("dynamic", ("dynamic", "quasi_static"))
+    cable_speed: str = one_of("per_pulley", ("per_pulley", "paper"))
     # LuGre bristles: stiffness sigma0 (1/m), damping sigma1 (s/m), Stribeck speed (m/s); the
     # defaults give a 10 um presliding displacement at mu = 0.01 (models/friction/lugre.py)
-    sigma0: float = 1.0e3
-    sigma1: float = 7.0
-    stribeck_speed: float = 1.0e-3
-    static_ratio: float = 1.0
+    sigma0: float = positive(1.0e3)
+    sigma1: float = non_negative(7.0)
+    stribeck_speed: float = positive(1.0e-3)
+    static_ratio: float = non_negative(1.0)
 
 
 @dataclass(frozen=True)
 class Initial:
-    """Initial state: lengths in m, angles in rad, rates in m/s and rad/s."""
+    """Initial state: lengths in m, angles in rad, rates in m/s and rad/s.
+
+    Its bounds depend on the rig and the excitation: :meth:`Scenario._check` holds them.
+    """
 
     l1: float = 0.49
     l2: float = 0.1
@@ -166,12 +265,18 @@ class Simulation:
 
     t_start: float = 0.0
     t_end: float = 60.0
-    dt_output: float = 0.01
-    rtol: float = 1.5e-6
-    atol: float = 1.5e-6
-    integrator: str = "dopri5"
-    max_steps: int = 50_000_000
-    horizon: float = 0.0  # comparison horizon for validation (s); 0: the whole run
+    dt_output: float = positive(0.01)
+    rtol: float = positive(1.5e-6)
+    atol: float = positive(1.5e-6)
+    integrator: str = one_of("dopri5", ("dopri5", "dop853", "scipy", "scipy_dop853",
+                                        "scipy_lsoda"))
+    max_steps: int = positive(50_000_000)
+    horizon: float = non_negative(0.0)  # comparison horizon for validation (s); 0: the whole run
+
+    def _check(self, prefix: str) -> None:
+        if self.t_end <= self.t_start:
+            raise _err(_join(prefix, "t_end"), self.t_end,
+                       f"must be > {_join(prefix, 't_start')} = {self.t_start}")
 
 
 @dataclass(frozen=True)
@@ -187,22 +292,27 @@ class Sweep:
 
     parameter: str = "excitation.omega"
     values: SweepValues = field(default_factory=SweepValues)
-    periods: int = 8000
-    record_from: int = 6000
+    periods: int = positive(8000)
+    record_from: int = non_negative(6000)
     continuation: bool = True
     parameter2: str = ""
     values2: SweepValues = field(default_factory=lambda: SweepValues(0.0, 0.0, 0))
+
+    def _check(self, prefix: str) -> None:
+        if self.record_from >= self.periods:
+            raise _err(_join(prefix, "record_from"), self.record_from,
+                       f"must be < {_join(prefix, 'periods')} = {self.periods}")
 
 
 @dataclass(frozen=True)
 class Lyapunov:
     """QR Lyapunov spectrum settings: re-orthonormalisation step and transient (s)."""
 
-    dt: float = 0.1
-    transient: float = 500.0
-    n_exponents: int = 8
-    rtol: float = 1.0e-9
-    atol: float = 1.0e-9
+    dt: float = positive(0.1)
+    transient: float = non_negative(500.0)
+    n_exponents: int = positive(8)
+    rtol: float = positive(1.0e-9)
+    atol: float = positive(1.0e-9)
 
 
 @dataclass(frozen=True)
@@ -213,7 +323,8 @@ class Study:
     "solenoid_force" | "crank_kinematics"; ``options`` is the study's own raw table.
     """
 
-    kind: str = "time_history"
+    kind: str = one_of("time_history", ("time_history", "family", "solenoid_force",
+                                         "crank_kinematics"))
     options: Mapping[str, Any] = field(default_factory=lambda: types.MappingProxyType({}))
 
 
@@ -238,6 +349,21 @@ class Scenario:
     )
     source: str = ""  # the file it came from ("" when built in code)
     variant: str = ""
+
+    def _check(self, prefix: str) -> None:
+        """Rules across sections: the initial state must fit the rig at the excitation's start."""
+        # the crank model checks its own stroke (unreachable or dead-centre geometry)
+        from pendulab.models.actuators.excitation import excitation_from_scenario
+
+        rig, initial = self.rig, self.initial
+        x0 = float(excitation_from_scenario(self).position(self.simulation.t_start))
+        upper = rig.Ln - rig.s - x0
+        if not (0.0 < initial.l1 < upper):
+            raise _err("initial.l1", initial.l1,
+                       f"must lie in (0, rig.Ln - rig.s - X0(0)) = (0, {upper:.6g}) m")
+        if rig.connection == "spring" and rig.l20 + initial.l2 <= 0:
+            raise _err("initial.l2", initial.l2,
+                       f"rig.l20 + initial.l2 must be > 0 (rig.l20 = {rig.l20})")
 
     # -- conveniences ----------------------------------------------------------------------
     def replace(self, **overrides: Any) -> Scenario:
@@ -271,44 +397,8 @@ class Scenario:
         return [i.l1, i.l2, i.phi1, i.phi2, i.l1_dot, i.l2_dot, i.phi1_dot, i.phi2_dot]
 
 
-CHOICES: dict[str, tuple[str, ...]] = {
-    "rig.connection": ("spring", "cable", "none"),
-    "rig.cable": ("bilateral", "unilateral"),
-    "excitation.kind": ("sine", "crank", "none"),
-    "excitation.crank.mode": ("slider_sine", "servo_sine"),
-    "coils.model": ("on_axis", "corrected", "exact"),
-    "coils.switching": ("none", "square"),
-    "friction.model": ("none", "coulomb_viscous", "stick_slip", "lugre"),
-    "friction.normal_tension": ("dynamic", "quasi_static"),
-    "friction.cable_speed": ("per_pulley", "paper"),
-    "study.kind": ("time_history", "family", "solenoid_force", "crank_kinematics"),
-    "simulation.integrator": ("dopri5", "dop853", "scipy", "scipy_dop853", "scipy_lsoda"),
-}
-
-POSITIVE = {
-    "rig.M", "rig.m1", "rig.m2", "rig.s", "rig.Ln", "rig.g", "rig.link_cable_stiffness",
-    "excitation.crank.crank", "excitation.crank.rod",
-    "coils.coil.length", "coils.coil.inner_radius", "coils.coil.outer_radius",
-    "coils.coil.turns", "coils.coil.resistance", "coils.coil.inductance",
-    "coils.magnet.remanence", "coils.magnet.outer_diameter", "coils.magnet.length",
-    "coils.distance", "coils.period",
-    "friction.eps", "friction.sigma0", "friction.stribeck_speed",
-    "simulation.dt_output", "simulation.rtol", "simulation.atol", "simulation.max_steps",
-    "lyapunov.dt", "lyapunov.rtol", "lyapunov.atol", "lyapunov.n_exponents", "sweep.periods",
-}
-NON_NEGATIVE = {
-    "rig.l20", "rig.k", "rig.c", "excitation.f0", "excitation.omega", "coils.current",
-    "coils.magnet.inner_diameter", "friction.sigma1", "friction.static_ratio",
-    "simulation.horizon", "lyapunov.transient", "sweep.record_from",
-}
-
-
 # ---------------------------------------------------------------------------------------------
 # building and validating
-
-
-def _err(key: str, value: Any, why: str) -> ScenarioError:
-    return ScenarioError(f"scenario key '{key}' = {value!r}: {why}")
 
 
 def _coerce(key: str, value: Any, tp: Any) -> Any:
@@ -379,57 +469,6 @@ def _build_dc(cls: type, data: Any, prefix: str) -> Any:
     return cls(**kwargs)
 
 
-def _walk(obj: Any, prefix: str = ""):
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        key = f"{prefix}.{f.name}" if prefix else f.name
-        if dataclasses.is_dataclass(value):
-            yield from _walk(value, key)
-        else:
-            yield key, value
-
-
-def _validate(sc: Scenario) -> None:
-    for key, value in _walk(sc):
-        if key in CHOICES and value not in CHOICES[key]:
-            raise _err(key, value, "must be one of " + ", ".join(CHOICES[key]))
-        vals = value if isinstance(value, tuple) else (value,)
-        if key in POSITIVE and any(not (isinstance(v, (int, float)) and v > 0) for v in vals):
-            raise _err(key, value, "must be > 0")
-        if key in NON_NEGATIVE and any(v < 0 for v in vals):
-            raise _err(key, value, "must be >= 0")
-    if any(m < 0 for m in sc.friction.mu):
-        raise _err("friction.mu", list(sc.friction.mu), "must be >= 0")
-    if any(d < 0 for d in sc.friction.d):
-        raise _err("friction.d", list(sc.friction.d), "must be >= 0")
-    if sc.rig.connection == "spring" and sc.rig.k <= 0:
-        raise _err("rig.k", sc.rig.k, "must be > 0 for connection = 'spring'")
-    sim = sc.simulation
-    if sim.t_end <= sim.t_start:
-        raise _err("simulation.t_end", sim.t_end, f"must be > simulation.t_start = {sim.t_start}")
-    from pendulab.models.actuators.excitation import excitation_from_scenario
-
-    exc = excitation_from_scenario(sc)  # raises ScenarioError for unreachable crank geometry
-    x0 = float(exc.position(sim.t_start))
-    upper = sc.rig.Ln - sc.rig.s - x0
-    if not (0.0 < sc.initial.l1 < upper):
-        raise _err(
-            "initial.l1", sc.initial.l1,
-            f"must lie in (0, Ln - s - X0(0)) = (0, {upper:.6g}) m",
-        )
-    if sc.rig.connection == "spring" and sc.rig.l20 + sc.initial.l2 <= 0:
-        raise _err("initial.l2", sc.initial.l2, f"l20 + l2 must be > 0 (l20 = {sc.rig.l20})")
-    if sc.sweep.record_from >= sc.sweep.periods:
-        raise _err("sweep.record_from", sc.sweep.record_from,
-                   f"must be < sweep.periods = {sc.sweep.periods}")
-    if sc.coils.enabled or sc.coils.current > 0:
-        from pendulab.models.actuators.solenoid import validate_coils
-
-        validate_coils(sc.coils)
-    if not 0.0 < sc.coils.duty < 1.0:
-        raise _err("coils.duty", sc.coils.duty, "must lie in (0, 1)")
-
-
 def _build(data: Mapping[str, Any], source: str = "", variant: str = "") -> Scenario:
     data = dict(data)
     data.pop("base", None)
@@ -437,7 +476,7 @@ def _build(data: Mapping[str, Any], source: str = "", variant: str = "") -> Scen
     data["source"] = source
     data["variant"] = variant
     sc = _build_dc(Scenario, data, "")
-    _validate(sc)
+    check_section(sc)
     return sc
 
 
@@ -451,10 +490,36 @@ def to_dict(obj: Any) -> Any:
     return obj
 
 
-def _set_dotted(data: dict, key: str, value: Any) -> None:
+#: keys the loader sets itself: an override of them would be silently replaced or dropped
+_LOADER_KEYS = ("source", "variant")
+#: fields whose tables are free-form (engine options, a study's options)
+_FREE_TABLES = ("backends", "options")
+
+
+def _check_key(key: str, value: Any) -> None:
+    """Reject a dotted override key that names no scenario field, naming the whole key."""
     parts = key.split(".")
     if not all(parts):
         raise _err(key, value, "malformed key")
+    if parts[0] in _LOADER_KEYS:
+        raise _err(key, value, "set by the loader, not by a scenario")
+    cls: Any = Scenario
+    for depth, part in enumerate(parts):
+        fields = {f.name for f in dataclasses.fields(cls)}
+        if part not in fields:
+            where = f"'{'.'.join(parts[:depth])}'" if depth else "a scenario"
+            raise _err(key, value, f"unknown key (no '{part}' in {where})")
+        if part in _FREE_TABLES:
+            return
+        tp = typing.get_type_hints(cls)[part]
+        if depth < len(parts) - 1 and not dataclasses.is_dataclass(tp):
+            raise _err(key, value, f"'{'.'.join(parts[:depth + 1])}' is not a table")
+        cls = tp
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    _check_key(key, value)
+    parts = key.split(".")
     node = data
     for p in parts[:-1]:
         nxt = node.get(p)

@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pendulab.errors import UserError
+
 __all__ = [
     "MARKER_NAMES",
     "DEFAULT_MARKERS",
@@ -51,7 +53,7 @@ _REQUIRED = ("slider", "m1")
 _CENTRE_METHODS = ("weighted", "mask")
 
 
-class VisionError(ValueError):
+class VisionError(UserError):
     """A user error in vision input (video, markers, calibration): one clear message.
 
     The command line maps it to exit code 2.

@@ -51,12 +51,9 @@ _XY_NAMES = {"slider": ("x_slider", "y_slider"), "m1": ("x1", "y1"), "m2": ("x2"
 
 
 def _version() -> str:
-    try:
-        import pendulab
+    from pendulab import __version__
 
-        return str(getattr(pendulab, "__version__", "unknown"))
-    except Exception:  # the package face may be mid-edit; the track must not depend on it
-        return "unknown"
+    return __version__
 
 
 def read_video(path: str | Path) -> tuple[float, int, Iterator[NDArray[np.uint8]]]:

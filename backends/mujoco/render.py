@@ -29,6 +29,7 @@ from typing import Any  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pendulab.errors import UserError  # noqa: E402
 from pendulab.scenario import Scenario  # noqa: E402
 
 #: system libraries behind each off-screen platform and the Debian packages that provide them
@@ -41,7 +42,7 @@ MARKER_BODIES = {"slider": "slider", "m1": "m1", "m2": "m2"}
 MARKER_GROUP = 2
 
 
-class RenderError(ValueError):
+class RenderError(UserError):
     """A user error in rendering (bad size, fps, camera) or a missing GL library."""
 
 

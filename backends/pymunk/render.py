@@ -24,10 +24,11 @@ from typing import Any
 
 import numpy as np
 
+from pendulab.errors import UserError
 from pendulab.scenario import Scenario
 
 
-class RenderError(ValueError):
+class RenderError(UserError):
     """A user error in rendering (bad size, fps or duration)."""
 
 

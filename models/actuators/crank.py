@@ -47,7 +47,9 @@ from typing import TYPE_CHECKING, Any
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pendulab.models.actuators.excitation import KIND_CRANK_SERVO_SINE, KIND_SINE
+from pendulab.models.actuators.excitation_kinds import KIND_CRANK_SERVO_SINE, KIND_SINE
+
+from pendulab.errors import ScenarioError
 
 if TYPE_CHECKING:
     from pendulab.scenario import Scenario
@@ -58,9 +60,6 @@ FloatArray = NDArray[np.float64]
 
 
 def _scenario_error(key: str, value: Any, why: str) -> Exception:
-    # imported here: pendulab.scenario imports this module while it validates a scenario
-    from pendulab.scenario import ScenarioError
-
     return ScenarioError(f"scenario key '{key}' = {value!r}: {why}")
 
 

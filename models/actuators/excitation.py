@@ -10,11 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pendulab.models.actuators.excitation_kinds import KIND_CRANK_SERVO_SINE, KIND_NONE, KIND_SINE
 
-# kind codes understood by the compiled reference kernel
-KIND_NONE = 0
-KIND_SINE = 1
-KIND_CRANK_SERVO_SINE = 2
+__all__ = ["KIND_NONE", "KIND_SINE", "KIND_CRANK_SERVO_SINE", "NoExcitation", "SineSlider",
+           "excitation_from_scenario"]
 
 
 @dataclass(frozen=True)

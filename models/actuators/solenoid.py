@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.constants import mu_0
 from scipy.special import ellipe, ellipk
 
-from pendulab.scenario import Coil, Magnet
+from pendulab.scenario import Coil, Coils, Magnet, check_section
 
 __all__ = [
     "MODELS",
@@ -560,42 +560,10 @@ def classify_force_shape(x: ArrayLike, F: ArrayLike, flat_tol: float = 0.02,
 # scenario validation
 
 
-def validate_coils(coils: Any) -> None:
+def validate_coils(coils: Coils) -> None:
     """Check a scenario's ``[coils]`` table for geometry that the model cannot represent.
 
-    Raises :class:`pendulab.scenario.ScenarioError` naming the key and the value."""
-    from pendulab.scenario import ScenarioError
-
-    def err(key: str, value: Any, why: str) -> ScenarioError:
-        return ScenarioError(f"scenario key 'coils.{key}' = {value!r}: {why}")
-
-    c, m = coils.coil, coils.magnet
-    for key, value in (("coil.turns", c.turns), ("coil.length", c.length),
-                       ("coil.inner_radius", c.inner_radius),
-                       ("coil.outer_radius", c.outer_radius),
-                       ("magnet.outer_diameter", m.outer_diameter),
-                       ("magnet.length", m.length), ("magnet.remanence", m.remanence),
-                       ("distance", coils.distance)):
-        if not value > 0:
-            raise err(key, value, "must be > 0")
-    if coils.current < 0:
-        raise err("current", coils.current, "must be >= 0 (use coils.sign for the polarity)")
-    if m.inner_diameter < 0:
-        raise err("magnet.inner_diameter", m.inner_diameter, "must be >= 0")
-    if c.inner_radius >= c.outer_radius:
-        raise err("coil.inner_radius", c.inner_radius,
-                  f"must be < coils.coil.outer_radius = {c.outer_radius}")
-    if m.inner_diameter >= m.outer_diameter:
-        raise err("magnet.inner_diameter", m.inner_diameter,
-                  f"must be < coils.magnet.outer_diameter = {m.outer_diameter}")
-    if m.outer_diameter >= 2.0 * c.inner_radius:
-        raise err("magnet.outer_diameter", m.outer_diameter,
-                  f"must be < the coil bore 2 * coils.coil.inner_radius = "
-                  f"{2.0 * c.inner_radius:.6g} m (the plunger must fit inside the coils)")
-    if coils.distance < c.length:
-        raise err("distance", coils.distance,
-                  f"must be >= coils.coil.length = {c.length} (the coils would overlap)")
-    if getattr(coils, "model", "on_axis") not in MODELS:
-        raise err("model", coils.model, "must be one of " + ", ".join(MODELS))
-    if getattr(coils, "switching", "none") not in SWITCHING:
-        raise err("switching", coils.switching, "must be one of " + ", ".join(SWITCHING))
+    The rules live beside the fields of :class:`pendulab.scenario.Coils` (a scenario checks
+    them once, on load); this applies them to a table built in code. Raises
+    :class:`pendulab.scenario.ScenarioError` naming the key and the value."""
+    check_section(coils, "coils")
