@@ -72,10 +72,16 @@ def one_of(default: str, choices: tuple[str, ...]) -> Any:
     return _ruled(default, _Rule(lambda v: v in choices, "must be one of " + ", ".join(choices)))
 
 
+def _quote(key: str) -> str:
+    # a key that is not printable (a control character from a --set) is shown escaped, so
+    # that the message stays one line
+    return f"'{key}'" if key.isprintable() else repr(key)
+
+
 def _err(key: str, value: Any, why: str) -> ScenarioError:
     if isinstance(value, tuple):
         value = list(value)
-    return ScenarioError(f"scenario key '{key}' = {value!r}: {why}")
+    return ScenarioError(f"scenario key {_quote(key)} = {value!r}: {why}")
 
 
 def _join(prefix: str, name: str) -> str:
@@ -507,8 +513,8 @@ def _check_key(key: str, value: Any) -> None:
     for depth, part in enumerate(parts):
         fields = {f.name for f in dataclasses.fields(cls)}
         if part not in fields:
-            where = f"'{'.'.join(parts[:depth])}'" if depth else "a scenario"
-            raise _err(key, value, f"unknown key (no '{part}' in {where})")
+            where = _quote(".".join(parts[:depth])) if depth else "a scenario"
+            raise _err(key, value, f"unknown key (no {_quote(part)} in {where})")
         if part in _FREE_TABLES:
             return
         tp = typing.get_type_hints(cls)[part]

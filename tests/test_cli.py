@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import re
 import subprocess
 import sys
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from pendulab.cli import main
 from pendulab.trajectory import read_trajectory
@@ -112,3 +117,78 @@ def test_paper_figure_scenarios_write_their_plots(tmp_path, scenario, png):
     assert pngs, f"{scenario} wrote no plot"
     if png:
         assert png in pngs
+
+
+@pytest.mark.parametrize("command", ["poincare", "lyapunov"])
+def test_zero_forcing_frequency_is_a_user_error(tmp_path, capsys, command):
+    """Regression: omega = 0 has no forcing period; it used to escape as a traceback."""
+    scenario = {"poincare": "fig10_poincare_quasiperiodic:quick",
+                "lyapunov": "fig11_poincare_chaotic:quick"}[command]
+    out = tmp_path / "o"
+    assert run_cli(command, scenario, "--set", "excitation.omega=0", "-o", str(out)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: scenario key 'excitation.omega' = 0.0")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["run"], "pendulab run: the following arguments are required: scenario"),
+    (["frobnicate"], "invalid choice: 'frobnicate'"),
+    (["sweep", "fig09_bifurcation:quick", "--values", "a:b", "-o", "{out}"], "--values 'a:b'"),
+    (["sweep", "fig09_bifurcation:quick", "--param", "rig.bogus", "-o", "{out}"],
+     "'rig.bogus'"),
+    (["sweep", "fig09_bifurcation:quick", "--backend", "nope", "-o", "{out}"], "backend 'nope'"),
+    (["poincare", "fig10_poincare_quasiperiodic:quick", "--section", "phi9=0", "-o", "{out}"],
+     "--section 'phi9=0'"),
+    (["track", "{out}.mp4", "-o", "{out}"], "does not exist"),
+    (["render", "conservative:quick", "--size", "big", "-o", "{out}.mp4"], "--size 'big'"),
+    (["render", "conservative:quick", "--backend", "exudyn", "-o", "{out}.mp4"],
+     "--backend 'exudyn'"),
+])
+def test_every_command_maps_user_errors_to_one_line(tmp_path, capsys, args, fragment):
+    out = tmp_path / "o"
+    assert run_cli(*(a.replace("{out}", str(out)) for a in args)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    assert fragment in err[0]
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_real_bug_keeps_its_traceback(monkeypatch):
+    """Only user errors are mapped: a ValueError from a bug is not turned into a message."""
+    import pendulab.cli
+
+    def broken(args):
+        raise ValueError("a bug")
+
+    monkeypatch.setattr(pendulab.cli, "cmd_show", broken)
+    with pytest.raises(ValueError, match="a bug"):
+        run_cli("show", "conservative")
+
+
+_cli_keys = st.one_of(
+    st.text(alphabet=st.characters(blacklist_characters="=\n\r", blacklist_categories=("Cs",)),
+            max_size=30),
+    st.lists(st.sampled_from(["rig", "M", "Ln", "k", "initial", "l1", "friction", "mu", "coils",
+                              "duty", "sweep", "periods", "bogus"]),
+             min_size=1, max_size=3).map(".".join),
+)
+_cli_values = st.one_of(st.text(max_size=12), st.sampled_from(
+    ["-1", "0", "2.5", "1e9", "nan", "[1, 2]", "[-1, 0]", "true", "'spring'"]))
+
+
+@given(_cli_keys, _cli_values)
+def test_hypothesis_bad_overrides_name_the_key(key, value):
+    """``show --set KEY=VALUE`` prints the scenario or one error line naming KEY in full."""
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = run_cli("show", "conservative", "--set", f"{key}={value}")
+    lines = err.getvalue().strip().splitlines()
+    if code == 0:
+        assert not lines
+        return
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), lines
+    name = key.strip()
+    # quoted as the key at fault, or (a cross-field rule) named as the bound it sets
+    assert f"'{name}'" in lines[0] or repr(name) in lines[0] or (
+        "." in name and re.search(rf"(?<![\w.]){re.escape(name)}(?![\w.])", lines[0])), lines[0]

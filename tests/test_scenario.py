@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 
 import pytest
@@ -128,6 +129,12 @@ def _toml_value(v) -> str:
     return "{}"
 
 
+def _named_keys(message: str) -> set[str]:
+    """The dotted keys a message names as ``scenario key 'KEY'`` or mentions as a bound."""
+    return set(re.findall(r"'([A-Za-z_][\w.]*)'", message)) | set(
+        re.findall(r"\b([a-z]\w*\.[\w.]+)\b", message))
+
+
 @given(st.lists(st.tuples(_keys, _subkeys, _values), max_size=6))
 def test_hypothesis_malformed_tables(tmp_path_factory, entries):
     lines = []
@@ -139,11 +146,18 @@ def test_hypothesis_malformed_tables(tmp_path_factory, entries):
     try:
         tomllib.loads(text)
     except tomllib.TOMLDecodeError:
-        pass
+        with pytest.raises(ScenarioError, match="invalid TOML") as exc:
+            load_scenario(path)
+        assert str(path) in str(exc.value)
+        return
     try:
         sc = load_scenario(path)
     except ScenarioError as exc:
-        assert "scenario" in str(exc)
+        message = str(exc)
+        assert message.startswith("scenario key '")
+        # the key at fault is one the file set (a table or one of its keys), named in full
+        written = {table for table, _, _ in entries} | {f"{t}.{k}" for t, k, _ in entries}
+        assert _named_keys(message) & written, message
     else:
         assert isinstance(sc, Scenario)
 
@@ -158,12 +172,56 @@ def test_hypothesis_garbage_bytes(tmp_path_factory, blob):
         pass
 
 
-@given(st.text(max_size=40), st.text(max_size=20))
+_override_keys = st.one_of(
+    st.text(max_size=40),
+    st.lists(st.sampled_from(["rig", "M", "Ln", "initial", "l1", "coils", "coil", "turns",
+                              "friction", "mu", "backends", "mujoco", "x", "source", ""]),
+             min_size=1, max_size=4).map(".".join),
+)
+_override_values = st.one_of(st.text(max_size=20), st.sampled_from(
+    ["-1", "0", "0.5", "1e9", "nan", "inf", "[1, 2]", "[-1, 0]", "true", "{}", "'x'"]))
+
+
+@given(_override_keys, _override_values)
 def test_hypothesis_cli_overrides(key, value):
+    """Any ``--set KEY=VALUE`` loads or fails with a message that names KEY in full."""
     from pendulab.scenario import parse_overrides
 
+    ov = parse_overrides([f"{key}={value}"])
     try:
-        ov = parse_overrides([f"{key}={value}"])
         load_scenario("conservative", overrides=ov)
-    except ScenarioError:
-        pass
+    except ScenarioError as exc:
+        (name,) = ov
+        message = str(exc)
+        assert (f"'{name}'" in message or repr(name) in message
+                or name in _named_keys(message)), message
+
+
+def test_rules_are_checked_once_per_field():
+    """Each rule fires for its own key, also where the key is only an override away."""
+    cases = {
+        "rig.Ln": (0.5, "'initial.l1' = 0.49: must lie in (0, rig.Ln - rig.s - X0(0))"),
+        "rig.k": (0.0, "'rig.k' = 0.0: must be > 0 for connection = 'spring'"),
+        "coils.duty": (1.0, "'coils.duty' = 1.0: must lie in (0, 1)"),
+        "coils.current": (-1.0, "use coils.sign for the polarity"),
+        "sweep.record_from": (9000, "must be < sweep.periods = 8000"),
+        "simulation.t_end": (-1.0, "must be > simulation.t_start = 0.0"),
+        "rig.M.x": (1.0, "'rig.M.x' = 1.0: 'rig.M' is not a table"),
+        "rig.bogus.x": (1.0, "'rig.bogus.x' = 1.0: unknown key (no 'bogus' in 'rig')"),
+        "source": ("x.toml", "'source' = 'x.toml': set by the loader"),
+    }
+    for key, (value, fragment) in cases.items():
+        with pytest.raises(ScenarioError) as exc:
+            load_scenario("fig09_bifurcation", overrides={key: value})
+        assert fragment in str(exc.value), (key, str(exc.value))
+
+
+def test_check_section_applies_the_rules_to_a_table_built_in_code():
+    from dataclasses import replace
+
+    from pendulab.scenario import check_section
+
+    coils = Scenario().coils
+    check_section(coils, "coils")
+    with pytest.raises(ScenarioError, match=r"'coils.magnet.inner_diameter' = 0.03: must be <"):
+        check_section(replace(coils, magnet=replace(coils.magnet, inner_diameter=0.03)), "coils")
