@@ -12,13 +12,13 @@ whatever the backend adds. Written as NetCDF (h5netcdf) or CSV, atomically.
 from __future__ import annotations
 
 import datetime as _dt
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import xarray as xr
+
+from pendulab.output import atomic_path
 
 COORDINATES = ("l1", "l2", "phi1", "phi2")
 RATES = ("l1_dot", "l2_dot", "phi1_dot", "phi2_dot")
@@ -120,18 +120,10 @@ def make_trajectory(
     return ds
 
 
-def _atomic_target(path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
-
-
 def write_trajectory(ds: xr.Dataset, path: str | Path) -> Path:
     """Write ``.nc`` (h5netcdf) or ``.csv`` atomically: temporary file, then rename."""
     path = Path(path)
-    tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         if path.suffix == ".csv":
             df = ds.to_dataframe()
             with open(tmp, "w") as fh:
@@ -145,10 +137,6 @@ def write_trajectory(ds: xr.Dataset, path: str | Path) -> Path:
                     out[k] = out[k].astype("u1")
                     out[k].attrs["dtype"] = "bool"
             out.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

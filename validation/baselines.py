@@ -19,14 +19,13 @@ entries of (backend, scenario) pairs not in the run are kept.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from pendulab.validation.metrics import HIGHER_IS_BETTER, INFORMATIONAL
 
+from pendulab.output import write_text_atomic
 from pendulab.scenario import ScenarioError
 
 __all__ = ["DEFAULT_PATH", "GATED", "Regression", "load_baselines", "save_baselines",
@@ -109,12 +108,7 @@ def save_baselines(data: dict[str, dict[str, dict[str, float]]],
             for m in sorted(data[backend][name]):
                 lines.append(f"{m} = {_fmt(data[backend][name][m])}")
             lines.append("")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + p.name, suffix=".tmp", dir=p.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write("\n".join(lines))
-    os.replace(tmp, p)
-    return p
+    return write_text_atomic(p, "\n".join(lines))
 
 
 def threshold_from(metric: str, value: float, n_omega: int = 0) -> float:

@@ -36,8 +36,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +43,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from pendulab.output import write_text_atomic
 
 from .markers import VisionError
 
@@ -352,12 +352,4 @@ def write_calibration(calibration: Calibration, path: str | Path) -> Path:
     for table, values in calibration.to_dict().items():
         lines.append(f"[{table}]")
         lines.extend(f"{k} = {_toml_value(v)}" for k, v in values.items())
-    fd, tmp = tempfile.mkstemp(dir=p.parent or ".", prefix=f".{p.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write("\n".join(lines) + "\n")
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
+    return write_text_atomic(p, "\n".join(lines) + "\n")

@@ -15,8 +15,6 @@ instead.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -27,6 +25,8 @@ import cv2
 import imageio_ffmpeg
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from pendulab.output import atomic_path
 
 from .calibration import CameraCalibration
 from .markers import DEFAULT_MARKERS, MarkerSet
@@ -194,11 +194,9 @@ def write_video(
     it = iter(frames)
     first = next(it)
     h, w = first.shape[:2]
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.stem}.", suffix=p.suffix or ".mp4")
-    os.close(fd)
-    try:
+    with atomic_path(p, suffix=p.suffix or ".mp4") as tmp:
         gen = imageio_ffmpeg.write_frames(
-            tmp,
+            str(tmp),
             (w, h),
             fps=fps if isinstance(fps, Fraction) else Fraction(fps).limit_denominator(100000),
             quality=None,
@@ -212,10 +210,6 @@ def write_video(
         for frame in it:
             gen.send(np.ascontiguousarray(frame))
         gen.close()
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return p
 
 

@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -32,6 +30,8 @@ import cv2
 import numpy as np
 import xarray as xr
 from numpy.typing import NDArray
+
+from pendulab.output import atomic_path
 
 from .calibration import Calibration, load_calibration
 from .detect import detect_frame
@@ -273,14 +273,8 @@ def write_tracks(ds: xr.Dataset, path: str | Path) -> Path:
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise VisionError(f"output directory {str(parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_path(p) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return p
 
 

@@ -21,7 +21,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import ctypes.util  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time as _time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
@@ -30,6 +29,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pendulab.errors import UserError  # noqa: E402
+from pendulab.output import atomic_path, write_text_atomic  # noqa: E402
 from pendulab.scenario import Scenario  # noqa: E402
 
 #: system libraries behind each off-screen platform and the Debian packages that provide them
@@ -163,32 +163,17 @@ def _overlay_time(frame: np.ndarray, t: float) -> np.ndarray:
     return frame
 
 
-def _atomic_tmp(path: Path, suffix: str) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
-
-
 def _write_truth(path: Path, rows: list[list[float]], names: list[str]) -> None:
     header = ["frame", "time"]
     for n in names:
         x, y = {"slider": ("x_slider", "y_slider"), "m1": ("x1", "y1"),
                 "m2": ("x2", "y2")}[n]
         header += [x, y, f"u_{n}", f"v_{n}"]
-    tmp = _atomic_tmp(path, ".tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write("# true marker centres: model frame (m, Y down) and pixels (u right, "
-                     "v down, pixel-centre coordinates) of the camera in the calibration\n")
-            fh.write(",".join(header) + "\n")
-            for r in rows:
-                fh.write(",".join(f"{int(r[0])}" if i == 0 else f"{v:.10g}"
-                                  for i, v in enumerate(r)) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    lines = ["# true marker centres: model frame (m, Y down) and pixels (u right, v down, "
+             "pixel-centre coordinates) of the camera in the calibration", ",".join(header)]
+    lines += [",".join(f"{int(r[0])}" if i == 0 else f"{v:.10g}" for i, v in enumerate(r))
+              for r in rows]
+    write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -241,7 +226,6 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     start = _time.perf_counter()
     renderer = OffscreenRenderer(m, width, height, markers)
     roles = [r for r in MARKER_BODIES if r != "m2" or sc.rig.connection != "none"]
-    tmp = _atomic_tmp(path, ".mp4")
     truth_rows: list[list[float]] = []
     status = "completed"
     previous = mujoco.get_mjcb_control()
@@ -249,50 +233,48 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     t_sim = t_render = 0.0
     written = 0
     try:
-        mujoco.mj_forward(m, d)
-        calib = camera_calibration(m, d, cam_id, width, height) if markers else None
-        writer = imageio.get_writer(str(tmp), format="FFMPEG", fps=fps, codec="libx264",
-                                    pixelformat="yuv420p", macro_block_size=1, quality=8)
-        try:
-            with bar(n_frames, "render", "frame") as pb:
-                for k in range(n_frames):
-                    t = t0 + k / fps
-                    a = _time.perf_counter()
-                    if k:
-                        run.advance(t)
-                    if run.diverged():
-                        status = "diverged"
-                        break
-                    b = _time.perf_counter()
-                    frame = _overlay_time(renderer.render(d, cam_id), t)
-                    writer.append_data(frame)
-                    written += 1
-                    t_render += _time.perf_counter() - b
-                    t_sim += b - a
-                    if calib is not None:
-                        s = read_sample(run)
-                        pts = {"slider": (s.X0, 0.0), "m1": (s.x1, s.y1), "m2": (s.x2, s.y2)}
-                        row: list[float] = [k, t]
-                        for r in roles:
-                            u, v = calib.project(np.asarray(pts[r]))
-                            row += [pts[r][0], pts[r][1], float(u), float(v)]
-                        truth_rows.append(row)
-                    pb.update(1)
-        finally:
-            writer.close()
-        out: dict[str, Any] = {"video": path}
-        if calib is not None:
-            from pendulab.vision.calibration import write_calibration
+        with atomic_path(path, suffix=".mp4") as tmp:
+            mujoco.mj_forward(m, d)
+            calib = camera_calibration(m, d, cam_id, width, height) if markers else None
+            writer = imageio.get_writer(str(tmp), format="FFMPEG", fps=fps, codec="libx264",
+                                        pixelformat="yuv420p", macro_block_size=1, quality=8)
+            try:
+                with bar(n_frames, "render", "frame") as pb:
+                    for k in range(n_frames):
+                        t = t0 + k / fps
+                        a = _time.perf_counter()
+                        if k:
+                            run.advance(t)
+                        if run.diverged():
+                            status = "diverged"
+                            break
+                        b = _time.perf_counter()
+                        frame = _overlay_time(renderer.render(d, cam_id), t)
+                        writer.append_data(frame)
+                        written += 1
+                        t_render += _time.perf_counter() - b
+                        t_sim += b - a
+                        if calib is not None:
+                            s = read_sample(run)
+                            pts = {"slider": (s.X0, 0.0), "m1": (s.x1, s.y1),
+                                   "m2": (s.x2, s.y2)}
+                            row: list[float] = [k, t]
+                            for r in roles:
+                                u, v = calib.project(np.asarray(pts[r]))
+                                row += [pts[r][0], pts[r][1], float(u), float(v)]
+                            truth_rows.append(row)
+                        pb.update(1)
+            finally:
+                writer.close()
+            out: dict[str, Any] = {"video": path}
+            if calib is not None:
+                from pendulab.vision.calibration import write_calibration
 
-            cal_path = path.with_suffix(".calibration.toml")
-            truth_path = path.with_suffix(".truth.csv")
-            write_calibration(calib, cal_path)
-            _write_truth(truth_path, truth_rows, roles)
-            out.update(calibration=cal_path, truth=truth_path)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+                cal_path = path.with_suffix(".calibration.toml")
+                truth_path = path.with_suffix(".truth.csv")
+                write_calibration(calib, cal_path)
+                _write_truth(truth_path, truth_rows, roles)
+                out.update(calibration=cal_path, truth=truth_path)
     finally:
         mujoco.set_mjcb_control(previous)
         renderer.close()

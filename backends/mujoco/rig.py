@@ -394,10 +394,8 @@ def full_precision_xml(spec: mujoco.MjSpec) -> str:
 
 def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
     """Write the scenario's parameterised rig as a stand-alone MJCF file (atomically)."""
-    import os
-    import tempfile
-
     from pendulab.backend import resolve_options
+    from pendulab.output import write_text_atomic
 
     from .backend import OPTIONS, spec_options
 
@@ -406,14 +404,4 @@ def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
     xml = full_precision_xml(spec)
     header = (f"<!-- pendulab scenario {scenario.full_name} (hash {scenario.hash}); "
               f"model frame Y down = world -z; keyframe 'initial' holds the start state -->\n")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(header + xml)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, header + xml)

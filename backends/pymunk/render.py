@@ -15,8 +15,6 @@ No GL context is needed (matplotlib's Agg backend).
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time as _time
 import warnings
 from pathlib import Path
@@ -25,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from pendulab.errors import UserError
+from pendulab.output import atomic_path
 from pendulab.scenario import Scenario
 
 
@@ -116,11 +115,9 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     scene = build_scene(sc, y0, float(traj.time.values[0]), cable_stiffness=1e8,
                         cable_damping=0.0, with_shapes=True, shape_radius=7.0 * scale)
 
-    tmp = Path(tempfile.mkstemp(prefix="." + path.name + ".", suffix=".mp4",
-                                dir=path.parent)[1])
     written = 0
     t_draw = 0.0
-    try:
+    with atomic_path(path, suffix=".mp4") as tmp:
         writer = imageio.get_writer(str(tmp), format="FFMPEG", fps=fps, codec="libx264",
                                     pixelformat="yuv420p", macro_block_size=1, quality=8)
         try:
@@ -164,10 +161,6 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
         finally:
             writer.close()
             plt.close(fig)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return {"video": path, "frames": written, "n_frames": n_frames, "fps": fps,
             "size": (width, height), "status": str(traj.attrs["status"]),
             "wall_time": _time.perf_counter() - start, "simulate_time": t_sim,
