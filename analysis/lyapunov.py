@@ -236,7 +236,7 @@ def lyapunov_spectrum(
         n_exponents: number ``k`` of leading exponents, default all ``n``.
         rtol, atol: solve_ivp tolerances. ``atol`` may be an array over the state; the tangent
             components, O(1) after each re-orthonormalisation, then get its smallest entry.
-            PHYSICS.md: the rig's exponents need ``rtol <= 1e-9``.
+            docs/physics.md: the rig's exponents need ``rtol <= 1e-9``.
         method: explicit solve_ivp method ("DOP853", "RK45", ...).
         t0: initial time, s (the phase of a forced system).
         n_blocks: number of consecutive blocks for the error estimate.

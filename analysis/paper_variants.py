@@ -1,6 +1,6 @@
 """The paper's own model variants, to find out which (if any) reproduces its Fig. 9.
 
-PHYSICS.md lists where the paper's printed model departs from the derived one. Each departure
+docs/errata.md lists where the paper's printed model departs from the derived one. Each departure
 is available here without touching the reference kernel:
 
 * ``"phase"``: the paper's eq. (6) uses X0'' = -omega^2 f0 sin(omega t), without the phase
@@ -19,7 +19,7 @@ is available here without touching the reference kernel:
 * The printed eq. (6) itself cannot be integrated as printed: its l2 row repeats the group
   m1 m2 (M X0'' (...)) and mixes terms of different units inside one bracket (T_R and T_t3 in
   N next to m1 m2 M X0'' in kg^3 m/s^2); the rows for l1, phi1, phi2 agree with the derived
-  equations (PHYSICS.md). It is therefore not offered.
+  equations (docs/errata.md). It is therefore not offered.
 
 :func:`variant_scenario` applies the scenario-level part; :func:`paper_point` is an orbit-diagram
 point function (same outputs as :func:`.orbit_diagram.orbit_point`, stroboscopic part only)

@@ -1,6 +1,6 @@
 """Period detection on stroboscopic sequences and a distance between stroboscopic point sets.
 
-Integration error matters here: PHYSICS.md measured that even a stable period-1 orbit's
+Integration error matters here (docs/physics.md): even a stable period-1 orbit's
 stroboscopic points spread over 2.7e-3 m at rtol = 1.5e-6 (weak contraction lets the error walk
 along the slow direction), far more than ``atol``. Hence two ways to set the tolerance of
 :func:`detect_period`:

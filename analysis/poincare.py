@@ -26,7 +26,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Order of the rig's 8-D state ``y`` (DESIGN.md), taken from the Trajectory's variable names.
+#: Order of the rig's 8-D state ``y`` (docs/physics.md), taken from the Trajectory's variables.
 STATE_NAMES: tuple[str, ...] = (*COORDINATES, *RATES)
 
 

@@ -159,7 +159,7 @@ def rig_spectrum(
 
     ``transient`` (s, default ``lyapunov.transient``) evolves state and basis before averaging
     over ``t_total`` (s); ``dt`` (s), ``rtol``, ``atol`` default to the scenario's ``lyapunov``
-    block. PHYSICS.md: exponents need ``rtol <= 1e-9`` with tanh(v / 1e-4) friction.
+    block. docs/physics.md: exponents need ``rtol <= 1e-9`` with tanh(v / 1e-4) friction.
     """
     if not R.supports(scenario):
         raise ScenarioError(

@@ -1,6 +1,6 @@
 """Stroboscopic map and Poincare sections of the rig on the compiled integrator.
 
-Conventions (PHYSICS.md, "Dynamics analysis conventions"):
+Conventions (docs/physics.md, "Dynamics analysis conventions"):
 
 * stroboscopic samples at ``t = t0 + n T``, ``T = 2 pi / omega`` (s), integrating TO each sample
   time: the compiled Dormand-Prince kernel with ``land_on_eval=True`` clips every step that

@@ -1,6 +1,6 @@
 """Symbolic derivation of the rig's equations of motion (sympy), written out as generated code.
 
-From the energies of ``PHYSICS.md`` (Y axis down, gravity +g along Y):
+From the energies of ``docs/physics.md`` (Y axis down, gravity +g along Y):
 
     T = 1/2 M (X0' + l1')^2 + 1/2 m1 |r1'|^2 + 1/2 m2 |r2'|^2
     U = M g (X0 - Ln + l1 + s) - m1 g l1 cos phi1 - m2 g (l1 cos phi1 + L2 cos phi2) + 1/2 k l2^2
@@ -9,7 +9,7 @@ From the energies of ``PHYSICS.md`` (Y axis down, gravity +g along Y):
 with r1 = (X0 + l1 sin phi1, l1 cos phi1), r2 = r1 + L2 (sin phi2, cos phi2), L2 = l20 + l2,
 the Lagrange equations give ``A(q) q'' = b(q, q', X0', X0'') + Q``. The generalized force on l1
 is Q_l1 = F_em - T_R with the pulley friction tension jump T_R = (P - 1) T0 + Q_f, where the
-capstan-like law of each pulley (PHYSICS.md, corrected sign of the paper's eq. 15) gives
+capstan-like law of each pulley (docs/physics.md, corrected sign of the paper's eq. 15) gives
 
     T_i = [(2 + kappa_i) T_{i-1} + 2 d_i v_i] / (2 - kappa_i),  kappa_i = f_i sqrt(2 (1 - cos a_i))
 

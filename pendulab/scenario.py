@@ -1,9 +1,9 @@
 """Scenario files: TOML -> frozen, validated dataclasses (SI units throughout).
 
 A scenario names the rig, its actuators, the initial state, the simulation settings and the
-engine options. Every key has a default (the paper's Fig. 9 set, see ``DESIGN.md``), unknown
-keys are errors, and every user error is a :class:`ScenarioError` whose message names the key
-and the offending value.
+engine options. Every key has a default (the paper's Fig. 9 set; the file format is in
+``docs/scenarios.md``), unknown keys are errors, and every user error is a
+:class:`ScenarioError` whose message names the key and the offending value.
 
 A scenario file may say ``base = "other.toml"`` (resolved next to it) to start from another
 file, and may hold ``[variants.<name>]`` tables of dotted overrides; ``name:variant`` selects

@@ -115,7 +115,7 @@ def test_stick_phases_are_exactly_flat(fig08_mu002):
 
 
 def test_forced_fig08_has_no_long_stick(fig08_mu002):
-    """PHYSICS.md: the Fig. 8 forcing leaves no room for the paper's long flat segments."""
+    """docs/errata.md: the Fig. 8 forcing leaves no room for the paper's long flat segments."""
     _, raw = fig08_mu002
     from pendulab.models.friction.stick_slip import stick_intervals
 

@@ -63,7 +63,7 @@ def test_drifting_period_one_needs_a_scaled_tolerance() -> None:
     x = drifting_period_one()
     assert detect_period(x) == 1
     assert detect_period(x, tol=1e-2) == 1
-    # An atol-sized tolerance is too strict for a weakly contracting orbit (PHYSICS.md).
+    # An atol-sized tolerance is too strict for a weakly contracting orbit (docs/physics.md).
     assert detect_period(x, tol=1.5e-6) == 0
 
 

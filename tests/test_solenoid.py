@@ -1,4 +1,4 @@
-"""The solenoid-pair actuator: fields, forces against PHYSICS.md and magpylib, switching,
+"""The solenoid-pair actuator: fields, forces against docs/physics.md and magpylib, switching,
 shape classification, scenario validation and the Fig. 5 study."""
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from scipy.integrate import dblquad, solve_ivp
 
 from pendulab.scenario import Scenario, ScenarioError, load_scenario
 
-COIL = CoilGeometry()  # PHYSICS.md's set: Lc 40 mm, R1 15 mm, R2 30 mm, N 700
+COIL = CoilGeometry()  # docs/physics.md's set: Lc 40 mm, R1 15 mm, R2 30 mm, N 700
 MAGNET = MagnetGeometry()  # Br 1.2 T, d1 8 mm, d2 22 mm, l 40 mm
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "fig05_solenoid_force.toml"
 
@@ -134,7 +134,7 @@ def test_corrected_model_is_second_order_in_face_radius() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# forces: PHYSICS.md's numbers
+# forces: docs/physics.md's numbers
 
 
 def _pair(d: float, model: str = "on_axis", current: float = 3.0) -> SolenoidPair:
@@ -175,7 +175,7 @@ def test_pair_d92_double_peak() -> None:
 def test_pair_formula_sign_and_symmetry() -> None:
     x = np.linspace(-0.1, 0.1, 101)
     p = _pair(0.083)
-    # PHYSICS.md: F(x) = F_x(x - d/2) - F_x(x + d/2), overall sign: centre force positive
+    # docs/physics.md: F(x) = F_x(x - d/2) - F_x(x + d/2), overall sign: centre force positive
     raw = single_coil_force(x - 0.0415, COIL, MAGNET) - single_coil_force(x + 0.0415, COIL,
                                                                            MAGNET)
     np.testing.assert_allclose(p.force(x), -3.0 * raw, rtol=1e-13)

@@ -1,10 +1,11 @@
 """Pixel <-> model-metre calibrations.
 
-Model frame (``DESIGN.md``): origin O on the slider line, X to the right, Y *down* (gravity +Y),
-metres. Pixel frame: ``u`` right, ``v`` down, integer values at pixel centres (OpenCV's
-convention). Both calibrations assume a camera looking perpendicular at the rig plane with its
-image rows parallel to the slider line, so the image's v-down already matches the model's Y-down
-and the map is a uniform scale plus an offset; what differs is how the scale is known.
+Model frame (``docs/physics.md``, "Coordinates and geometry"): origin O on the slider line, X to
+the right, Y *down* (gravity +Y), metres. Pixel frame: ``u`` right, ``v`` down, integer values
+at pixel centres (OpenCV's convention). Both calibrations assume a camera looking perpendicular
+at the rig plane with its image rows parallel to the slider line, so the image's v-down already
+matches the model's Y-down and the map is a uniform scale plus an offset; what differs is how
+the scale is known.
 
 ``calibration.toml``, exactly one of the two tables::
 

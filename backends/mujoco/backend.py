@@ -71,7 +71,7 @@ OPTIONS = {
                                                         "order"),
     "solref": Option(list, [0.0, 1.0], _check_solref,
                      "[time constant (s), damping ratio] of the cable limit, the rope link and "
-                     "the crank closure; time constant 0: 5 timesteps (ENGINES.md)"),
+                     "the crank closure; time constant 0: 5 timesteps (docs/engines.md)"),
     "solimp": Option(list, [0.99, 0.9999, 0.001], _check_solimp,
                      "[dmin, dmax, width (m)] impedance of the same constraints"),
     "tracking_frequency": Option(float, 1000.0, positive,

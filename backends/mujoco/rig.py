@@ -22,7 +22,7 @@ from pendulab.scenario import Scenario
 
 RIG_XML = Path(__file__).with_name("rig.xml")
 
-#: default cable/link/drive constraint impedance (ENGINES.md: stiff but not below the clamp)
+#: default cable/link/drive constraint impedance (docs/engines.md: stiff, not below the clamp)
 SOLIMP = (0.99, 0.9999, 0.001)
 #: plane of the crank drive behind the rig plane (m, world y)
 DRIVE_DEPTH = 0.08
@@ -178,7 +178,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     """The scenario's rig as an :class:`mujoco.MjSpec` (not compiled).
 
     ``solref`` = (time constant s, damping ratio) of the cable limit, the rope link and the
-    crank closure; default (5 timestep, 1), the ENGINES.md recipe. ``offscreen`` = (width,
+    crank closure; default (5 timestep, 1), the docs/engines.md recipe. ``offscreen`` = (width,
     height) px raises the off-screen buffer for rendering.
     """
     r = scenario.rig

@@ -12,7 +12,7 @@ the rod of length b joins the pin to the slider, which runs on the line y = y2 a
 
 i.e. P sin(alpha) + Q cos(alpha) = R with P = 2 a (x2 - x0), Q = 2 a (y0 - y2) and
 R = b^2 - a^2 - (x2 - x0)^2 - (y2 - y0)^2. The paper's eq. (23) drops the y0^2 term of R, which
-is harmless only for its own Fig. 7 case (y0 = 0); see PHYSICS.md "Crank drive".
+is harmless only for its own Fig. 7 case (y0 = 0); see docs/physics.md "Crank drive".
 
 Conventions
 -----------

@@ -1,6 +1,7 @@
 """The solenoid pair on the counterweight: charge-model force on the ring-magnet plunger M.
 
-Physics (``PHYSICS.md``, "Solenoid pair on the counterweight"; the paper's eqs. 16-21 are garbled):
+Physics (``docs/physics.md``, "Solenoid pair on the counterweight"; the paper's eqs. 16-21 are
+garbled):
 the axially magnetised ring magnet (remanence Br, diameters d1 < d2, length l) is replaced by
 two magnetic surface charges +-Br/mu0 on its annular end faces; the force on a face is its
 charge times the coil field averaged over the face. Three ways to take that average:
@@ -216,8 +217,9 @@ def face_field(z: ArrayLike, coil: Any, magnet: Any, model: str = "on_axis",
 
 def single_coil_force(x: ArrayLike, coil: Any, magnet: Any, model: str = "on_axis",
                       current: float = 1.0) -> FloatArray:
-    """PHYSICS.md's charge-model force F_x(x) (N) of one coil centred at 0 on the magnet centred
-    at x (m): Br pi (d2^2 - d1^2)/(4 mu0) [B(x - l/2) - B(x + l/2)], B the face-averaged field.
+    """Charge-model force F_x(x) (N; docs/physics.md) of one coil centred at 0 on the magnet
+    centred at x (m): Br pi (d2^2 - d1^2)/(4 mu0) [B(x - l/2) - B(x + l/2)], B the face-averaged
+    field.
 
     Positive means toward -x (upward, for a coil above M): the coil attracts the magnet."""
     mg = _magnet(magnet)
@@ -397,7 +399,8 @@ class SolenoidPair(_Driven):
     """Two identical coaxial coils at centre distance ``distance`` (m), counter-wound in series.
 
     ``force(x, t)`` (N, positive upward) at x = yM - center (m): pair F(x) = F_x(x + d/2) -
-    F_x(x - d/2) with :func:`single_coil_force` F_x, i.e. PHYSICS.md's F_x(x - d/2) - F_x(x + d/2)
+    F_x(x - d/2) with :func:`single_coil_force` F_x, i.e. docs/physics.md's F_x(x - d/2) -
+    F_x(x + d/2)
     with the overall sign that makes the centre force positive for I > 0 and sign = +1."""
 
     coil: Any = CoilGeometry()
