@@ -316,7 +316,8 @@ class Lyapunov:
 
     dt: float = positive(0.1)
     transient: float = non_negative(500.0)
-    n_exponents: int = positive(8)
+    n_exponents: int = _ruled(8, _Rule(lambda v: 1 <= v <= 8,
+                                       "must be in 1..8 (the rig's state has 8 components)"))
     rtol: float = positive(1.0e-9)
     atol: float = positive(1.0e-9)
 

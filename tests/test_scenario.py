@@ -203,6 +203,7 @@ def test_rules_are_checked_once_per_field():
         "rig.Ln": (0.5, "'initial.l1' = 0.49: must lie in (0, rig.Ln - rig.s - X0(0))"),
         "rig.k": (0.0, "'rig.k' = 0.0: must be > 0 for connection = 'spring'"),
         "coils.duty": (1.0, "'coils.duty' = 1.0: must lie in (0, 1)"),
+        "lyapunov.n_exponents": (9, "'lyapunov.n_exponents' = 9: must be in 1..8"),
         "coils.current": (-1.0, "use coils.sign for the polarity"),
         "sweep.record_from": (9000, "must be < sweep.periods = 8000"),
         "simulation.t_end": (-1.0, "must be > simulation.t_start = 0.0"),
