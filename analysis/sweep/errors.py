@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from pendulab.errors import UserError
+
 __all__ = ["SweepError"]
 
 
-class SweepError(RuntimeError):
+class SweepError(UserError):
     """A sweep cannot start, resume or finish (bad definition, store mismatch, failed point)."""

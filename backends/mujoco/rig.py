@@ -22,7 +22,7 @@ from pendulab.scenario import Scenario
 
 RIG_XML = Path(__file__).with_name("rig.xml")
 
-#: default cable/link/drive constraint impedance (ENGINES.md: stiff but not below the clamp)
+#: default cable/link/drive constraint impedance (docs/engines.md: stiff, not below the clamp)
 SOLIMP = (0.99, 0.9999, 0.001)
 #: plane of the crank drive behind the rig plane (m, world y)
 DRIVE_DEPTH = 0.08
@@ -178,7 +178,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     """The scenario's rig as an :class:`mujoco.MjSpec` (not compiled).
 
     ``solref`` = (time constant s, damping ratio) of the cable limit, the rope link and the
-    crank closure; default (5 timestep, 1), the ENGINES.md recipe. ``offscreen`` = (width,
+    crank closure; default (5 timestep, 1), the docs/engines.md recipe. ``offscreen`` = (width,
     height) px raises the off-screen buffer for rendering.
     """
     r = scenario.rig
@@ -394,10 +394,8 @@ def full_precision_xml(spec: mujoco.MjSpec) -> str:
 
 def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
     """Write the scenario's parameterised rig as a stand-alone MJCF file (atomically)."""
-    import os
-    import tempfile
-
     from pendulab.backend import resolve_options
+    from pendulab.output import write_text_atomic
 
     from .backend import OPTIONS, spec_options
 
@@ -406,14 +404,4 @@ def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
     xml = full_precision_xml(spec)
     header = (f"<!-- pendulab scenario {scenario.full_name} (hash {scenario.hash}); "
               f"model frame Y down = world -z; keyframe 'initial' holds the start state -->\n")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(header + xml)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, header + xml)
