@@ -255,8 +255,8 @@ def test_stick_phases_are_exactly_flat(fig08_mu002):
 
 def test_forced_fig08_has_no_long_stick(fig08_mu002):
     """docs/errata.md: the Fig. 8 forcing (tension swing M f0 w^2 ~ 12.7 N against a friction
-    capacity of 0.3-0.7 N) leaves no room for the paper's long flat segments; the bearings do stick, but
-    briefly (a law that never sticks fails here)."""
+    capacity of 0.3-0.7 N) leaves no room for the paper's long flat segments; the bearings do
+    stick, but briefly (a law that never sticks fails here)."""
     _, raw = fig08_mu002
     spans = [b - a for a, b in SS.stick_intervals(raw.t, raw.modes, SS.STICK)]
     assert spans  # measured: one sampled stick of O2, 0.025 s, in 60 s
