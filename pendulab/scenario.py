@@ -30,6 +30,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "check_section",
+    "field_choices",
     "load_scenario",
     "list_scenarios",
     "scenario_dir",
@@ -48,6 +49,7 @@ class _Rule:
 
     holds: Callable[[Any], bool]
     why: str
+    choices: tuple[str, ...] = ()
 
 
 _RULE = "rule"
@@ -69,7 +71,14 @@ def non_negative(default: Any, why: str = "must be >= 0") -> Any:
 
 def one_of(default: str, choices: tuple[str, ...]) -> Any:
     """A field that must be one of ``choices``."""
-    return _ruled(default, _Rule(lambda v: v in choices, "must be one of " + ", ".join(choices)))
+    return _ruled(default, _Rule(lambda v: v in choices, "must be one of " + ", ".join(choices),
+                                 choices))
+
+
+def field_choices(section: type, name: str) -> tuple[str, ...]:
+    """The allowed values of a ``one_of`` field, e.g. ``field_choices(Friction, "model")``."""
+    rule = next(f for f in dataclasses.fields(section) if f.name == name).metadata.get(_RULE)
+    return rule.choices if rule is not None else ()
 
 
 def _quote(key: str) -> str:

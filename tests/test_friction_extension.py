@@ -66,9 +66,9 @@ def test_readme_states_the_real_path_of_a_friction_law():
         assert f"`{fn}`" in bullet and callable(getattr(K, fn))
     assert "`pack`" in bullet and callable(P.pack)
     # the names a scenario accepts are the names the kernel's code table knows
-    from pendulab.scenario import CHOICES
+    from pendulab.scenario import Friction, field_choices
 
-    assert set(CHOICES["friction.model"]) == set(P.FRICTION_CODES)
+    assert set(field_choices(Friction, "model")) == set(P.FRICTION_CODES)
     with pytest.raises(ScenarioError, match="friction.model"):
         pendulab.load_scenario("conservative", overrides={"friction.model": "toy"})
 
