@@ -5,12 +5,14 @@
 - m1 at r1 = (X0 + l1 sin phi1, l1 cos phi1);
 - m2 at r2 = r1 + L2 (sin phi2, cos phi2), L2 = l20 + l2 (l2 is the link's extension).
 
-Engines report world positions; :func:`generalized_from_positions` maps them back to the
-generalized coordinates, so every comparison happens in the same coordinates.
+Engines report world positions and velocities (:class:`WorldState`); :func:`generalized_state`
+maps them back to the generalized coordinates and rates, so every comparison happens in the same
+coordinates, and :func:`mechanical_energy` is the bodies' energy from the same world state.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +82,94 @@ def generalized_from_positions(X0, x1, y1, x2=None, y2=None, l20: float = 0.0,
         out["l2"] = np.hypot(dx2, dy2) - l20
         out["phi2"] = np.arctan2(dx2, dy2)
     return out
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Positions (m) and velocities (m/s) of the slider (O2), M, m1 and m2 in the model frame,
+    arrays over samples. The m2 fields are None when the rig has no m2 (connection "none")."""
+
+    X0: np.ndarray
+    X0_dot: np.ndarray
+    xM: np.ndarray
+    yM: np.ndarray
+    yM_dot: np.ndarray
+    x1: np.ndarray
+    y1: np.ndarray
+    vx1: np.ndarray
+    vy1: np.ndarray
+    x2: np.ndarray | None = None
+    y2: np.ndarray | None = None
+    vx2: np.ndarray | None = None
+    vy2: np.ndarray | None = None
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if v is not None:
+                object.__setattr__(self, f.name, np.asarray(v, dtype=float))
+
+    @classmethod
+    def empty(cls, has_m2: bool) -> WorldState:
+        """No samples (a run that stopped before its first output time)."""
+        e = np.zeros(0)
+        return cls(e, e, e, e, e, e, e, e, e, *((e, e, e, e) if has_m2 else ()))
+
+    @classmethod
+    def from_rows(cls, rows: list[dict[str, float | None]], has_m2: bool) -> WorldState:
+        """From one dict of the fields per sample (m2's fields ignored without m2)."""
+        if not rows:
+            return cls.empty(has_m2)
+        names = [f.name for f in dataclasses.fields(cls)]
+        if not has_m2:
+            names = names[:9]
+        return cls(**{k: np.array([row[k] for row in rows], dtype=float) for k in names})
+
+    @property
+    def has_m2(self) -> bool:
+        return self.x2 is not None
+
+    def head(self, n: int) -> WorldState:
+        """The first ``n`` samples."""
+        return WorldState(**{f.name: None if getattr(self, f.name) is None
+                             else getattr(self, f.name)[:n] for f in dataclasses.fields(self)})
+
+    def positions(self, l20: float) -> dict[str, np.ndarray]:
+        """xM ... y2 (m); without m2, m2 is reported where :func:`positions` puts it with
+        l2 = phi2 = 0 (l20 straight below m1)."""
+        x2, y2 = (self.x2, self.y2) if self.has_m2 else (self.x1, self.y1 + l20)
+        return {"xM": self.xM, "yM": self.yM, "x1": self.x1, "y1": self.y1, "x2": x2, "y2": y2}
+
+
+def _polar_rates(dx, dy, dvx, dvy) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Length, angle atan2(dx, dy) from the Y axis, and their rates, of a relative vector."""
+    r = np.hypot(dx, dy)
+    # d/dt atan2(dx, dy) = (dy dx' - dx dy') / (dx^2 + dy^2)
+    return r, np.arctan2(dx, dy), (dx * dvx + dy * dvy) / r, (dy * dvx - dx * dvy) / r**2
+
+
+def generalized_state(w: WorldState, l20: float) -> np.ndarray:
+    """(n, 8) [l1, l2, phi1, phi2, l1', l2', phi1', phi2'] from world positions and velocities,
+    analytically (no differencing). Without m2, l2, phi2 and their rates are 0."""
+    y = np.zeros((np.size(w.X0), 8))
+    y[:, 0], y[:, 2], y[:, 4], y[:, 6] = _polar_rates(w.x1 - w.X0, w.y1, w.vx1 - w.X0_dot,
+                                                      w.vy1)
+    if w.has_m2:
+        L2, y[:, 3], y[:, 5], y[:, 7] = _polar_rates(w.x2 - w.x1, w.y2 - w.y1, w.vx2 - w.vx1,
+                                                     w.vy2 - w.vy1)
+        y[:, 1] = L2 - l20
+    return y
+
+
+def mechanical_energy(w: WorldState, rig) -> np.ndarray:
+    """Kinetic plus gravitational energy (J) of M, m1 and m2 from the world state (Y down:
+    U = -m g Y); M's own velocity, so it stays right while the cable is slack. The link's
+    elastic energy is the caller's (it depends on what the link is)."""
+    E = 0.5 * rig.M * w.yM_dot**2 - rig.M * rig.g * w.yM
+    E = E + 0.5 * rig.m1 * (w.vx1**2 + w.vy1**2) - rig.m1 * rig.g * w.y1
+    if w.has_m2:
+        E = E + 0.5 * rig.m2 * (w.vx2**2 + w.vy2**2) - rig.m2 * rig.g * w.y2
+    return E
 
 
 def accelerations(q, qd, qdd, X0_ddot, l20: float) -> dict[str, np.ndarray]:

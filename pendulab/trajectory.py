@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from pendulab.models import geometry
+
 COORDINATES = ("l1", "l2", "phi1", "phi2")
 RATES = ("l1_dot", "l2_dot", "phi1_dot", "phi2_dot")
 POSITIONS = ("xM", "yM", "x1", "y1", "x2", "y2")
@@ -72,8 +74,6 @@ def make_trajectory(
     ``positions`` are the engine's own world positions; by default they follow from the
     generalized coordinates through :mod:`pendulab.models.geometry`.
     """
-    from pendulab.models import geometry
-
     if not is_valid_status(status):
         raise ValueError(f"invalid status {status!r}")
     time = np.asarray(time, dtype=float)
@@ -118,6 +118,17 @@ def make_trajectory(
     )
     ds.attrs.update(attrs or {})
     return ds
+
+
+def position_error(a: xr.Dataset, b: xr.Dataset) -> float:
+    """Largest world-position error (m) of M, m1 and m2 between two trajectories over their
+    common leading samples."""
+    n = min(a.time.size, b.time.size)
+    err = 0.0
+    for x, y in (("xM", "yM"), ("x1", "y1"), ("x2", "y2")):
+        e = np.hypot(a[x].values[:n] - b[x].values[:n], a[y].values[:n] - b[y].values[:n])
+        err = max(err, float(np.max(e)))
+    return err
 
 
 def _atomic_target(path: Path):

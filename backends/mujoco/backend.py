@@ -23,76 +23,27 @@ equation with M's acceleration of the previous RK4 stage (a lag of half a step).
 from __future__ import annotations
 
 import math
-import time as _time
 from dataclasses import dataclass
 from typing import Any
 
 import mujoco
 import numpy as np
+from pendulab.models.actuators.crank import CrankDrive
+from pendulab.models.actuators.shared import ActuatorSet
+from pendulab.models.geometry import WorldState
 
 from pendulab.backend import (
     ENGINE_CAPABILITIES,
-    Option,
-    initial_vector,
-    output_times,
-    positive,
-    require_smooth_friction,
+    EngineBackend,
+    EngineRun,
+    Progress,
+    l1_bound,
     resolve_options,
 )
 from pendulab.scenario import Scenario
 
-INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
-
-
-def _check_integrator(v: str) -> str | None:
-    return None if v in INTEGRATORS else "must be one of " + ", ".join(INTEGRATORS)
-
-
-def _check_solref(v: list) -> str | None:
-    if len(v) != 2 or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
-        return "expected [time constant (s), damping ratio]"
-    if v[0] < 0 or v[1] <= 0:
-        return "needs time constant >= 0 (0: 5 timesteps) and damping ratio > 0"
-    return None
-
-
-def _check_solimp(v: list) -> str | None:
-    if len(v) != 3 or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
-        return "expected [dmin, dmax, width]"
-    if not (0 < v[0] <= v[1] < 1 and v[2] > 0):
-        return "needs 0 < dmin <= dmax < 1 and width > 0"
-    return None
-
-
-OPTIONS = {
-    "timestep": Option(float, 1e-4, positive, "integrator step (s); output times are met "
-                                              "exactly by shortening the steps of an interval"),
-    "integrator": Option(str, "RK4", _check_integrator, "MuJoCo integrator; only RK4 is high "
-                                                        "order"),
-    "solref": Option(list, [0.0, 1.0], _check_solref,
-                     "[time constant (s), damping ratio] of the cable limit, the rope link and "
-                     "the crank closure; time constant 0: 5 timesteps (ENGINES.md)"),
-    "solimp": Option(list, [0.99, 0.9999, 0.001], _check_solimp,
-                     "[dmin, dmax, width (m)] impedance of the same constraints"),
-    "tracking_frequency": Option(float, 1000.0, positive,
-                                 "natural frequency (rad/s) of the critically damped PD term of "
-                                 "the slider (sine) or crank (crank mode) computed force"),
-    "iterations": Option(int, 50, positive, "constraint solver iterations"),
-    "tolerance": Option(float, 1e-12, positive, "constraint solver tolerance"),
-}
-
-#: the options that meet the issue's accuracy targets (< 1e-5 m frictionless, < 2e-5 m with
-#: friction and solenoid, crank slider within 1e-5 m of X0 over the 5 s agreement runs)
-ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 1e-4, "integrator": "RK4"}
-
-
-def spec_options(opts: dict[str, Any]) -> dict[str, Any]:
-    """The keyword arguments of :func:`.rig.build_spec` from resolved options."""
-    dt = opts["timestep"]
-    tc = opts["solref"][0] or 5.0 * dt
-    return {"timestep": dt, "integrator": opts["integrator"],
-            "solref": (float(tc), float(opts["solref"][1])),
-            "solimp": tuple(float(v) for v in opts["solimp"])}
+from .options import ACCURATE_OPTIONS, OPTIONS, TIMESTEPS, spec_options
+from .rig import build_spec, compile_spec
 
 
 class _Forces:
@@ -105,8 +56,6 @@ class _Forces:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
                  opts: dict[str, Any]):
-        from pendulab.models.actuators.shared import ActuatorSet
-
         r = scenario.rig
         self.act = ActuatorSet.from_scenario(scenario)
         self.M, self.g = float(r.M), float(r.g)
@@ -132,8 +81,6 @@ class _Forces:
         self.x10 = float(model.body("m1").pos[0])
         self.z10 = float(model.body("m1").pos[2])
         if self.crank:
-            from pendulab.models.actuators.crank import CrankDrive
-
             self.cd = CrankDrive.from_scenario(scenario)
             self.q_c, self.v_c = qadr("crank_angle"), dof("crank_angle")
             self.inertia = float(model.dof_armature[self.v_c])
@@ -244,8 +191,6 @@ def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_s
             t0: float | None = None, offscreen: tuple[int, int] | None = None,
             aspect: float = 4.0 / 3.0) -> Run:
     """Build the model for ``scenario`` and set its initial state (keyframe ``initial``)."""
-    from .rig import build_spec, compile_spec
-
     if opts is None:
         opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, initial_state=initial_state, t0=t0, offscreen=offscreen,
@@ -259,48 +204,25 @@ def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_s
     return Run(scenario, opts, model, data, forces, float(opts["timestep"]))
 
 
-@dataclass
-class Sample:
-    """World positions (model frame, m) and velocities (m/s) of one logged state."""
-
-    X0: float
-    X0_dot: float
-    xM: float
-    yM: float
-    yM_dot: float
-    x1: float
-    y1: float
-    vx1: float
-    vy1: float
-    x2: float
-    y2: float
-    vx2: float
-    vy2: float
-    tension: float
-    slack: bool
-
-
-def read_sample(run: Run) -> Sample:
-    """The current state of ``run`` in the model frame (after ``mj_forward``)."""
+def read_world(run: Run) -> dict[str, float | None]:
+    """The current world state of ``run`` in the model frame (after ``mj_forward``): the
+    fields of :class:`~pendulab.models.geometry.WorldState` (m2's None without m2)."""
     m, d = run.model, run.data
     xs = d.xpos
     vel = d.qvel
     bM, bs, b1 = m.body("M").id, m.body("slider").id, m.body("m1").id
     f = run.forces
-    X0, X0d = float(xs[bs][0]), float(vel[f.v_s])
-    x1, y1 = float(xs[b1][0]), float(-xs[b1][2])
-    vx1, vy1 = float(vel[f.v_x1]), float(-vel[f.v_z1])
+    out = {"X0": float(xs[bs][0]), "X0_dot": float(vel[f.v_s]),
+           "xM": float(xs[bM][0]), "yM": float(-xs[bM][2]), "yM_dot": float(-vel[f.v_M]),
+           "x1": float(xs[b1][0]), "y1": float(-xs[b1][2]),
+           "vx1": float(vel[f.v_x1]), "vy1": float(-vel[f.v_z1]),
+           "x2": None, "y2": None, "vx2": None, "vy2": None}
     if run.scenario.rig.connection != "none":
         b2 = m.body("m2").id
-        x2, y2 = float(xs[b2][0]), float(-xs[b2][2])
-        vx2 = float(vel[m.jnt_dofadr[m.joint("m2_x").id]])
-        vy2 = float(-vel[m.jnt_dofadr[m.joint("m2_z").id]])
-    else:
-        # no m2: report it where models.geometry puts it (phi2 = l2 = 0), l20 below m1
-        x2, y2, vx2, vy2 = x1, y1 + run.scenario.rig.l20, vx1, vy1
-    tension = cable_tension(m, d)
-    return Sample(X0, X0d, float(xs[bM][0]), float(-xs[bM][2]), float(-vel[f.v_M]),
-                  x1, y1, vx1, vy1, x2, y2, vx2, vy2, tension, not tension > 0.0)
+        out.update(x2=float(xs[b2][0]), y2=float(-xs[b2][2]),
+                   vx2=float(vel[m.jnt_dofadr[m.joint("m2_x").id]]),
+                   vy2=float(-vel[m.jnt_dofadr[m.joint("m2_z").id]]))
+    return out
 
 
 def cable_tension(m: mujoco.MjModel, d: mujoco.MjData) -> float:
@@ -312,67 +234,24 @@ def cable_tension(m: mujoco.MjModel, d: mujoco.MjData) -> float:
     return float(d.efc_force[rows[0]]) if rows.size else 0.0
 
 
-def generalized_state(samples: list[Sample], l20: float, connection: str) -> np.ndarray:
-    """(n, 8) [l1, l2, phi1, phi2, rates] from world positions and velocities, analytically."""
-    from pendulab.models import geometry
-
-    a = {k: np.array([getattr(s, k) for s in samples]) for k in Sample.__dataclass_fields__}
-    g = geometry.generalized_from_positions(a["X0"], a["x1"], a["y1"], a["x2"], a["y2"], l20)
-    dx1, dy1 = a["x1"] - a["X0"], a["y1"]
-    dvx1, dvy1 = a["vx1"] - a["X0_dot"], a["vy1"]
-    r1 = dx1 * dx1 + dy1 * dy1
-    l1d = (dx1 * dvx1 + dy1 * dvy1) / np.sqrt(r1)
-    # phi1 = atan2(dx, dy): phi1' = (dy dx' - dx dy') / r^2
-    p1d = (dy1 * dvx1 - dx1 * dvy1) / r1
-    y = np.zeros((len(samples), 8))
-    y[:, 0], y[:, 2], y[:, 4], y[:, 6] = g["l1"], g["phi1"], l1d, p1d
-    if connection != "none":
-        dx2, dy2 = a["x2"] - a["x1"], a["y2"] - a["y1"]
-        dvx2, dvy2 = a["vx2"] - a["vx1"], a["vy2"] - a["vy1"]
-        r2 = dx2 * dx2 + dy2 * dy2
-        y[:, 3] = g["phi2"]
-        y[:, 7] = (dy2 * dvx2 - dx2 * dvy2) / r2
-        if connection == "spring":
-            y[:, 1] = g["l2"]
-            y[:, 5] = (dx2 * dvx2 + dy2 * dvy2) / np.sqrt(r2)
-    return y
-
-
-def _energy(scenario: Scenario, a: dict[str, np.ndarray], y: np.ndarray) -> np.ndarray:
-    """T + U (J) from the engine's own positions and velocities (Y down: U = -m g Y)."""
-    r = scenario.rig
-    E = 0.5 * r.M * a["yM_dot"] ** 2 - r.M * r.g * a["yM"]
-    E += 0.5 * r.m1 * (a["vx1"] ** 2 + a["vy1"] ** 2) - r.m1 * r.g * a["y1"]
-    if r.connection != "none":
-        E += 0.5 * r.m2 * (a["vx2"] ** 2 + a["vy2"] ** 2) - r.m2 * r.g * a["y2"]
-    if r.connection == "spring":
-        E += 0.5 * r.k * y[:, 1] ** 2
-    return E
-
-
-class MujocoBackend:
+class MujocoBackend(EngineBackend):
     """MuJoCo: tendon cable over site pulleys, slide-joint point masses, RK4."""
 
     name = "mujoco"
     capabilities = ENGINE_CAPABILITIES
+    OPTIONS = OPTIONS
+    ACCURATE_OPTIONS = ACCURATE_OPTIONS
+    TIMESTEPS = TIMESTEPS
 
-    def check(self, scenario: Scenario) -> dict[str, Any]:
-        """Resolve ``[backends.mujoco]``; raise UnsupportedScenario for what is not modelled."""
-        opts = resolve_options(scenario, self.name, OPTIONS)
-        require_smooth_friction(scenario, self.name)
-        return opts
+    def engine_version(self) -> str:
+        return f"mujoco {mujoco.__version__}"
 
-    def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
-        from pendulab.progress import bar
-        from pendulab.trajectory import make_trajectory
-
-        opts = self.check(scenario)
-        times = output_times(scenario, t_eval)
-        y0 = initial_vector(scenario, initial_state)
+    def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
+             y0: np.ndarray, progress: Progress) -> EngineRun:
         r = scenario.rig
-        start = _time.perf_counter()
         run = prepare(scenario, opts, initial_state=y0, t0=float(times[0]))
-        samples: list[Sample] = []
+        rows: list[dict[str, float | None]] = []
+        tension: list[float] = []
         F_em: list[float] = []
         T_R: list[float] = []
         status = "completed"
@@ -380,42 +259,31 @@ class MujocoBackend:
         mujoco.set_mjcb_control(run.forces)
         try:
             mujoco.mj_forward(run.model, run.data)
-            with bar(float(times[-1] - times[0]), "mujoco", "s") as pb:
-                for k, t in enumerate(times):
-                    if k:
-                        run.advance(float(t))
-                        pb.update(float(t - times[k - 1]))
-                    if run.diverged():
-                        status = "diverged"
-                        break
-                    s = read_sample(run)
-                    l1 = math.hypot(s.x1 - s.X0, s.y1)
-                    if l1 <= 0.0:
-                        status = "l1_lower_bound"
-                        break
-                    if s.yM <= 0.0 or (not s.slack and l1 >= r.Ln - r.s - s.X0):
-                        status = "l1_upper_bound"
-                        break
-                    samples.append(s)
-                    F_em.append(run.forces.F_em)
-                    T_R.append(run.forces.T_R)
+            for k, t in enumerate(times):
+                if k:
+                    run.advance(float(t))
+                    progress(float(t))
+                if run.diverged():
+                    status = "diverged"
+                    break
+                w = read_world(run)
+                T = cable_tension(run.model, run.data)
+                # stop stepping at a bound: the model ends there (the template says which)
+                if l1_bound(math.hypot(w["x1"] - w["X0"], w["y1"]), w["yM"], w["X0"],
+                            not T > 0.0, r):
+                    break
+                rows.append(w)
+                tension.append(T)
+                F_em.append(run.forces.F_em)
+                T_R.append(run.forces.T_R)
         finally:
             mujoco.set_mjcb_control(previous)
-        wall = _time.perf_counter() - start
-        n = len(samples)
-        y = generalized_state(samples, r.l20, r.connection) if n else np.zeros((0, 8))
-        a = {k: np.array([getattr(s, k) for s in samples], dtype=float)
-             for k in Sample.__dataclass_fields__}
-        energy = _energy(scenario, a, y) if n else np.zeros(0)
-        positions = {k: a[k] for k in ("xM", "yM", "x1", "y1", "x2", "y2")}
-        cable_length = a["yM"] + r.s + a["X0"] + np.hypot(a["x1"] - a["X0"], a["y1"])
-        return make_trajectory(
-            scenario, times[:n], y, X0=a["X0"], tension=a["tension"],
-            friction=np.asarray(T_R), F_em=np.asarray(F_em), energy=energy, status=status,
-            backend=self.name, engine_version=f"mujoco {mujoco.__version__}", wall_time=wall,
-            positions=positions, slack=a["slack"].astype(bool),
-            extra={"cable_stretch": (cable_length - r.Ln, "m"),
-                   "yM_dot": (a["yM_dot"], "m/s")},
+        n = len(rows)
+        world = WorldState.from_rows(rows, r.connection != "none")
+        tension_a = np.asarray(tension, dtype=float)
+        return EngineRun(
+            times[:n], world, tension_a, np.asarray(T_R, dtype=float),
+            np.asarray(F_em, dtype=float), ~(tension_a > 0.0), status,
             attrs={"engine_cable": "tension-only tendon limit (slack where it carries no "
                                    "tension, also for cable = 'bilateral')",
                    "timestep": float(opts["timestep"]), "integrator": opts["integrator"],
@@ -425,3 +293,4 @@ class MujocoBackend:
                    "normal_tension_lag": ("half an RK4 step (M's acceleration of the previous "
                                           "stage)" if scenario.friction.normal_tension ==
                                           "dynamic" else "none")})
+

@@ -211,7 +211,7 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     from pendulab.backend import resolve_options
     from pendulab.progress import bar
 
-    from .backend import OPTIONS, prepare, read_sample
+    from .backend import OPTIONS, prepare, read_world
 
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     width, height = (int(v) for v in size)
@@ -269,8 +269,9 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                     t_render += _time.perf_counter() - b
                     t_sim += b - a
                     if calib is not None:
-                        s = read_sample(run)
-                        pts = {"slider": (s.X0, 0.0), "m1": (s.x1, s.y1), "m2": (s.x2, s.y2)}
+                        s = read_world(run)
+                        pts = {"slider": (s["X0"], 0.0), "m1": (s["x1"], s["y1"]),
+                               "m2": (s["x2"], s["y2"])}
                         row: list[float] = [k, t]
                         for r in roles:
                             u, v = calib.project(np.asarray(pts[r]))

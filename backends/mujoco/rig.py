@@ -18,7 +18,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from pendulab.backend import resolve_options
 from pendulab.scenario import Scenario
+
+from .options import OPTIONS, spec_options
 
 RIG_XML = Path(__file__).with_name("rig.xml")
 
@@ -335,11 +338,6 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
         mujoco.set_mjcb_control(previous)
 
 
-def build_model(scenario: Scenario, **kw) -> mujoco.MjModel:
-    """The compiled :class:`mujoco.MjModel` (keyword arguments: :func:`build_spec`)."""
-    return compile_spec(build_spec(scenario, **kw))
-
-
 def _num(values) -> str:
     return " ".join(repr(float(v)) for v in np.atleast_1d(values))
 
@@ -396,10 +394,6 @@ def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
     """Write the scenario's parameterised rig as a stand-alone MJCF file (atomically)."""
     import os
     import tempfile
-
-    from pendulab.backend import resolve_options
-
-    from .backend import OPTIONS, spec_options
 
     opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, **spec_options(opts))
