@@ -31,22 +31,28 @@ iterate, so at convergence T0 is the engine's own tension of the same step (no l
 from __future__ import annotations
 
 import math
-import time as _time
 from dataclasses import dataclass
 from typing import Any
 
+import exudyn as exu
 import numpy as np
+from pendulab.models import geometry
+from pendulab.models.actuators.shared import ActuatorSet
+from pendulab.models.geometry import WorldState
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from pendulab.backend import (
     ENGINE_CAPABILITIES,
+    EngineBackend,
+    EngineRun,
     Option,
-    initial_vector,
-    output_times,
+    Progress,
+    non_negative,
     positive,
-    require_smooth_friction,
-    resolve_options,
 )
 from pendulab.scenario import Scenario
+
+from .model import build_rig
 
 IMPLICIT_SOLVERS = {"generalized_alpha": "GeneralizedAlpha",
                     "trapezoidal_index2": "TrapezoidalIndex2"}
@@ -70,10 +76,6 @@ def _fraction(v: float) -> str | None:
     return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
 
 
-def _non_negative(v: float) -> str | None:
-    return None if v >= 0 else "must be >= 0"
-
-
 OPTIONS = {
     "timestep": Option(float, 1e-4, positive, "fixed step h of the integrator (s)"),
     "solver": Option(str, "generalized_alpha", _solver_check,
@@ -82,12 +84,12 @@ OPTIONS = {
                               "generalized-alpha spectral radius at infinity (-)"),
     "cable_stiffness": Option(float, 1e8, positive,
                               "axial stiffness EA of the cable (N); stiffness EA/L"),
-    "cable_damping": Option(float, 4.0e4, _non_negative,
+    "cable_damping": Option(float, 4.0e4, non_negative,
                             "axial damping DA of the cable (N s); damping DA/L"),
     "regularization_force": Option(float, 0.01, positive,
                                    "reeving regularization force F_reg (N): compression is "
                                    "limited to about -F_reg"),
-    "link_cable_damping_ratio": Option(float, 0.05, _non_negative,
+    "link_cable_damping_ratio": Option(float, 0.05, non_negative,
                                        "damping ratio of the tension-only m1-m2 rope "
                                        "(connection 'cable')"),
 }
@@ -95,18 +97,12 @@ OPTIONS = {
 # Measured to meet the agreement targets (position error < 1e-5 m on engine_agreement).
 ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 1e-4, "cable_stiffness": 1e8,
                                     "cable_damping": 4.0e4, "regularization_force": 0.01}
-
-
-def engine_version() -> str:
-    import exudyn as exu
-
-    return f"exudyn {exu.__version__}"
+#: timesteps (s) of the refinement study
+TIMESTEPS = (4e-4, 2e-4, 1e-4, 5e-5)
 
 
 def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
     """Fixed-step implicit settings, nothing written to files or the console."""
-    import exudyn as exu
-
     h = opts["timestep"]
     n = max(1, math.ceil((t1 - t0) / h - 1e-9))
     st = exu.SimulationSettings()
@@ -143,11 +139,6 @@ class RawRun:
 def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             opts: dict[str, Any]) -> tuple[RawRun, Any]:
     """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s)."""
-    import exudyn as exu
-    from pendulab.models.actuators.shared import ActuatorSet
-
-    from .model import build_rig
-
     act = ActuatorSet.from_scenario(scenario)
     t0, t1 = float(t_out[0]), float(t_out[-1])
     rig = build_rig(scenario, y0, t0, opts, act)
@@ -205,22 +196,14 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
 
 def _hermite(t: np.ndarray, x: np.ndarray, v: np.ndarray, tq: np.ndarray) -> np.ndarray:
     """Cubic Hermite interpolation of samples x with derivatives v at times t onto tq."""
-    from scipy.interpolate import CubicHermiteSpline
-
     if t.size == 1:
         return np.repeat(x[:1], tq.size, axis=0)
     return CubicHermiteSpline(t, x, v, axis=0)(tq)
 
 
-def trajectory_from_run(scenario: Scenario, raw: RawRun, t_out: np.ndarray, wall: float,
-                        opts: dict[str, Any]):
-    """Resample the step data onto the output times and map to the model's coordinates."""
-    from pendulab.models import geometry
-    from pendulab.models.actuators.shared import ActuatorSet
-
-    from pendulab.trajectory import make_trajectory
-
-    r = scenario.rig
+def resample(scenario: Scenario, raw: RawRun, t_out: np.ndarray,
+             opts: dict[str, Any]) -> EngineRun:
+    """The step data resampled onto the output times the run reached, model frame."""
     act = ActuatorSet.from_scenario(scenario)
     # Exudyn's step times carry round-off (5e-14 s after 5 s): an output time within that of
     # the last step is still inside the run
@@ -233,37 +216,19 @@ def trajectory_from_run(scenario: Scenario, raw: RawRun, t_out: np.ndarray, wall
 
     def body(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         p = _hermite(raw.t, d[f"{name}_pos"][:, :2], d[f"{name}_vel"][:, :2], tq)
-        v = np.interp(tq, raw.t, d[f"{name}_vel"][:, 0]), np.interp(
-            tq, raw.t, d[f"{name}_vel"][:, 1])
         if raw.t.size > 1:
-            from scipy.interpolate import CubicSpline
-
             v = tuple(CubicSpline(raw.t, d[f"{name}_vel"][:, i])(tq) for i in range(2))
+        else:
+            v = tuple(np.interp(tq, raw.t, d[f"{name}_vel"][:, i]) for i in range(2))
         # Exudyn y up -> model Y down
         return p[:, 0], -p[:, 1], v[0], -v[1]
 
     xS, _, vxS, _ = body("slider")
     xM, yM, _, vyM = body("M")
-    x1, y1, vx1, vy1 = body("m1")
-    if "m2_pos" in raw.data:
-        x2, y2, vx2, vy2 = body("m2")
-    else:
-        x2, y2, vx2, vy2 = x1, y1 + r.l20, vx1, vy1
+    m2 = body("m2") if "m2_pos" in raw.data else ()
+    world = WorldState(xS, vxS, xM, yM, vyM, *body("m1"), *m2)
     tension = np.interp(tq, raw.t, d["tension"][:, 0])
-
-    g1 = geometry.generalized_from_positions(xS, x1, y1, x2, y2, r.l20)
-    dx1, dy1, dvx1, dvy1 = x1 - xS, y1, vx1 - vxS, vy1
-    l1 = g1["l1"]
-    l1_dot = (dx1 * dvx1 + dy1 * dvy1) / l1
-    phi1_dot = (dy1 * dvx1 - dx1 * dvy1) / l1**2
-    dx2, dy2, dvx2, dvy2 = x2 - x1, y2 - y1, vx2 - vx1, vy2 - vy1
-    L2 = np.hypot(dx2, dy2)
-    l2_dot = (dx2 * dvx2 + dy2 * dvy2) / L2
-    phi2_dot = (dy2 * dvx2 - dx2 * dvy2) / L2**2
-    l2, phi2 = g1["l2"], g1["phi2"]
-    if r.connection == "none":
-        l2 = l2_dot = phi2 = phi2_dot = np.zeros_like(l1)
-    state = np.column_stack([l1, l2, g1["phi1"], phi2, l1_dot, l2_dot, phi1_dot, phi2_dot])
+    state = geometry.generalized_state(world, scenario.rig.l20)
 
     n = tq.size
     F_em = np.zeros(n)
@@ -274,23 +239,7 @@ def trajectory_from_run(scenario: Scenario, raw: RawRun, t_out: np.ndarray, wall
         if scenario.friction.model != "none":
             T0 = (act.quasi_static_tension(tq[i], yM[i])
                   if scenario.friction.normal_tension == "quasi_static" else tension[i])
-            friction[i] = act.friction_jump(state[i, 2], l1_dot[i], vxS[i], T0)
-    # the rig's mechanical energy from the engine's own positions and velocities (J); the
-    # cable's elastic energy (T^2 L / 2 EA, below 1e-5 J) is not counted, as in the reference
-    spring = r.k if r.connection == "spring" else (
-        r.link_cable_stiffness if r.connection == "cable" else 0.0)
-    l2_el = l2 if r.connection == "spring" else np.maximum(l2, 0.0)
-    kinetic = 0.5 * (r.M * vyM**2 + r.m1 * (vx1**2 + vy1**2))
-    potential = -r.g * (r.M * yM + r.m1 * y1) + 0.5 * spring * l2_el**2
-    if r.connection != "none":
-        kinetic += 0.5 * r.m2 * (vx2**2 + vy2**2)
-        potential += -r.g * r.m2 * y2
-    energy = kinetic + potential
-    cable_length = geometry.cable_length(yM, xS, l1, r.s)
-    extra = {
-        "cable_stretch": (cable_length - r.Ln, "m"),
-        "yM_dot": (vyM, "m/s"),
-    }
+            friction[i] = act.friction_jump(state[i, 2], state[i, 4], vxS[i], T0)
     attrs = {
         "t_final": raw.t_final,
         "n_steps": int(raw.t.size - 1),
@@ -301,36 +250,31 @@ def trajectory_from_run(scenario: Scenario, raw: RawRun, t_out: np.ndarray, wall
         "regularization_force": opts["regularization_force"],
         "engine_cable": "ReevingSystemSprings: axial spring-damper, compression limited to "
                         "about -regularization_force (tension-only up to that)",
-        "min_tension": float(np.min(tension)) if n else float("nan"),
     }
     if raw.message:
         attrs["message"] = raw.message
-    return make_trajectory(
-        scenario, tq, state, X0=xS, tension=tension, friction=friction, F_em=F_em,
-        energy=energy, status=raw.status, backend="exudyn", engine_version=engine_version(),
-        wall_time=wall, positions={"xM": xM, "yM": yM, "x1": x1, "y1": y1, "x2": x2, "y2": y2},
-        slack=tension <= 0.0, extra=extra, attrs=attrs)
+    return EngineRun(tq, world, tension, friction, F_em, tension <= 0.0, raw.status,
+                     attrs=attrs)
 
 
-class ExudynBackend:
+class ExudynBackend(EngineBackend):
     """The rig on Exudyn (see the module docstring for what is native and what is added)."""
 
     name = "exudyn"
     capabilities = ENGINE_CAPABILITIES
     OPTIONS = OPTIONS
+    ACCURATE_OPTIONS = ACCURATE_OPTIONS
+    TIMESTEPS = TIMESTEPS
 
-    def check(self, scenario: Scenario) -> dict[str, Any]:
-        """Validate options and refuse what the backend cannot do, before it starts."""
-        opts = resolve_options(scenario, self.name, OPTIONS)
-        require_smooth_friction(scenario, self.name)
-        return opts
+    def engine_version(self) -> str:
+        return f"exudyn {exu.__version__}"
 
-    def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
-        opts = self.check(scenario)
-        t_out = output_times(scenario, t_eval)
-        y0 = initial_vector(scenario, initial_state)
-        start = _time.perf_counter()
-        raw, _ = run_rig(scenario, y0, t_out, opts)
-        ds = trajectory_from_run(scenario, raw, t_out, 0.0, opts)
-        ds.attrs["wall_time"] = _time.perf_counter() - start
-        return ds
+    def rope_stiffness(self, scenario: Scenario) -> float:
+        # the m1-m2 rope is a spring-damper user force: its elastic energy is the rig's
+        # (the cable's own, T^2 L / 2 EA below 1e-5 J, is not counted, as in the reference)
+        return scenario.rig.link_cable_stiffness
+
+    def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
+             y0: np.ndarray, progress: Progress) -> EngineRun:
+        raw, _ = run_rig(scenario, y0, times, opts)
+        return resample(scenario, raw, times, opts)

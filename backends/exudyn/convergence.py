@@ -21,19 +21,11 @@ from typing import Any
 import numpy as np
 
 import pendulab
+from pendulab.trajectory import position_error
 
-TIMESTEPS = (4e-4, 2e-4, 1e-4, 5e-5)
+from .backend import TIMESTEPS
+
 STIFFNESSES = (1e6, 1e7, 1e8, 1e9)
-
-
-def position_error(a, b) -> float:
-    """Largest world-position error (m) of M, m1, m2 between two trajectories."""
-    n = min(a.time.size, b.time.size)
-    err = 0.0
-    for x, y in (("xM", "yM"), ("x1", "y1"), ("x2", "y2")):
-        d = np.hypot(a[x].values[:n] - b[x].values[:n], a[y].values[:n] - b[y].values[:n])
-        err = max(err, float(np.max(d)))
-    return err
 
 
 def _run(scenario, **options: Any):

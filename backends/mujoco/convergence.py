@@ -23,10 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import pendulab
 from pendulab.scenario import Scenario
+from pendulab.trajectory import position_error
 
-#: timesteps of the default study (s); the finest also estimates the floor
-TIMESTEPS = (2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5, 1.5625e-5)
+from .backend import MujocoBackend
+from .options import TIMESTEPS
+
 #: fixed cable time constant (s) of the study: 2 x the coarsest step (MuJoCo's clamp)
 SOLREF_TIMECONST = 5e-4
 
@@ -41,16 +44,6 @@ class StudyRow:
     order: float
     self_order: float
     wall_time: float
-
-
-def position_error(a, b) -> float:
-    """Largest world-position error (m) of M, m1, m2 between two trajectories on common times."""
-    n = min(a.time.size, b.time.size)
-    err = 0.0
-    for x, y in (("xM", "yM"), ("x1", "y1"), ("x2", "y2")):
-        e = np.hypot(a[x].values[:n] - b[x].values[:n], a[y].values[:n] - b[y].values[:n])
-        err = max(err, float(np.max(e)))
-    return err
 
 
 def _order(e_coarse: float, e_fine: float, dt_coarse: float, dt_fine: float) -> float:
@@ -68,10 +61,6 @@ def timestep_study(scenario: Scenario | str = "engine_agreement:quick",
 
     ``reference`` (a Trajectory) skips the reference run when given.
     """
-    from pendulab.backends.mujoco.backend import MujocoBackend
-
-    import pendulab
-
     sc = pendulab.load_scenario(scenario) if isinstance(scenario, str) else scenario
     if reference is None:
         reference = pendulab.simulate(sc, backend="reference")

@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pendulab.models.geometry import WorldState
 
 from pendulab.backend import (
     ENGINE_CAPABILITIES,
+    EngineBackend,
+    EngineRun,
     Option,
-    UnsupportedScenario,
-    initial_vector,
-    output_times,
+    Progress,
+    non_negative,
     positive,
-    require_smooth_friction,
-    resolve_options,
 )
 from pendulab.scenario import Scenario
 
@@ -38,7 +38,7 @@ OPTIONS = {
     "cable_stiffness": Option(float, 1e8, positive,
                               "penalty stiffness kc of the M-O1-O2-m1 cable (N/m); "
                               "stable for h < about 2 / sqrt(kc (1/M + 1/m1))"),
-    "cable_damping": Option(float, 2000.0, lambda v: None if v >= 0 else "must be >= 0",
+    "cable_damping": Option(float, 2000.0, non_negative,
                             "penalty damping cc of the cable (N s/m)"),
     "richardson": Option(bool, False, None,
                          "two runs at h and h/2 combined as 2 z(h/2) - z(h) (2nd order)"),
@@ -50,6 +50,9 @@ OPTIONS = {
 #: :mod:`pendulab.backends.pymunk`); used by benchmarks/engines_speed.py and validation
 ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 4e-5, "cable_stiffness": 1e8,
                                     "cable_damping": 2000.0, "richardson": True}
+#: timesteps (s) of the refinement study, coarsest first (1.6e-4 s and above is unstable at
+#: the default cable stiffness)
+TIMESTEPS = (8e-5, 4e-5, 2e-5, 1e-5, 5e-6)
 
 #: a state component beyond this (m, m/s) counts as diverged
 _DIVERGED = 1e6
@@ -107,7 +110,8 @@ def _sample(sc: RigScene, t: float, X0: float, X0d: float) -> list[float]:
 
 
 def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: float,
-                   opts: dict[str, Any], substeps: int = 1) -> RawRun:
+                   opts: dict[str, Any], substeps: int = 1,
+                   progress: Progress | None = None) -> RawRun:
     """Step the space from t_out[0] over the output times with steps of about h (s).
 
     Each output interval is cut into n = ceil(interval / h) equal steps; ``substeps``
@@ -171,6 +175,8 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         z[k] = row
         slack[k] = cable.slack_seen or row[12] <= 0.0
         k_done = k + 1
+        if progress is not None:
+            progress(float(t_out[k]))
     wall = _time.perf_counter() - start
     return RawRun(t_out[:k_done], z[:k_done], slack[:k_done], status, n_steps, wall)
 
@@ -188,50 +194,7 @@ def _combine(coarse: RawRun, fine: RawRun) -> RawRun:
                   coarse.wall + fine.wall)
 
 
-def _generalized(scenario: Scenario, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-    """State (n, 8) from logged world positions and velocities (exact, no differencing)."""
-    r = scenario.rig
-    X0, X0d = z[:, 0], z[:, 1]
-    x1, y1, vx1, vy1 = z[:, 4], z[:, 5], z[:, 6], z[:, 7]
-    dx = x1 - X0
-    ux = vx1 - X0d
-    l1 = np.hypot(dx, y1)
-    state = np.zeros((z.shape[0], 8))
-    state[:, 0] = l1
-    state[:, 2] = np.arctan2(dx, y1)
-    state[:, 4] = (dx * ux + y1 * vy1) / l1
-    # d/dt atan2(dx, dy) = (dy dx' - dx dy') / (dx^2 + dy^2)
-    state[:, 6] = (y1 * ux - dx * vy1) / l1**2
-    if scenario.rig.connection != "none":
-        ax, ay = z[:, 8] - x1, z[:, 9] - y1
-        wx, wy = z[:, 10] - vx1, z[:, 11] - vy1
-        L2 = np.hypot(ax, ay)
-        state[:, 1] = L2 - r.l20
-        state[:, 3] = np.arctan2(ax, ay)
-        state[:, 5] = (ax * wx + ay * wy) / L2
-        state[:, 7] = (ay * wx - ax * wy) / L2**2
-        x2, y2 = z[:, 8], z[:, 9]
-    else:
-        # no m2: report it where the reference's geometry puts it (l2 = phi2 = 0)
-        x2, y2 = x1, y1 + r.l20
-    pos = {"xM": z[:, 15], "yM": z[:, 2], "x1": x1, "y1": y1, "x2": x2, "y2": y2}
-    return state, pos
-
-
-def _energy(scenario: Scenario, z: np.ndarray, state: np.ndarray) -> np.ndarray:
-    """T + U (J) of the bodies and the link spring: the reference's definition, from the
-    engine's own velocities (M's too, so it stays right while the cable is slack)."""
-    r = scenario.rig
-    E = 0.5 * r.M * z[:, 3] ** 2 - r.M * r.g * z[:, 2]
-    E += 0.5 * r.m1 * (z[:, 6] ** 2 + z[:, 7] ** 2) - r.m1 * r.g * z[:, 5]
-    if r.connection != "none":
-        E += 0.5 * r.m2 * (z[:, 10] ** 2 + z[:, 11] ** 2) - r.m2 * r.g * z[:, 9]
-    if r.connection == "spring":
-        E += 0.5 * r.k * state[:, 1] ** 2
-    return E
-
-
-class PymunkBackend:
+class PymunkBackend(EngineBackend):
     """The rig in pymunk (Chipmunk 2-D), fixed-step semi-implicit Euler.
 
     Native in pymunk: dynamic bodies M, m1, m2 with gravity; M's vertical guide
@@ -249,44 +212,34 @@ class PymunkBackend:
 
     name = "pymunk"
     capabilities = ENGINE_CAPABILITIES
+    OPTIONS = OPTIONS
+    ACCURATE_OPTIONS = ACCURATE_OPTIONS
+    TIMESTEPS = TIMESTEPS
 
-    def check(self, scenario: Scenario) -> dict[str, Any]:
-        """Validated options; raises before any work for what the backend cannot do."""
-        opts = resolve_options(scenario, self.name, OPTIONS)
-        require_smooth_friction(scenario, self.name,
-                                "a fixed-step engine carries only the smooth law")
-        if scenario.friction.normal_tension not in ("quasi_static", "dynamic"):
-            raise UnsupportedScenario(
-                f"scenario key 'friction.normal_tension' = "
-                f"{scenario.friction.normal_tension!r}: not supported by the pymunk backend")
-        return opts
+    def engine_version(self) -> str:
+        return f"pymunk {pymunk.version}"
 
-    def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
-        from pendulab.trajectory import make_trajectory
-
-        opts = self.check(scenario)
-        t = output_times(scenario, t_eval)
-        y0 = initial_vector(scenario, initial_state)
+    def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
+             y0: np.ndarray, progress: Progress) -> EngineRun:
         h = opts["timestep"]
-        start = _time.perf_counter()
-        raw = run_fixed_step(scenario, t, y0, h, opts)
         if opts["richardson"]:
-            raw = _combine(raw, run_fixed_step(scenario, t, y0, h, opts, substeps=2))
-        wall = _time.perf_counter() - start
+            # progress follows the finer (longer) second run only
+            raw = _combine(run_fixed_step(scenario, times, y0, h, opts),
+                           run_fixed_step(scenario, times, y0, h, opts, substeps=2,
+                                          progress=progress))
+        else:
+            raw = run_fixed_step(scenario, times, y0, h, opts, progress=progress)
         z = raw.z
-        state, pos = _generalized(scenario, z)
-        r = scenario.rig
-        stretch = z[:, 2] + r.s + z[:, 0] + state[:, 0] - r.Ln
-        return make_trajectory(
-            scenario, raw.t, state, X0=z[:, 0], tension=z[:, 12], friction=z[:, 13],
-            F_em=z[:, 14], energy=_energy(scenario, z, state), status=raw.status,
-            backend=self.name, engine_version=f"pymunk {pymunk.version}",
-            wall_time=wall, positions=pos, slack=raw.slack,
-            extra={"cable_stretch": (stretch, "m")},
+        col = {name: z[:, i] for i, name in enumerate(_LOG)}
+        m2 = ((col["x2"], col["y2"], col["vx2"], col["vy2"])
+              if scenario.rig.connection != "none" else ())
+        world = WorldState(col["X0"], col["X0_dot"], col["xM"], col["yM"], col["vyM"],
+                           col["x1"], col["y1"], col["vx1"], col["vy1"], *m2)
+        return EngineRun(
+            raw.t, world, col["tension"], col["friction"], col["F_em"], raw.slack, raw.status,
             attrs={"timestep": h, "richardson": int(opts["richardson"]),
                    "cable_stiffness": opts["cable_stiffness"],
                    "cable_damping": opts["cable_damping"], "iterations": opts["iterations"],
                    "n_steps": raw.n_steps, "stepping_wall_time": raw.wall,
                    "engine_cable": "tension-only penalty force element (cannot push)",
-                   "integrator": "semi-implicit Euler (Chipmunk), fixed step",
-                   "min_tension": float(np.min(z[:, 12])) if z.size else float("nan")})
+                   "integrator": "semi-implicit Euler (Chipmunk), fixed step"})

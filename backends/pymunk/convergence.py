@@ -7,9 +7,8 @@ penalty cable's stretch floor (about M g / kc, 1.5e-7 m at kc = 1e8 N/m) is reac
 ``richardson = true`` the order is 2 down to the same floor. The error is the acceptance
 metric: the largest world-position error of M, m1, m2 over the run (m).
 
-``TIMESTEP_OPTION`` and ``TIMESTEPS`` tell :mod:`pendulab.validation.convergence` which option
-to refine and over which values (coarsest first; 1.6e-4 s and above is unstable at the
-default cable stiffness).
+The timesteps are the backend's ``TIMESTEPS``, the values :mod:`pendulab.validation.convergence`
+refines over too.
 """
 
 from __future__ import annotations
@@ -20,8 +19,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-TIMESTEP_OPTION = "timestep"
-TIMESTEPS = (8e-5, 4e-5, 2e-5, 1e-5, 5e-6)
+from .backend import TIMESTEPS, PymunkBackend
+
 DEFAULT_SCENARIO = "engine_agreement:quick"
 
 
@@ -71,7 +70,6 @@ def timestep_study(scenario: str = DEFAULT_SCENARIO, timesteps=TIMESTEPS, *,
 
     import pendulab
 
-    from .backend import PymunkBackend
 
     base = pendulab.load_scenario(scenario, overrides=dict(overrides or {}))
     ref = reference if reference is not None else pendulab.simulate(base, backend="reference")
