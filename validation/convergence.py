@@ -3,12 +3,10 @@ against wall time (the speed-accuracy picture).
 
 Generic over backends: a study varies one scenario key, the backend's *refinement knob*:
 
-- an engine: ``backends.<engine>.<option>``, where ``<option>`` is the engine's timestep
-  option. It is read from the engine package's ``convergence`` module (``TIMESTEP_OPTION``;
-  optional ``TIMESTEPS``, the values to use), else the first of ``timestep``, ``step_size``,
-  ``dt``, ``h`` found in the backend's ``OPTIONS``. The base value is the engine's
-  ``ACCURATE_OPTIONS[<option>]`` (module-level dict of its package), else the option default;
-  the study runs at ``base * 2**k``.
+- an engine: ``backends.<engine>.<option>``, where ``<option>`` is the registered backend
+  class's ``TIMESTEP_OPTION`` (None: no study) and the values its ``TIMESTEPS`` (when empty,
+  ``base * 2**k``). The base value is the class's ``ACCURATE_OPTIONS[<option>]``, else the
+  option's default in its ``OPTIONS`` (:class:`pendulab.backend.Backend`).
 - the reference (adaptive): ``simulation.rtol`` (atol tied to it). Its "order" is then the
   tolerance proportionality of the error (1 for a well-behaved adaptive method).
 
@@ -22,57 +20,21 @@ or joint compliance, the output resampling, the friction regularization...).
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ConvergencePoint", "ConvergenceStudy", "engine_package", "accurate_options",
-           "refinement_knob", "observed_order", "convergence_study"]
+from pendulab.registry import get_backend
 
-TIMESTEP_NAMES = ("timestep", "step_size", "dt", "h")
-
-
-def engine_package(name: str):
-    """The package of a backend (``pendulab.backends.mujoco``), or None if it cannot load."""
-    from pendulab.registry import get_backend
-
-    mod = type(get_backend(name)).__module__
-    parts = mod.split(".")
-    for k in range(len(parts), 0, -1):
-        try:
-            pkg = importlib.import_module(".".join(parts[:k]))
-        except ImportError:
-            continue
-        if hasattr(pkg, "__path__") or k == 1:
-            return pkg
-    return importlib.import_module(mod)
-
-
-def _package_attr(name: str, attr: str, default=None):
-    from pendulab.registry import get_backend
-
-    mod = importlib.import_module(type(get_backend(name)).__module__)
-    if hasattr(mod, attr):
-        return getattr(mod, attr)
-    return getattr(engine_package(name), attr, default)
+__all__ = ["ConvergencePoint", "ConvergenceStudy", "accurate_options", "refinement_knob",
+           "observed_order", "convergence_study"]
 
 
 def accurate_options(name: str) -> dict:
-    """The engine's ``ACCURATE_OPTIONS`` (``{}`` for the reference or when not declared)."""
-    if name == "reference":
-        return {}
-    return dict(_package_attr(name, "ACCURATE_OPTIONS", {}) or {})
-
-
-def _convergence_module(name: str):
-    pkg = engine_package(name)
-    try:
-        return importlib.import_module(pkg.__name__ + ".convergence")
-    except ImportError:
-        return None
+    """The registered backend's ``ACCURATE_OPTIONS`` (``{}`` when it declares none)."""
+    return dict(get_backend(name).ACCURATE_OPTIONS)
 
 
 @dataclass(frozen=True)
@@ -90,24 +52,12 @@ def refinement_knob(name: str, *, full: bool = False) -> Knob | None:
         # Tolerances from loose to the truth's neighbourhood; the truth runs at 1e-12.
         vals = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9) if full else (1e-4, 1e-6, 1e-8)
         return Knob("simulation.rtol", 1e-8, vals)
-    from pendulab.registry import get_backend
-
     backend = get_backend(name)
-    conv = _convergence_module(name)
-    option = getattr(conv, "TIMESTEP_OPTION", None) if conv is not None else None
-    schema = getattr(backend, "OPTIONS", None) or _package_attr(name, "OPTIONS", {}) or {}
-    if option is None:
-        option = next((o for o in TIMESTEP_NAMES if o in schema), None)
+    option = backend.TIMESTEP_OPTION
     if option is None:
         return None
-    acc = accurate_options(name)
-    base = acc.get(option)
-    if base is None and option in schema:
-        base = schema[option].default
-    if base is None:
-        return None
-    base = float(base)
-    declared = getattr(conv, "TIMESTEPS", None) if conv is not None else None
+    base = float(backend.ACCURATE_OPTIONS.get(option, backend.OPTIONS[option].default))
+    declared = backend.TIMESTEPS
     if declared:
         vals = tuple(sorted((float(v) for v in declared), reverse=True))
         if not full:

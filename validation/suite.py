@@ -7,7 +7,8 @@ Entries of a run are scenario names (``engine_agreement:quick``) or studies of a
 (orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`).
 
 The truth is the reference backend on the scenario as written. Each engine runs at its
-``ACCURATE_OPTIONS`` (the engine package's dict), then the user's ``--set`` overrides on top.
+``ACCURATE_OPTIONS`` (a class attribute of the registered backend), then the user's ``--set``
+overrides on top.
 Overrides of how a backend integrates (``backends.*``, ``simulation.rtol``, ``.atol``,
 ``.integrator``, ``.max_steps``) apply to the runs under test only, never to the truth: that is
 how ``--set simulation.rtol=1e-3`` makes the reference row worse, or
@@ -241,17 +242,17 @@ def _orbit_entry(name: str, backends: list[str], phys, test,
 def _capabilities(backends: list[str]) -> dict[str, tuple[frozenset, str]]:
     import inspect
 
-    from pendulab.validation.convergence import engine_package
-
     from pendulab.registry import get_backend
 
     out = {}
     for b in backends:
         be = get_backend(b)
-        doc = inspect.getdoc(type(be)) or ""
-        pkg_doc = inspect.getdoc(engine_package(b)) or ""
-        out[b] = (frozenset(getattr(be, "capabilities", frozenset())),
-                  doc if len(doc) >= len(pkg_doc) else pkg_doc)
+        # the engine's own account: its class docstring, or its package's when that says more
+        cls = type(be)
+        doc = inspect.getdoc(cls) or ""
+        package = sys.modules.get(cls.__module__.rpartition(".")[0]) or inspect.getmodule(cls)
+        pkg_doc = inspect.getdoc(package) or ""
+        out[b] = (frozenset(be.capabilities), doc if len(doc) >= len(pkg_doc) else pkg_doc)
     return out
 
 

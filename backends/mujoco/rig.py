@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from pendulab.backend import resolve_options
+from pendulab.backend import initial_vector, resolve_options
 from pendulab.scenario import Scenario
 
 from .options import OPTIONS, spec_options
@@ -81,8 +81,6 @@ def initial_configuration(scenario: Scenario, y0: np.ndarray | None = None,
     """Positions and velocities of every body for the 8-vector ``y0`` at time ``t0`` (s)."""
     from pendulab.models import geometry
     from pendulab.models.actuators.shared import ActuatorSet
-
-    from pendulab.backend import initial_vector
 
     r = scenario.rig
     t0 = scenario.simulation.t_start if t0 is None else float(t0)

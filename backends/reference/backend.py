@@ -14,12 +14,12 @@ import numpy as np
 from pendulab.models import kernel as K
 
 from pendulab.backend import (
+    CAPABILITIES,
+    Backend,
     Option,
-    UnsupportedScenario,
     initial_vector,
     output_times,
     positive,
-    resolve_options,
 )
 from pendulab.scenario import Scenario
 
@@ -277,24 +277,16 @@ def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts)
         n_rejected=sum(r.n_rejected for r in pieces), p=last.p)
 
 
-class ReferenceBackend:
+class ReferenceBackend(Backend):
     """The verified reference ODE (compiled Dormand-Prince / DOP853, or scipy)."""
 
     name = "reference"
-    capabilities = frozenset({
-        "sine", "crank_servo_sine", "crank_slider_sine", "solenoid", "switching",
-        "coulomb_viscous", "stick_slip", "lugre", "dynamic_normal_tension",
-        "quasi_static_normal_tension", "unilateral_cable", "bilateral_cable",
-        "connection_spring", "connection_cable", "connection_none", "variational",
-    })
-
-    def check(self, scenario: Scenario) -> dict:
-        opts = resolve_options(scenario, self.name, OPTIONS)
-        if scenario.friction.model == "stick_slip" and scenario.rig.cable == "unilateral":
-            raise UnsupportedScenario(
-                "scenario key 'friction.model' = 'stick_slip': not combined with "
-                "rig.cable = 'unilateral' in the reference backend")
-        return opts
+    # every capability but stick-slip on a unilateral cable (the stick-slip integrator
+    # switches between taut-cable modes only)
+    capabilities = CAPABILITIES - {"unilateral_stick_slip"}
+    OPTIONS = OPTIONS
+    # adaptive: its accuracy is the scenario's rtol/atol, not an option
+    ACCURATE_OPTIONS: dict = {}
 
     def simulate(self, scenario: Scenario, *, t_eval=None, initial_state=None):
         opts = self.check(scenario)
