@@ -402,6 +402,11 @@ def _validate(sc: Scenario) -> None:
         raise _err("friction.mu", list(sc.friction.mu), "must be >= 0")
     if any(d < 0 for d in sc.friction.d):
         raise _err("friction.d", list(sc.friction.d), "must be >= 0")
+    if sc.friction.model == "none" and any(d > 0 for d in sc.friction.d):
+        # one meaning on every backend: "none" is no bearing friction at all
+        raise _err("friction.d", list(sc.friction.d),
+                   "must be [0, 0] with friction.model = 'none' (for a purely viscous bearing "
+                   "use friction.model = 'coulomb_viscous' with friction.mu = [0, 0])")
     if sc.rig.connection == "spring" and sc.rig.k <= 0:
         raise _err("rig.k", sc.rig.k, "must be > 0 for connection = 'spring'")
     sim = sc.simulation

@@ -1,18 +1,25 @@
-"""Contract tests: every registered backend x every simulation scenario (its quick variant).
+"""Contract tests: every registered backend x every simulation scenario (its quick variant),
+and every backend x every capability.
 
 Like dm_control's suite tests every registered task, these run each backend on each bundled
 scenario of study kind "time_history", shortened to a fraction of a second: the same
 Trajectory variables, units, statuses and provenance, or a clean UnsupportedScenario raised
-before the run starts. An engine that lands is checked here without new test code.
+before the run starts. The declared ``capabilities`` are held to what the backend does: each
+capability it lacks is refused before any work, each one it claims runs. An engine that lands
+is checked here without new test code (:mod:`tests.test_toy_engine` registers a fifth one).
 """
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
+from capability_scenarios import REQUIRING, requiring
 
 import pendulab
-from pendulab.backend import Backend, UnsupportedScenario
+import pendulab.backend as contract
+from pendulab.backend import CAPABILITIES, Backend, UnsupportedScenario, required_capabilities
 from pendulab.registry import backend_names, get_backend
 from pendulab.scenario import ScenarioError, list_scenarios, load_scenario
 from pendulab.trajectory import UNITS, VARIABLES, is_valid_status
@@ -32,6 +39,52 @@ def _simulation_scenarios() -> list[str]:
 
 SCENARIOS = _simulation_scenarios()
 BACKENDS = backend_names()
+
+
+def _pairs(lacking: bool) -> list[tuple[str, str]]:
+    return [(b, c) for b in BACKENDS for c in sorted(CAPABILITIES)
+            if (c in get_backend(b).capabilities) != lacking]
+
+
+def test_every_capability_has_a_scenario_requiring_it():
+    assert set(REQUIRING) == CAPABILITIES
+    for cap in CAPABILITIES:
+        assert cap in required_capabilities(requiring(cap)), cap
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_capabilities_are_known(backend):
+    assert get_backend(backend).capabilities <= CAPABILITIES
+
+
+@pytest.mark.parametrize(("backend", "capability"), _pairs(lacking=True))
+def test_lacking_capability_is_refused_before_any_work(backend, capability, monkeypatch):
+    b = get_backend(backend)
+    sc = requiring(capability)
+
+    def no_work(*args, **kwargs):
+        raise AssertionError(f"{backend} started work on a scenario requiring {capability}")
+
+    # output times come right after the checks in every backend: making them fails the test
+    monkeypatch.setattr(contract, "output_times", no_work)
+    module = sys.modules[type(b).__module__]
+    if hasattr(module, "output_times"):
+        monkeypatch.setattr(module, "output_times", no_work)
+    with pytest.raises(UnsupportedScenario, match="scenario key '") as exc:
+        b.simulate(sc)
+    # one refusal per missing capability; the first is raised
+    refused = [str(e) for e in contract.refusals(sc, backend, b.capabilities)]
+    assert any(f"capability '{capability}'" in r for r in refused)
+    assert str(exc.value) == refused[0]
+
+
+@pytest.mark.parametrize(("backend", "capability"), _pairs(lacking=False))
+def test_claimed_capability_runs(backend, capability):
+    sc = requiring(capability)
+    ds = get_backend(backend).simulate(sc)
+    assert ds.attrs["status"] == "completed", ds.attrs["status"]
+    assert ds["time"].values[-1] == pytest.approx(sc.simulation.t_end)
+    assert np.all(np.isfinite(ds["l1"].values)) and np.all(np.isfinite(ds["energy"].values))
 
 
 def test_registry_lists_the_four_backends():
@@ -61,9 +114,11 @@ def test_contract(backend, scenario, reference_runs):
     try:
         ds = b.simulate(sc)
     except UnsupportedScenario as exc:
-        # a refusal must name a scenario key, and happen before any work
+        # a refusal names a scenario key, and only what the backend lacks is refused
         assert "scenario key '" in str(exc)
+        assert required_capabilities(sc) - b.capabilities
         return
+    assert required_capabilities(sc) <= b.capabilities
     t = ds["time"].values
     assert t[0] == pytest.approx(sc.simulation.t_start)
     assert np.all(np.diff(t) > 0)
@@ -117,6 +172,27 @@ def test_initial_state_argument(backend):
     y0[2] = 0.2
     ds = get_backend(backend).simulate(sc, initial_state=y0)
     assert ds["phi1"].values[0] == pytest.approx(0.2, abs=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_read_only_t_eval(backend):
+    """``t_eval=traj.time.values`` (a read-only array) is accepted and left untouched."""
+    sc = load_scenario("engine_agreement:quick", overrides={"simulation.t_end": 0.1})
+    t = pendulab.simulate(sc, backend="reference")["time"].values
+    t.flags.writeable = False
+    ds = get_backend(backend).simulate(sc, t_eval=t)
+    np.testing.assert_array_equal(ds["time"].values, t)
+
+
+def test_friction_none_with_bearing_damping_is_a_named_error():
+    """One meaning on every backend: 'none' carries no viscous bearing term either."""
+    with pytest.raises(ScenarioError, match=r"friction\.d.*coulomb_viscous"):
+        load_scenario("conservative", {"friction.d": [1.0, 1.0]})
+    sc = load_scenario("conservative", {"friction.model": "coulomb_viscous",
+                                        "friction.d": [1.0, 1.0], "simulation.t_end": 0.2})
+    ref = pendulab.simulate(sc, backend="reference")
+    eng = pendulab.simulate(sc, backend="pymunk")
+    assert np.max(np.abs(eng["l1"].values - ref["l1"].values)) < 1e-4
 
 
 def test_unknown_backend_is_a_named_error():
