@@ -1,5 +1,8 @@
 """Exudyn backend: the rig built from Exudyn items (see :mod:`.backend`)."""
 
-from .backend import ACCURATE_OPTIONS, OPTIONS, ExudynBackend
+from .backend import ExudynBackend
+
+OPTIONS = ExudynBackend.OPTIONS
+ACCURATE_OPTIONS = ExudynBackend.ACCURATE_OPTIONS
 
 __all__ = ["ExudynBackend", "OPTIONS", "ACCURATE_OPTIONS"]

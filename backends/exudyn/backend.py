@@ -41,15 +41,8 @@ from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.models.geometry import WorldState
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-from pendulab.backend import (
-    ENGINE_CAPABILITIES,
-    EngineBackend,
-    EngineRun,
-    Option,
-    Progress,
-    non_negative,
-    positive,
-)
+from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
+from pendulab.options import Option, non_negative, positive
 from pendulab.scenario import Scenario
 
 from .model import build_rig
@@ -76,29 +69,6 @@ def _fraction(v: float) -> str | None:
     return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
 
 
-OPTIONS = {
-    "timestep": Option(float, 1e-4, positive, "fixed step h of the integrator (s)"),
-    "solver": Option(str, "generalized_alpha", _solver_check,
-                     "implicit solver: generalized_alpha | trapezoidal_index2"),
-    "spectral_radius": Option(float, 0.9, _fraction,
-                              "generalized-alpha spectral radius at infinity (-)"),
-    "cable_stiffness": Option(float, 1e8, positive,
-                              "axial stiffness EA of the cable (N); stiffness EA/L"),
-    "cable_damping": Option(float, 4.0e4, non_negative,
-                            "axial damping DA of the cable (N s); damping DA/L"),
-    "regularization_force": Option(float, 0.01, positive,
-                                   "reeving regularization force F_reg (N): compression is "
-                                   "limited to about -F_reg"),
-    "link_cable_damping_ratio": Option(float, 0.05, non_negative,
-                                       "damping ratio of the tension-only m1-m2 rope "
-                                       "(connection 'cable')"),
-}
-
-# Measured to meet the agreement targets (position error < 1e-5 m on engine_agreement).
-ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 1e-4, "cable_stiffness": 1e8,
-                                    "cable_damping": 4.0e4, "regularization_force": 0.01}
-#: timesteps (s) of the refinement study
-TIMESTEPS = (4e-4, 2e-4, 1e-4, 5e-5)
 
 
 def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
@@ -262,9 +232,29 @@ class ExudynBackend(EngineBackend):
 
     name = "exudyn"
     capabilities = ENGINE_CAPABILITIES
-    OPTIONS = OPTIONS
-    ACCURATE_OPTIONS = ACCURATE_OPTIONS
-    TIMESTEPS = TIMESTEPS
+    OPTIONS = {
+        "timestep": Option(float, 1e-4, positive, "fixed step h of the integrator (s)"),
+        "solver": Option(str, "generalized_alpha", _solver_check,
+                         "implicit solver: generalized_alpha | trapezoidal_index2"),
+        "spectral_radius": Option(float, 0.9, _fraction,
+                                  "generalized-alpha spectral radius at infinity (-)"),
+        "cable_stiffness": Option(float, 1e8, positive,
+                                  "axial stiffness EA of the cable (N); stiffness EA/L"),
+        "cable_damping": Option(float, 4.0e4, non_negative,
+                                "axial damping DA of the cable (N s); damping DA/L"),
+        "regularization_force": Option(float, 0.01, positive,
+                                       "reeving regularization force F_reg (N): compression is "
+                                       "limited to about -F_reg"),
+        "link_cable_damping_ratio": Option(float, 0.05, non_negative,
+                                           "damping ratio of the tension-only m1-m2 rope "
+                                           "(connection 'cable')"),
+    }
+
+    # Measured to meet the agreement targets (position error < 1e-5 m on engine_agreement).
+    ACCURATE_OPTIONS = {"timestep": 1e-4, "cable_stiffness": 1e8,
+                        "cable_damping": 4.0e4, "regularization_force": 0.01}
+    #: timesteps (s) of the refinement study
+    TIMESTEPS = (4e-4, 2e-4, 1e-4, 5e-5)
 
     def engine_version(self) -> str:
         return f"exudyn {exu.__version__}"

@@ -23,7 +23,9 @@ import numpy as np
 import pendulab
 from pendulab.trajectory import position_error
 
-from .backend import TIMESTEPS
+from .backend import ExudynBackend
+
+TIMESTEPS = ExudynBackend.TIMESTEPS
 
 STIFFNESSES = (1e6, 1e7, 1e8, 1e9)
 

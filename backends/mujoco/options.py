@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pendulab.backend import Option, positive
+from pendulab.options import Option, positive
 
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 

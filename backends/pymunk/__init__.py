@@ -11,6 +11,9 @@ optional Richardson extrapolation (``richardson = true``) for second-order accur
 Stick-slip and LuGre friction are not supported.
 """
 
-from .backend import ACCURATE_OPTIONS, OPTIONS, PymunkBackend
+from .backend import PymunkBackend
+
+OPTIONS = PymunkBackend.OPTIONS
+ACCURATE_OPTIONS = PymunkBackend.ACCURATE_OPTIONS
 
 __all__ = ["ACCURATE_OPTIONS", "OPTIONS", "PymunkBackend"]

@@ -19,40 +19,11 @@ import numpy as np
 import pymunk
 from pendulab.models.geometry import WorldState
 
-from pendulab.backend import (
-    ENGINE_CAPABILITIES,
-    EngineBackend,
-    EngineRun,
-    Option,
-    Progress,
-    non_negative,
-    positive,
-)
+from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
+from pendulab.options import Option, non_negative, positive
 from pendulab.scenario import Scenario
 
 from .scene import STOP_L1_LOWER, STOP_NONE, RigScene, build_scene
-
-OPTIONS = {
-    "timestep": Option(float, 1e-5, positive,
-                       "fixed step h (s); steps shrink slightly to land on output times"),
-    "cable_stiffness": Option(float, 1e8, positive,
-                              "penalty stiffness kc of the M-O1-O2-m1 cable (N/m); "
-                              "stable for h < about 2 / sqrt(kc (1/M + 1/m1))"),
-    "cable_damping": Option(float, 2000.0, non_negative,
-                            "penalty damping cc of the cable (N s/m)"),
-    "richardson": Option(bool, False, None,
-                         "two runs at h and h/2 combined as 2 z(h/2) - z(h) (2nd order)"),
-    "iterations": Option(int, 10, positive,
-                         "Chipmunk solver iterations (groove joint, rope link)"),
-}
-
-#: options meeting the issue's accuracy targets (errors in the module docstring of
-#: :mod:`pendulab.backends.pymunk`); used by benchmarks/engines_speed.py and validation
-ACCURATE_OPTIONS: dict[str, Any] = {"timestep": 4e-5, "cable_stiffness": 1e8,
-                                    "cable_damping": 2000.0, "richardson": True}
-#: timesteps (s) of the refinement study, coarsest first (1.6e-4 s and above is unstable at
-#: the default cable stiffness)
-TIMESTEPS = (8e-5, 4e-5, 2e-5, 1e-5, 5e-6)
 
 #: a state component beyond this (m, m/s) counts as diverged
 _DIVERGED = 1e6
@@ -212,9 +183,27 @@ class PymunkBackend(EngineBackend):
 
     name = "pymunk"
     capabilities = ENGINE_CAPABILITIES
-    OPTIONS = OPTIONS
-    ACCURATE_OPTIONS = ACCURATE_OPTIONS
-    TIMESTEPS = TIMESTEPS
+    OPTIONS = {
+        "timestep": Option(float, 1e-5, positive,
+                           "fixed step h (s); steps shrink slightly to land on output times"),
+        "cable_stiffness": Option(float, 1e8, positive,
+                                  "penalty stiffness kc of the M-O1-O2-m1 cable (N/m); "
+                                  "stable for h < about 2 / sqrt(kc (1/M + 1/m1))"),
+        "cable_damping": Option(float, 2000.0, non_negative,
+                                "penalty damping cc of the cable (N s/m)"),
+        "richardson": Option(bool, False, None,
+                             "two runs at h and h/2 combined as 2 z(h/2) - z(h) (2nd order)"),
+        "iterations": Option(int, 10, positive,
+                             "Chipmunk solver iterations (groove joint, rope link)"),
+    }
+
+    #: options meeting the issue's accuracy targets (errors in the module docstring of
+    #: :mod:`pendulab.backends.pymunk`); used by benchmarks/engines_speed.py and validation
+    ACCURATE_OPTIONS = {"timestep": 4e-5, "cable_stiffness": 1e8,
+                        "cable_damping": 2000.0, "richardson": True}
+    #: timesteps (s) of the refinement study, coarsest first (1.6e-4 s and above is unstable at
+    #: the default cable stiffness)
+    TIMESTEPS = (8e-5, 4e-5, 2e-5, 1e-5, 5e-6)
 
     def engine_version(self) -> str:
         return f"pymunk {pymunk.version}"

@@ -19,7 +19,9 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from .backend import TIMESTEPS, PymunkBackend
+from .backend import PymunkBackend
+
+TIMESTEPS = PymunkBackend.TIMESTEPS
 
 DEFAULT_SCENARIO = "engine_agreement:quick"
 
