@@ -163,9 +163,12 @@ def test_diverging_run_gives_status_diverged():
     assert np.all(np.isfinite(exu.l1.values))
 
 
-def test_quiet_fast_and_writable(capfd, tmp_path):
+def test_quiet_fast_and_writable(capfd, tmp_path, monkeypatch):
+    from pendulab import progress
     from pendulab.trajectory import read_trajectory, write_trajectory
 
+    # Exudyn itself prints nothing (pendulab's own progress bar is switched off here)
+    monkeypatch.setattr(progress, "_ENABLED", [False])
     exu = pendulab.simulate(_scenario("engine_agreement:quick"), backend="exudyn")
     out, err = capfd.readouterr()
     assert out == "" and err == ""

@@ -88,8 +88,11 @@ def test_other_connections_run(connection):
     assert mj.attrs["status"] == "completed"
     # the rope link stretches under m2's weight; the reference's link is rigid
     assert position_error(mj, ref) < (1e-5 if connection == "none" else 1e-4)
-    if connection != "spring":
-        assert np.all(mj.l2.values == 0)
+    if connection == "none":
+        assert np.all(mj.l2.values == 0) and np.all(mj.phi2.values == 0)
+    else:
+        # l2 is the engine rope's own extension (m), as on every engine: at most its stretch
+        assert np.max(np.abs(mj.l2.values)) < 1e-4
 
 
 def test_unknown_and_bad_options():
