@@ -17,7 +17,11 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from pendulab.models import geometry
+from pendulab.models.actuators.crank import CrankDrive
+from pendulab.models.actuators.shared import ActuatorSet
 
+import pendulab
 from pendulab.backend import initial_vector, resolve_options
 from pendulab.scenario import Scenario
 
@@ -79,9 +83,6 @@ def to_world(X: float, Y: float, depth: float = 0.0) -> list[float]:
 def initial_configuration(scenario: Scenario, y0: np.ndarray | None = None,
                           t0: float | None = None) -> InitialConfiguration:
     """Positions and velocities of every body for the 8-vector ``y0`` at time ``t0`` (s)."""
-    from pendulab.models import geometry
-    from pendulab.models.actuators.shared import ActuatorSet
-
     r = scenario.rig
     t0 = scenario.simulation.t_start if t0 is None else float(t0)
     y = initial_vector(scenario, y0)
@@ -90,8 +91,6 @@ def initial_configuration(scenario: Scenario, y0: np.ndarray | None = None,
     vel = geometry.velocities(y[:4], y[4:], X0d, r.l20)
     alpha = alpha_dot = rod_rate = 0.0
     if scenario.excitation.kind == "crank":
-        from pendulab.models.actuators.crank import CrankDrive
-
         cd = CrankDrive.from_scenario(scenario)
         al, ald, _ = cd.servo_state(t0)
         alpha, alpha_dot = float(al), float(ald)
@@ -134,8 +133,6 @@ def pendulum_extent(scenario: Scenario) -> tuple[float, float, float]:
         reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
         ext = (-reach, reach, reach)
         try:
-            import pendulab
-
             sc = scenario.replace(**{"simulation.dt_output": 0.01, "simulation.rtol": 1e-6,
                                      "simulation.atol": 1e-6})
             ds = pendulab.simulate(sc, backend="reference")
@@ -295,8 +292,6 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
 def _place_crank(spec: mujoco.MjSpec, scenario: Scenario, ic: InitialConfiguration,
                  solref, solimp) -> None:
     """Crank, rod and closure at the initial servo angle (crank frame shifted so y2 = 0)."""
-    from pendulab.models.actuators.crank import CrankDrive
-
     cd = CrankDrive.from_scenario(scenario)
     a, b = cd.crank, cd.rod
     al = ic.alpha
