@@ -97,6 +97,15 @@ def test_backend_satisfies_protocol(backend):
     assert isinstance(b, Backend)
     assert b.name == backend
     assert isinstance(b.capabilities, frozenset) and b.capabilities
+    # the class attributes validation reads: accurate options are valid options, the
+    # refinement knob is one of them
+    assert set(b.ACCURATE_OPTIONS) <= set(b.OPTIONS)
+    sc = load_scenario("engine_agreement:quick", overrides={
+        f"backends.{backend}.{k}": v for k, v in b.ACCURATE_OPTIONS.items()})
+    opts = b.check(sc)
+    assert all(opts[k] == v for k, v in b.ACCURATE_OPTIONS.items())
+    assert b.TIMESTEP_OPTION is None or b.TIMESTEP_OPTION in b.OPTIONS
+    assert list(b.TIMESTEPS) == sorted(b.TIMESTEPS, reverse=True)
 
 
 @pytest.fixture(scope="module")
