@@ -8,21 +8,13 @@ the largest world-position error against a tight reference, all in one run.
 from __future__ import annotations
 
 import argparse
-import importlib
 import time
 
 import numpy as np
+from pendulab.validation.convergence import accurate_options
 
 import pendulab
 from pendulab.registry import backend_names
-
-
-def accurate_options(backend: str) -> dict:
-    try:
-        mod = importlib.import_module(f"pendulab.backends.{backend}")
-    except ImportError:
-        return {}
-    return dict(getattr(mod, "ACCURATE_OPTIONS", {}))
 
 
 def position_error(ds, ref) -> float:
