@@ -272,6 +272,13 @@ class Friction:
     stribeck_speed: float = positive(1.0e-3)
     static_ratio: float = non_negative(1.0)
 
+    def _check(self, prefix: str) -> None:
+        if self.model == "none" and any(d > 0 for d in self.d):
+            # one meaning on every backend: "none" is no bearing friction at all
+            raise _err(_join(prefix, "d"), list(self.d),
+                       "must be [0, 0] with friction.model = 'none' (for a purely viscous "
+                       "bearing use friction.model = 'coulomb_viscous' with friction.mu = [0, 0])")
+
 
 @dataclass(frozen=True)
 class Initial:
