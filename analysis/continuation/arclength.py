@@ -1,0 +1,159 @@
+"""Pseudo-arclength continuation of a branch of fixed points of a period map.
+
+Predictor: a step ``ds`` along the unit tangent of the branch in ``(y, p)``. Corrector: Newton
+on the hyperplane normal to the tangent (:func:`.shooting.correct_on_branch`), which passes
+folds, where the parameter turns back, without special handling. Step control: halve on a
+failed correction or a tangent turning more than ``max_turn``; grow by 1.5 when the corrector
+needed at most 3 evaluations. The branch ends when it leaves the parameter range
+``[p_start, p_stop]`` (the last orbit sits exactly on the boundary crossed; status "completed"
+at ``p_stop``, "left_range" when a fold turned it back through ``p_start``), when ``ds`` falls
+below ``ds_min`` ("step_too_small") or after ``max_steps`` ("max_steps").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bifurcations import Bifurcation, locate_bifurcations
+from .floquet import is_stable, multipliers, test_values
+from .period_map import MapValue, PeriodMap
+from .shooting import NewtonResult, correct_on_branch, solve_orbit
+
+__all__ = ["Branch", "ContinuationSettings", "continue_branch", "branch_tangent"]
+
+
+@dataclass(frozen=True)
+class ContinuationSettings:
+    """Step control and tolerances (ds in the Euclidean norm of ``(y, p)``)."""
+
+    ds: float = 0.02
+    ds_min: float = 1e-6
+    ds_max: float = 0.1
+    max_steps: int = 2000
+    max_turn: float = 0.5  # rad between successive tangents
+    newton_tol: float = 1e-10
+    location_tol: float = 1e-9  # in arclength, which bounds the error in the parameter
+    zero_tol: float = 1e-9  # test values below this carry no sign
+    stability_tol: float = 1e-8
+
+
+@dataclass
+class Branch:
+    """A continued branch of period-k orbits.
+
+    p: parameter of each orbit, shape (m,); y: state at phase 0, shape (m, n);
+    multipliers: Floquet multipliers, complex, shape (m, n), by decreasing modulus;
+    stable: shape (m,); tests: (fold, period_doubling, neimark_sacker) test values, (m, 3);
+    bifurcations: located events in branch order; status: why the branch ended;
+    period: the period multiple k.
+    """
+
+    p: np.ndarray
+    y: np.ndarray
+    multipliers: np.ndarray
+    stable: np.ndarray
+    tests: np.ndarray
+    bifurcations: list[Bifurcation]
+    status: str
+    period: int = 1
+    message: str = ""
+    tangents: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "completed"
+
+
+def branch_tangent(value: MapValue, previous: np.ndarray | None, direction: float) -> np.ndarray:
+    """Unit null vector of ``[M - I, dP/dp]``, oriented along ``previous`` (or, at the start,
+    towards increasing ``direction * p``)."""
+    n = value.state.size
+    A = np.column_stack((value.monodromy - np.eye(n), value.parameter_derivative))
+    if previous is not None:
+        try:
+            t = np.linalg.solve(np.vstack((A, previous)), np.append(np.zeros(n), 1.0))
+        except np.linalg.LinAlgError:
+            t = np.linalg.svd(A)[2][-1]
+        t /= np.linalg.norm(t)
+        return t if t @ previous >= 0 else -t
+    t = np.linalg.svd(A)[2][-1]
+    return t if t[-1] * direction >= 0 else -t
+
+
+def _empty(n: int, status: str, message: str, k: int) -> Branch:
+    return Branch(np.empty(0), np.empty((0, n)), np.empty((0, n), complex), np.empty(0, bool),
+                  np.empty((0, 3)), [], status, k, message, np.empty((0, n + 1)))
+
+
+def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_stop: float, *,
+                    period: int = 1, settings: ContinuationSettings = ContinuationSettings(),
+                    start: NewtonResult | None = None, tangent: np.ndarray | None = None,
+                    on_point: Callable[[float], None] | None = None) -> Branch:
+    """Continue the orbit of ``period_map`` through the guess ``y0`` from ``p_start`` to
+    ``p_stop``; ``start``/``tangent`` resume from a known orbit (branch switching)."""
+    cfg = settings
+    y0 = np.asarray(y0, dtype=float)
+    n = y0.size
+    direction = 1.0 if p_stop >= p_start else -1.0
+    lo, hi = min(p_start, p_stop), max(p_start, p_stop)
+    first = start or solve_orbit(period_map, y0, p_start, tol=cfg.newton_tol)
+    if not first.converged:
+        return _empty(n, "initial_orbit_failed",
+                      f"no orbit at p = {p_start}: {first.status.value} {first.message}", period)
+
+    points: list[NewtonResult] = [first]
+    t = branch_tangent(first.value, tangent, direction)
+    tangents = [t]
+    mus = [multipliers(first.value.monodromy)]
+    taus = [test_values(mus[0])]
+    bifurcations: list[Bifurcation] = []
+    ds = cfg.ds
+    status, message = "max_steps", ""
+    for _ in range(cfg.max_steps):
+        X = np.append(points[-1].y, points[-1].p)
+        res = correct_on_branch(period_map, X + ds * t, t, tol=cfg.newton_tol,
+                                max_step=max(10 * ds, 1e-3))
+        t_new = branch_tangent(res.value, t, direction) if res.converged else None
+        if t_new is None or np.arccos(np.clip(t_new @ t, -1.0, 1.0)) > cfg.max_turn:
+            ds *= 0.5
+            if ds < cfg.ds_min:
+                status = "step_too_small"
+                message = f"ds < {cfg.ds_min} at p = {points[-1].p}: {res.status.value}"
+                break
+            continue
+        boundary = hi if res.p > hi else lo if res.p < lo else None
+        if boundary is not None:
+            # Land the last orbit on the boundary crossed: Newton at fixed p from the secant.
+            w = (boundary - points[-1].p) / (res.p - points[-1].p)
+            guess = points[-1].y + w * (res.y - points[-1].y)
+            end = solve_orbit(period_map, guess, boundary, tol=cfg.newton_tol)
+            if end.converged:
+                res, t_new = end, branch_tangent(end.value, t, direction)
+        mu = multipliers(res.value.monodromy)
+        tau = test_values(mu)
+        X_new = np.append(res.y, res.p)
+        bifurcations += locate_bifurcations(period_map, X, X_new, mus[-1], mu,
+                                            len(points) - 1, period=period,
+                                            zero_tol=cfg.zero_tol,
+                                            stability_tol=cfg.stability_tol,
+                                            location_tol=cfg.location_tol,
+                                            newton_tol=cfg.newton_tol)
+        points.append(res)
+        tangents.append(t_new)
+        mus.append(mu)
+        taus.append(tau)
+        t = t_new
+        if on_point is not None:
+            on_point(res.p)
+        if boundary is not None:
+            status = "completed" if boundary == (hi if direction > 0 else lo) else "left_range"
+            break
+        if res.iterations <= 3:
+            ds = min(ds * 1.5, cfg.ds_max)
+    mu_arr = np.array(mus)
+    return Branch(np.array([r.p for r in points]), np.array([r.y for r in points]), mu_arr,
+                  np.array([is_stable(m, cfg.stability_tol) for m in mu_arr]), np.array(taus),
+                  bifurcations, status, period, message, np.array(tangents))
