@@ -89,12 +89,12 @@ def _empty(n: int, status: str, message: str, k: int) -> Branch:
 
 
 def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_stop: float, *,
-                    period: int = 1, settings: ContinuationSettings = ContinuationSettings(),
+                    period: int = 1, settings: ContinuationSettings | None = None,
                     start: NewtonResult | None = None, tangent: np.ndarray | None = None,
                     on_point: Callable[[float], None] | None = None) -> Branch:
     """Continue the orbit of ``period_map`` through the guess ``y0`` from ``p_start`` to
     ``p_stop``; ``start``/``tangent`` resume from a known orbit (branch switching)."""
-    cfg = settings
+    cfg = settings or ContinuationSettings()
     y0 = np.asarray(y0, dtype=float)
     n = y0.size
     direction = 1.0 if p_stop >= p_start else -1.0

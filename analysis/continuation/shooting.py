@@ -8,7 +8,7 @@ and failure are statuses of the returned :class:`NewtonResult`, never exceptions
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -17,7 +17,7 @@ from .period_map import MapValue, PeriodMap, PeriodMapError
 __all__ = ["NewtonStatus", "NewtonResult", "solve_orbit", "correct_on_branch"]
 
 
-class NewtonStatus(str, Enum):
+class NewtonStatus(StrEnum):
     CONVERGED = "converged"
     MAX_ITERATIONS = "max_iterations"
     SINGULAR = "singular"

@@ -21,12 +21,13 @@ __all__ = ["switch_period_doubling"]
 
 def switch_period_doubling(base_map: PeriodMap, bifurcation: Bifurcation, p_stop: float, *,
                            offset: float = 1e-3,
-                           settings: ContinuationSettings = ContinuationSettings()) -> Branch:
+                           settings: ContinuationSettings | None = None) -> Branch:
     """The period-2k branch born at ``bifurcation`` (a period doubling of the period-k branch
     of the one-period map ``base_map``), continued towards ``p_stop``.
 
     offset: distance (state units) from the period-k orbit along the critical eigenvector at
     which the first period-2k orbit is sought."""
+    settings = settings or ContinuationSettings()
     k = bifurcation.period
     n = bifurcation.y.size
     if bifurcation.kind != "period_doubling" or bifurcation.eigenvector is None:

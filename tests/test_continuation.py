@@ -1,0 +1,172 @@
+"""Continuation of periodic orbits against closed forms and brute force: the Mathieu
+equation's period-doubling points (Mathieu characteristic values), a damped linear oscillator
+(analytic multipliers and steady state), the Duffing oscillator's folds (the jumps of upward
+and downward frequency sweeps) and the logistic map's period-doubling cascade (closed-form
+period-2 orbit)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pendulab.analysis.continuation import (
+    MapValue,
+    NewtonStatus,
+    PeriodMapError,
+    continue_branch,
+    continue_orbits,
+    solve_orbit,
+    switch_period_doubling,
+)
+from scipy.integrate import solve_ivp
+from scipy.special import mathieu_a, mathieu_b
+
+# --- Mathieu: y'' + (a - 2 q cos 2t) y = 0, period pi -------------------------------------
+
+
+@pytest.mark.parametrize(("q", "a_start", "a_stop"), [(1.0, -0.3, 3.0), (3.0, -2.81, 2.9)])
+def test_mathieu_period_doubling_points_are_the_characteristic_values(q, a_start, a_stop):
+    # The range starts between a_0(q) and b_1(q) and stops between a_1(q) and b_2(q): the zero
+    # orbit is neutrally stable at both ends and unstable in the first tongue b_1 < a < a_1,
+    # where one multiplier lies beyond -1.
+    def f(t, y, a):
+        return np.array([y[1], -(a - 2.0 * q * math.cos(2.0 * t)) * y[0]])
+
+    def jac(t, y, a):
+        return np.array([[0.0, 1.0], [-(a - 2.0 * q * math.cos(2.0 * t)), 0.0]])
+
+    branch = continue_orbits(f, [0.0, 0.0], a_start, a_stop, period=lambda a: math.pi, jac=jac,
+                             ds_max=0.2)
+    assert branch.status == "completed"
+    assert branch.p[-1] == pytest.approx(a_stop, abs=1e-12)
+    assert [b.kind for b in branch.bifurcations] == ["period_doubling", "period_doubling"]
+    located = [b.p for b in branch.bifurcations]
+    assert located == pytest.approx([mathieu_b(1, q), mathieu_a(1, q)], abs=1e-6)
+    for b in branch.bifurcations:
+        assert b.located
+        assert np.min(np.abs(b.multipliers + 1.0)) < 1e-5
+    inside = (branch.p > located[0] + 1e-3) & (branch.p < located[1] - 1e-3)
+    assert inside.any() and not branch.stable[inside].any()
+    assert branch.stable[~inside & ((branch.p < located[0]) | (branch.p > located[1]))].all()
+
+
+# --- damped linear oscillator driven by a sine ---------------------------------------------
+
+OMEGA0, ZETA, FORCE = 1.3, 0.08, 0.7  # rad/s, 1, m/s^2
+
+
+def _oscillator(t, y, omega):
+    return np.array([y[1], -2.0 * ZETA * OMEGA0 * y[1] - OMEGA0**2 * y[0]
+                     + FORCE * math.sin(omega * t)])
+
+
+def _oscillator_jac(t, y, omega):
+    return np.array([[0.0, 1.0], [-OMEGA0**2, -2.0 * ZETA * OMEGA0]])
+
+
+def test_linear_oscillator_multipliers_and_orbit_are_analytic():
+    branch = continue_orbits(_oscillator, [0.0, 0.0], 0.6, 2.0, period=lambda w: 2 * math.pi / w,
+                             jac=_oscillator_jac, rtol=1e-10, atol=1e-12, ds_max=0.35)
+    assert branch.status == "completed"
+    assert branch.p.size > 10 and branch.stable.all() and not branch.bifurcations
+    lam = -ZETA * OMEGA0 + 1j * OMEGA0 * math.sqrt(1.0 - ZETA**2)
+    for omega, y, mu in zip(branch.p, branch.y, branch.multipliers, strict=True):
+        T = 2.0 * math.pi / omega
+        expected = np.exp(np.array([lam, np.conj(lam)]) * T)
+        got = mu[np.argsort(-mu.imag)]
+        assert np.abs(got - expected[np.argsort(-expected.imag)]).max() < 1e-8
+        # steady state x = Im(F H e^{i omega t}), H = 1 / (omega0^2 - omega^2 + 2 i zeta
+        # omega0 omega), at t = 0
+        H = FORCE / (OMEGA0**2 - omega**2 + 2j * ZETA * OMEGA0 * omega)
+        assert np.abs(y - np.array([H.imag, (1j * omega * H).imag])).max() < 1e-8
+
+
+# --- Duffing: x'' + 0.1 x' + x + x^3 = 0.5 cos(omega t) -------------------------------------
+
+
+def _duffing(t, y, omega):
+    return np.array([y[1], -0.1 * y[1] - y[0] - y[0] ** 3 + 0.5 * math.cos(omega * t)])
+
+
+def _duffing_jac(t, y, omega):
+    return np.array([[0.0, 1.0], [-1.0 - 3.0 * y[0] ** 2, -0.1]])
+
+
+def _brute_force_amplitudes(omegas: np.ndarray, periods: int) -> np.ndarray:
+    """Stroboscopic amplitude sqrt(x^2 + (x'/omega)^2) after ``periods`` forcing periods at
+    each omega, each run starting from the previous one's end state (a quasi-static sweep)."""
+    y = np.zeros(2)
+    amplitudes = []
+    for omega in omegas:
+        T = 2.0 * math.pi / omega
+        sol = solve_ivp(lambda t, z, w=omega: _duffing(t, z, w), (0.0, periods * T), y,
+                        method="RK45", rtol=1e-6, atol=1e-8)
+        y = sol.y[:, -1]
+        amplitudes.append(math.hypot(y[0], y[1] / omega))
+    return np.array(amplitudes)
+
+
+def test_duffing_folds_bound_the_hysteresis_of_brute_force_sweeps():
+    branch = continue_orbits(_duffing, [0.0, 0.0], 2.6, 1.2, period=lambda w: 2 * math.pi / w,
+                             jac=_duffing_jac, rtol=1e-9, atol=1e-11, ds_max=0.2)
+    assert branch.status == "completed"
+    folds = sorted(b.p for b in branch.bifurcations if b.kind == "fold")
+    assert len(folds) == 2 and all(b.kind == "fold" for b in branch.bifurcations)
+    lower_fold, upper_fold = folds
+    for b in branch.bifurcations:
+        assert b.located and np.min(np.abs(b.multipliers - 1.0)) < 1e-6
+    step = 0.05
+    omegas = np.round(np.arange(1.2, 2.6 + step / 2, step), 10)
+    up = _brute_force_amplitudes(omegas, 30)
+    down = _brute_force_amplitudes(omegas[::-1], 30)[::-1]
+    # in omega order both jumps are drops: the upward sweep falls off the resonant branch, the
+    # downward one climbs onto it
+    jump_down = int(np.argmin(np.diff(up)))
+    jump_up = int(np.argmin(np.diff(down)))
+    assert omegas[jump_down] - step <= upper_fold <= omegas[jump_down + 1] + step
+    assert omegas[jump_up] - step <= lower_fold <= omegas[jump_up + 1] + step
+    # between the folds the branch has three orbits, the middle one unstable
+    between = (branch.p > lower_fold + 0.02) & (branch.p < upper_fold - 0.02)
+    assert (~branch.stable[between]).sum() > 0 and branch.stable[between].sum() > 0
+
+
+# --- the core on a map: logistic y -> p y (1 - y) -----------------------------------------
+
+
+def _logistic(y: np.ndarray, p: float) -> MapValue:
+    return MapValue(p * y * (1.0 - y), np.array([[p * (1.0 - 2.0 * y[0])]]), y * (1.0 - y))
+
+
+def test_period_doubling_branch_switching_onto_the_closed_form_period_two_orbit():
+    branch = continue_branch(_logistic, np.array([0.6]), 2.5, 3.3)
+    assert branch.status == "completed"
+    (pd,) = branch.bifurcations
+    assert pd.kind == "period_doubling" and pd.p == pytest.approx(3.0, abs=1e-8)
+    doubled = switch_period_doubling(_logistic, pd, 3.5)
+    assert doubled.status == "completed" and doubled.period == 2
+    p, y = doubled.p, doubled.y[:, 0]
+    roots = [((p + 1) + s * np.sqrt((p - 3) * (p + 1))) / (2 * p) for s in (1.0, -1.0)]
+    error = np.minimum(abs(y - roots[0]), abs(y - roots[1]))
+    # next to the pitchfork the period-2 equation is nearly singular: error ~ tol / (1 - mu^2)
+    assert error[p > 3.01].max() < 1e-8 and error.max() < 1e-5
+    # the period-2 orbit doubles again at p = 1 + sqrt(6)
+    kinds = [(b.kind, b.period) for b in doubled.bifurcations]
+    assert kinds == [("period_doubling", 2)]
+    assert doubled.bifurcations[0].p == pytest.approx(1.0 + math.sqrt(6.0), abs=1e-8)
+
+
+def test_failures_are_statuses():
+    def broken(y, p):
+        raise PeriodMapError("integration failed")
+
+    assert solve_orbit(broken, np.zeros(1), 0.0).status is NewtonStatus.MAP_FAILED
+    branch = continue_branch(broken, np.zeros(1), 0.0, 1.0)
+    assert branch.status == "initial_orbit_failed" and branch.p.size == 0
+    # no real fixed point: y -> y^2 + 1 + p
+    def no_orbit(y, p):
+        return MapValue(y**2 + 1.0 + p, np.array([[2.0 * y[0]]]), np.ones(1))
+
+    result = solve_orbit(no_orbit, np.zeros(1), 0.0, max_iter=30)
+    assert not result.converged
+    assert result.status in (NewtonStatus.MAX_ITERATIONS, NewtonStatus.DIVERGED)
