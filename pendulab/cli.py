@@ -133,6 +133,12 @@ def cmd_sweep(args) -> int:
     return sweep_cli(args)
 
 
+def cmd_continuation(args) -> int:
+    from pendulab.analysis.continuation.cli import continuation_cli
+
+    return continuation_cli(args)
+
+
 def cmd_poincare(args) -> int:
     from pendulab.analysis.cli import poincare_cli
 
@@ -229,6 +235,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fresh", action="store_true", help="fresh starts instead of continuation")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("continuation", help="continue a periodic orbit in a parameter: "
+                       "multipliers and bifurcations")
+    _add_scenario(p)
+    p.add_argument("--param", required=True, help="scalar scenario key, e.g. excitation.omega")
+    p.add_argument("--range", required=True, help="START:STOP of the parameter")
+    p.add_argument("--period", type=int, default=1, help="orbit period in forcing periods")
+    p.add_argument("--diagram", default=None, help="orbit_diagram.nc of `sweep` to draw under")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_continuation)
 
     p = sub.add_parser("poincare", help="Poincare / stroboscopic map and phase plane")
     _add_scenario(p)

@@ -170,3 +170,64 @@ def test_failures_are_statuses():
     result = solve_orbit(no_orbit, np.zeros(1), 0.0, max_iter=30)
     assert not result.converged
     assert result.status in (NewtonStatus.MAX_ITERATIONS, NewtonStatus.DIVERGED)
+
+
+# --- the rig on the reference --------------------------------------------------------------
+
+
+def test_rig_monodromy_equals_finite_differences_of_the_period_map():
+    from pendulab.analysis.continuation.rig_map import RigPeriodMap
+    from pendulab.backend import initial_vector
+    from pendulab.scenario import load_scenario
+
+    sc = load_scenario("fig09_bifurcation:quick")
+    period_map = RigPeriodMap(sc, "excitation.omega", rtol=1e-11, atol=1e-11)
+    y = initial_vector(sc, None)
+    value = period_map(y, 8.168)
+    h = 1e-5
+    columns = [(period_map.state_map(y + h * e, 8.168) - period_map.state_map(y - h * e, 8.168))
+               / (2 * h) for e in np.eye(8)]
+    fd = np.array(columns).T
+    assert np.abs(value.monodromy - fd).max() < 1e-5 * (1 + np.abs(fd).max())
+    # the two runs take different steps (the tangents join the step control): they agree to
+    # the global error of rtol 1e-11 over one period from this far-from-orbit start
+    assert np.abs(value.state - period_map.state_map(y, 8.168)).max() < 1e-7
+
+
+def test_continuation_cli_writes_the_branch_and_its_neimark_sacker_point(tmp_path):
+    import json
+
+    import xarray as xr
+    from pendulab.cli import main
+
+    out = tmp_path / "c"
+    args = ["--no-progress", "continuation", "fig09_bifurcation:quick", "--param",
+            "excitation.omega", "--range", "8.19:8.21", "-o", str(out)]
+    assert main(args) == 0
+    ds = xr.load_dataset(out / "branch.nc", engine="h5netcdf")
+    for name in ("param", "l1", "phi2_dot", "multiplier_real", "multiplier_imag", "stable"):
+        assert {"long_name", "units"} <= set(ds[name].attrs)
+    p = ds["param"].values
+    assert np.all(np.diff(p) > 0) and p[0] == pytest.approx(8.19) and p[-1] == pytest.approx(8.21)
+    bifurcations = json.loads((out / "bifurcations.json").read_text())
+    ns = [b for b in bifurcations if b["kind"] == "neimark_sacker"]
+    assert ns, bifurcations
+    first = ns[0]
+    mu = np.array([complex(*m) for m in first["multipliers"]])
+    assert abs(abs(mu[0]) - 1.0) < 1e-6 and abs(mu[0].imag) > 1e-3
+    stable = ds["stable"].values.astype(bool)
+    assert stable[p < first["param"] - 1e-4].all() and not stable[p > first["param"]][0]
+    assert (out / "continuation.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(("flag", "value"), [("--range", "8.2"), ("--backend", "mujoco"),
+                                             ("--param", "excitation.nope")])
+def test_continuation_cli_user_errors_exit_2(tmp_path, flag, value):
+    from pendulab.cli import main
+
+    args = {"--range": "8.19:8.21", "--backend": "reference", "--param": "excitation.omega"}
+    args[flag] = value
+    argv = ["--no-progress", "continuation", "fig09_bifurcation:quick", "-o",
+            str(tmp_path / "c")] + [x for kv in args.items() for x in kv]
+    assert main(argv) == 2
+    assert not (tmp_path / "c").exists()
