@@ -177,6 +177,7 @@ def test_failures_are_statuses():
 
 def test_rig_monodromy_equals_finite_differences_of_the_period_map():
     from pendulab.analysis.continuation.rig_map import RigPeriodMap
+
     from pendulab.backend import initial_vector
     from pendulab.scenario import load_scenario
 
@@ -198,6 +199,7 @@ def test_continuation_cli_writes_the_branch_and_its_neimark_sacker_point(tmp_pat
     import json
 
     import xarray as xr
+
     from pendulab.cli import main
 
     out = tmp_path / "c"
