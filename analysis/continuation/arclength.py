@@ -91,14 +91,17 @@ def _empty(n: int, status: str, message: str, k: int) -> Branch:
 def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_stop: float, *,
                     period: int = 1, settings: ContinuationSettings | None = None,
                     start: NewtonResult | None = None, tangent: np.ndarray | None = None,
+                    bounds: tuple[float, float] | None = None,
                     on_point: Callable[[float], None] | None = None) -> Branch:
     """Continue the orbit of ``period_map`` through the guess ``y0`` from ``p_start`` to
-    ``p_stop``; ``start``/``tangent`` resume from a known orbit (branch switching)."""
+    ``p_stop``; ``start``/``tangent`` resume from a known orbit (branch switching);
+    ``bounds`` widens the parameter range the branch may roam after a fold (default
+    ``[p_start, p_stop]``; it must contain both)."""
     cfg = settings or ContinuationSettings()
     y0 = np.asarray(y0, dtype=float)
     n = y0.size
     direction = 1.0 if p_stop >= p_start else -1.0
-    lo, hi = min(p_start, p_stop), max(p_start, p_stop)
+    lo, hi = bounds if bounds is not None else (min(p_start, p_stop), max(p_start, p_stop))
     first = start or solve_orbit(period_map, y0, p_start, tol=cfg.newton_tol)
     if not first.converged:
         return _empty(n, "initial_orbit_failed",
@@ -149,7 +152,7 @@ def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_sto
         if on_point is not None:
             on_point(res.p)
         if boundary is not None:
-            status = "completed" if boundary == (hi if direction > 0 else lo) else "left_range"
+            status = "completed" if boundary == p_stop else "left_range"
             break
         if res.iterations <= 3:
             ds = min(ds * 1.5, cfg.ds_max)

@@ -54,7 +54,9 @@ def branch_plot(branch: Branch, path: str | Path, *, param: str, diagram=None,
     ax.legend(fontsize=7, loc="best")
     ax.set_title(title or "continuation")
     if branch.multipliers.size:
-        ax_mu.plot(p, np.abs(branch.multipliers), color="C0", lw=0.9)
+        # dots: joining the moduli sorted by size would draw false kinks where they cross
+        ax_mu.plot(np.repeat(p, branch.multipliers.shape[1]), np.abs(branch.multipliers).ravel(),
+                   ".", ms=2.0, color="C0")
     ax_mu.axhline(1.0, color="k", lw=0.6)
     ax_mu.set_xlabel(param)
     ax_mu.set_ylabel(r"$|\mu|$")

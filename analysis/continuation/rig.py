@@ -4,7 +4,8 @@ The first orbit is seeded where the scenario's own value of the key lies (clippe
 range): a brute-force transient of ``sweep.periods`` forcing periods from the scenario's
 initial state at its own tolerances, then Newton on the period-k map at the tight continuation
 tolerances. From the seed the branch is continued down to the range's lower end and up to its
-upper end, and the two halves are joined in increasing order of the parameter at the seed.
+upper end (each half may roam the whole range after a fold), and the two halves are joined
+at the seed, the lower one reversed.
 """
 
 from __future__ import annotations
@@ -62,7 +63,10 @@ def _join(lower: Branch, upper: Branch) -> Branch:
     def cat(a, b):
         return np.concatenate((a[::-1], b[1:]))
 
-    status = lower.status if lower.status != "completed" else upper.status
+    # the lower half may turn at a fold and leave through the upper end: still complete
+    done = lower.status == "completed" or (lower.status == "left_range"
+                                           and lower.p[-1] == upper.p[-1])
+    status = upper.status if done else lower.status
     return Branch(cat(lower.p, upper.p), cat(lower.y, upper.y),
                   cat(lower.multipliers, upper.multipliers), cat(lower.stable, upper.stable),
                   cat(lower.tests, upper.tests),
@@ -100,7 +104,7 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
     halves = [
         _single(first, period, settings) if end == seed else
         continue_branch(period_map, first.y, seed, end, period=period, settings=settings,
-                        start=first, on_point=on_point)
+                        start=first, bounds=(lo, hi), on_point=on_point)
         for end in (lo, hi)]
     return RigContinuation(_join(*halves), key, seed, first.status.value, rtol, atol,
                            time.perf_counter() - begin, one_period.n_rhs)
