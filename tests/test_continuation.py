@@ -10,7 +10,10 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pendulab.analysis.continuation import (
+    IteratedMap,
     MapValue,
     NewtonStatus,
     PeriodMapError,
@@ -156,6 +159,27 @@ def test_period_doubling_branch_switching_onto_the_closed_form_period_two_orbit(
     assert doubled.bifurcations[0].p == pytest.approx(1.0 + math.sqrt(6.0), abs=1e-8)
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 4), st.integers(0, 2**31 - 1))
+def test_iterated_map_derivatives_follow_the_chain_rule(k, seed):
+    rng = np.random.default_rng(seed)
+    A = 0.5 * rng.standard_normal((3, 3))
+    b = rng.standard_normal(3)
+
+    def smooth(y, p):  # y -> tanh(A y) + p b, with its exact derivatives
+        z = np.tanh(A @ y)
+        return MapValue(z + p * b, (1 - z**2)[:, None] * A, b.copy())
+
+    period_k = IteratedMap(smooth, k)
+    y, p, h = rng.standard_normal(3), float(rng.uniform(-1, 1)), 1e-6
+    value = period_k(y, p)
+    fd_y = np.array([(period_k(y + h * e, p).state - period_k(y - h * e, p).state) / (2 * h)
+                     for e in np.eye(3)]).T
+    fd_p = (period_k(y, p + h).state - period_k(y, p - h).state) / (2 * h)
+    assert np.abs(value.monodromy - fd_y).max() < 1e-8
+    assert np.abs(value.parameter_derivative - fd_p).max() < 1e-8
+
+
 def test_failures_are_statuses():
     def broken(y, p):
         raise PeriodMapError("integration failed")
@@ -203,8 +227,15 @@ def test_continuation_cli_writes_the_branch_and_its_neimark_sacker_point(tmp_pat
     from pendulab.cli import main
 
     out = tmp_path / "c"
+    # a brute-force diagram to draw underneath, in the layout `pendulab sweep` writes
+    diagram = tmp_path / "orbit_diagram.nc"
+    omegas = np.linspace(8.19, 8.21, 5)
+    xr.Dataset({"l1": (("point", "sample"), np.full((5, 3), 0.6))},
+               coords={"excitation.omega": ("point", omegas)}).to_netcdf(diagram,
+                                                                         engine="h5netcdf")
     args = ["--no-progress", "continuation", "fig09_bifurcation:quick", "--param",
-            "excitation.omega", "--range", "8.19:8.21", "-o", str(out)]
+            "excitation.omega", "--range", "8.19:8.21", "--diagram", str(diagram), "-o",
+            str(out)]
     assert main(args) == 0
     ds = xr.load_dataset(out / "branch.nc", engine="h5netcdf")
     for name in ("param", "l1", "phi2_dot", "multiplier_real", "multiplier_imag", "stable"):
