@@ -1,260 +1,552 @@
-"""The validation report: one static HTML page with PNG plots next to it, readable offline.
+"""The validation report: one self-contained HTML file that answers "does each engine
+reproduce the reference?", readable offline and sendable by mail.
 
-No external script, style sheet or font: the CSS and one small script are inline. The script
-checks, once the page has loaded, that every ``<img>`` decoded (``naturalWidth > 0``) and writes
-the outcome into ``<body data-images="ok N">`` (or ``"missing a.png b.png"``) and the title,
-so a headless browser (``chromium --headless --dump-dom``) can tell whether the page rendered
-with its images.
+The first screen holds the answer: one verdict per engine (PASS / FAIL against the checked-in
+baselines, :mod:`.verdict`, with its worst metric and margin), the settings each engine ran
+at (its resolved options) and a short table of the key metrics per scenario, with units, the
+comparison horizon stated once per scenario. Below: remarks the numbers call for, every
+metric (folded in ``<details>``), the figures per scenario, and only those of the refinement
+study, speed-accuracy and orbit-diagram sections that this run has content for, then what
+each backend represents natively (its own account, as plain text).
 
-Sections: the agreement table (every backend x scenario, with the horizon used), time-history
-overlays and error-in-time curves per scenario, the convergence plots, the speed-accuracy plot
-(error against wall time), the orbit-diagram comparison, and the capability matrix (the
-capabilities each backend declares, with its own account of what the engine represents
-natively and what pendulab adds on top).
+Everything is inline: the CSS, the figures (PNG as ``data:`` URIs) and one small script. The
+script checks, once the page has loaded, that every image decoded (``naturalWidth > 0``),
+and writes into ``<body>`` what a headless browser (``chromium --headless --dump-dom``) needs
+to test the page: ``data-images`` ("ok N" or "missing ..."), ``data-scroll-width`` (px) and
+``data-verdicts`` (``backend:STATUS:bottom`` per verdict, bottom in px from the page top).
 """
 
 from __future__ import annotations
 
+import base64
 import datetime as _dt
 import html
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
+from pendulab.validation import report_figures as figs
+from pendulab.validation.metrics import DEFAULT_THRESHOLD, UNITS
+from pendulab.validation.settings import EngineSettings, engine_settings
 from pendulab.validation.suite import ValidationResults, fmt
+from pendulab.validation.verdict import FAIL, NO_BASELINE, PASS, EngineVerdict, engine_verdicts
 
-__all__ = ["write_report"]
+from pendulab.colors import backend_color
 
-COLORS = {"reference": "#000000", "mujoco": "#d62728", "exudyn": "#1f77b4",
-          "pymunk": "#2ca02c"}
-EXTRA_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
-TABLE_METRICS = ("pos_max", "pos_rms", "pos_max_M", "pos_max_m1", "pos_max_m2", "l1_max",
-                 "phi1_max", "phi2_max", "cable_drift", "tension_max", "tension_rms",
-                 "energy_max", "t_exceed", "pos_max_run", "wall_time")
+__all__ = ["write_report", "run_settings", "plain_text", "backend_notes"]
+
+# The first screen's table: (metric, column heading); the rest is folded below it.
+KEY_METRICS = (("pos_max", "position error, max"), ("pos_rms", "position error, RMS"),
+               ("cable_drift", "cable length drift"), ("tension_max", "tension error, max"),
+               ("energy_max", "energy error, max"), ("t_exceed", "error > 1 mm from"),
+               ("wall_time", "wall time"))
+DETAIL_METRICS = ("pos_max", "pos_rms", "pos_max_M", "pos_max_m1", "pos_max_m2", "l1_max",
+                  "l2_max", "phi1_max", "phi2_max", "cable_drift", "tension_max",
+                  "tension_rms", "energy_max", "t_exceed", "coverage", "status_match",
+                  "pos_max_run", "wall_time")
+# An engine whose tension error is this many times the other engines' median gets a remark.
+TENSION_OUTLIER = 100.0
 
 CSS = """
-body{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}
-h1{font-size:1.5em}h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-top:.6em}
-table{border-collapse:collapse;font-size:.82em;margin:.5em 0}
-td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
-th{background:#f0f0f0}td.l,th.l{text-align:left}
-td.bad{background:#fdd}td.yes{background:#dfd;text-align:center}
-td.no{color:#999;text-align:center}img{max-width:100%;border:1px solid #eee;margin:4px 0}
-.note{color:#666;font-size:.9em}pre{white-space:pre-wrap;font-size:.85em;background:#f8f8f8;
-padding:.5em}
+:root{--pass:#1a7f37;--fail:#cf222e;--none:#8c6d00;--line:#d8dee4;--muted:#57606a}
+*{box-sizing:border-box}
+body{font:15px/1.45 system-ui,-apple-system,"Segoe UI",Helvetica,Arial,sans-serif;
+margin:0 auto;padding:18px 28px 40px;max-width:1400px;color:#1f2328}
+h1{font-size:1.45em;margin:0 0 2px}h2{font-size:1.15em;margin:1.6em 0 .4em;
+border-bottom:1px solid var(--line);padding-bottom:3px}h3{font-size:1em;margin:1em 0 .3em}
+.meta,.note{color:var(--muted);font-size:.88em;margin:.2em 0 .6em}
+table{border-collapse:collapse;margin:.3em 0 .6em;font-size:.9em}
+td,th{border-bottom:1px solid var(--line);padding:4px 10px;text-align:right;vertical-align:top}
+th{font-weight:600;background:#f6f8fa;white-space:nowrap}td.l,th.l{text-align:left}
+td.num{font-variant-numeric:tabular-nums;white-space:nowrap}
+tr.group td{background:#f6f8fa;text-align:left;font-weight:600;border-top:2px solid var(--line)}
+tr.group span{font-weight:400;color:var(--muted)}
+.badge{display:inline-block;min-width:4.6em;padding:1px 8px;border-radius:10px;color:#fff;
+font-weight:700;font-size:.85em;text-align:center}
+.PASS{background:var(--pass)}.FAIL{background:var(--fail)}.NONE{background:var(--none)}
+.sw{display:inline-block;width:.8em;height:.8em;border-radius:2px;margin-right:6px;
+vertical-align:-1px}
+td.bad{color:var(--fail);font-weight:600}
+table.verdicts td{padding:6px 12px}table.verdicts code{font-size:.92em}
+code{font-family:ui-monospace,SFMono-Regular,Menlo,monospace;font-size:.9em;
+background:#f6f8fa;padding:0 3px;border-radius:3px}
+details{margin:.4em 0}summary{cursor:pointer;color:#0969da}
+img{max-width:100%;height:auto;display:block;margin:6px 0}
+td.yes{color:var(--pass);text-align:center}td.no{color:#aaa;text-align:center}
+.nw{white-space:nowrap}a.flag{color:var(--none);text-decoration:none;font-weight:700}
+.remark{border-left:3px solid var(--none);background:#fff8c5;padding:6px 12px;margin:.5em 0}
+.notes p{margin:.3em 0}.notes{max-width:70em}
 """
 
 CHECK_JS = """
 window.addEventListener('load', function () {
   var imgs = Array.prototype.slice.call(document.images);
   var bad = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); })
-                .map(function (i) { return i.getAttribute('src'); });
-  var v = bad.length ? 'missing ' + bad.join(' ') : 'ok ' + imgs.length;
-  document.body.setAttribute('data-images', v);
+                .map(function (i) { return i.getAttribute('alt'); });
+  var v = bad.length ? 'missing ' + bad.join(' | ') : 'ok ' + imgs.length;
+  var b = document.body;
+  b.setAttribute('data-images', v);
+  b.setAttribute('data-scroll-width', String(document.documentElement.scrollWidth));
+  var cells = Array.prototype.slice.call(document.querySelectorAll('[data-verdict]'));
+  b.setAttribute('data-verdicts', cells.map(function (c) {
+    var r = c.getBoundingClientRect();
+    return c.getAttribute('data-backend') + ':' + c.getAttribute('data-verdict') + ':' +
+      Math.round(r.bottom + window.scrollY);
+  }).join(' '));
   document.title = document.title + ' [images ' + v + ']';
 });
 """
 
 
-def _color(backend: str, i: int) -> str:
-    return COLORS.get(backend, EXTRA_COLORS[i % len(EXTRA_COLORS)])
-
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_")
-
-
-class _Writer:
-    """Collects figures as PNG files next to the page."""
-
-    def __init__(self, folder: Path, stem: str) -> None:
-        self.folder, self.stem = folder, stem
-
-    def save(self, fig: Figure, name: str) -> str:
-        fname = f"{self.stem}-{_slug(name)}.png"
-        FigureCanvasAgg(fig)
-        fig.savefig(self.folder / fname, dpi=90)
-        return fname
-
-
-def _overlay(sr, w: _Writer, backends: list[str]) -> str:
-    variables = ("l1", "phi1", "phi2", "yM")
-    fig = Figure(figsize=(11, 6.5), layout="constrained")
-    axes = fig.subplots(len(variables), 1, sharex=True)
-    for ax, v in zip(axes, variables):
-        ax.plot(sr.ref.time, sr.ref[v], color="k", lw=2.2, alpha=0.35, label="reference")
-        for i, b in enumerate(backends):
-            run = sr.runs.get(b)
-            if b == "reference" or run is None or run.traj is None:
-                continue
-            ax.plot(run.traj.time, run.traj[v], color=_color(b, i), lw=0.9, label=b)
-        ax.axvline(sr.horizon.t_end, color="gray", ls=":", lw=1)
-        unit = sr.ref[v].attrs.get("units", "")
-        ax.set_ylabel(f"{v} ({unit})")
-    axes[0].legend(loc="upper right", fontsize=8, ncol=4)
-    axes[0].set_title(f"{sr.name}: time histories (dotted: comparison horizon)")
-    axes[-1].set_xlabel("t (s)")
-    return w.save(fig, f"overlay-{sr.name}")
-
-
-def _error_curves(sr, w: _Writer, backends: list[str]) -> str:
-    from pendulab.validation.metrics import DEFAULT_THRESHOLD, error_in_time
-
-    fig = Figure(figsize=(11, 3.6), layout="constrained")
-    ax = fig.subplots()
-    drawn = 0
-    for i, b in enumerate(backends):
-        run = sr.runs.get(b)
-        if run is None or run.traj is None:
-            continue
-        t, e = error_in_time(run.traj, sr.ref)
-        e = np.where(e > 0, e, np.nan)  # the reference against itself is exactly zero
-        if np.any(np.isfinite(e)):
-            ax.semilogy(t, e, color=_color(b, i), lw=1, label=b)
-            drawn += 1
-    ax.axhline(DEFAULT_THRESHOLD, color="gray", ls="--", lw=1, label="threshold")
-    ax.axvline(sr.horizon.t_end, color="gray", ls=":", lw=1, label="horizon")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("largest position error (m)")
-    ax.set_title(f"{sr.name}: error in time" + ("" if drawn else " (no nonzero error)"))
-    ax.legend(fontsize=8, ncol=5)
-    return w.save(fig, f"error-{sr.name}")
-
-
-def _convergence_plot(res: ValidationResults, w: _Writer) -> str | None:
-    studies = [s for s in res.convergence if s.points]
-    if not studies:
-        return None
-    fig = Figure(figsize=(4.2 * len(studies), 3.8), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(studies)))
-    for ax, st in zip(axes, studies):
-        h = np.array([p.value for p in st.points])
-        e = np.array([p.error for p in st.points])
-        ok = np.isfinite(e) & (e > 0)
-        c = _color(st.backend, 0)
-        ax.loglog(h[ok], e[ok], "o-", color=c)
-        if np.isfinite(st.order) and ok.any():
-            h0, e0 = h[ok][0], e[ok][0]
-            ax.loglog(h[ok], e0 * (h[ok] / h0) ** st.order, ":", color="gray",
-                      label=f"order {st.order:.2f}")
-            ax.legend(fontsize=8)
-        if np.isfinite(st.floor):
-            ax.axhline(st.floor, color=c, ls="--", lw=0.7)
-        ax.set_xlabel(st.key.split(".")[-1])
-        ax.set_ylabel("largest position error (m)")
-        ax.set_title(f"{st.backend}: {st.scenario}", fontsize=9)
-    return w.save(fig, "convergence")
-
-
-def _speed_accuracy(res: ValidationResults, w: _Writer) -> str | None:
-    fig = Figure(figsize=(7.5, 5), layout="constrained")
-    ax = fig.subplots()
-    drawn = False
-    for i, b in enumerate(res.backends):
-        c = _color(b, i)
-        for st in res.convergence:
-            if st.backend != b:
-                continue
-            pts = [(p.wall_time, p.error) for p in st.points
-                   if math.isfinite(p.error) and p.error > 0]
-            if pts:
-                x, y = zip(*pts)
-                ax.loglog(x, y, "o-", color=c, label=f"{b} ({st.scenario} refinement)")
-                drawn = True
-        pts = [(run.metrics.get("wall_time", math.nan), run.metrics.get("pos_max", math.nan))
-               for sr in res.scenarios for bb, run in sr.runs.items() if bb == b]
-        pts = [(x, y) for x, y in pts if math.isfinite(x) and x > 0 and math.isfinite(y)
-               and y > 0]
-        if pts:
-            x, y = zip(*pts)
-            ax.loglog(x, y, "s", mfc="none", color=c, label=f"{b} (scenario runs)")
-            drawn = True
-    if not drawn:
-        return None
-    ax.set_xlabel("wall time of the run (s)")
-    ax.set_ylabel("largest position error (m)")
-    ax.set_title("speed against accuracy")
-    ax.legend(fontsize=7)
-    return w.save(fig, "speed_accuracy")
-
-
-def _orbit_plot(oc, w: _Writer) -> str:
-    fig = Figure(figsize=(11, 6), layout="constrained")
-    a1, a2 = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1.4))
-    dw = 0.12 * (oc.omegas[1] - oc.omegas[0]) if oc.omegas.size > 1 else 0.0
-    for od, c, off, lab in ((oc.ref, "k", -dw, "reference"),
-                            (oc.eng, _color(oc.backend, 0), dw, oc.backend)):
-        if od is None:
-            continue
-        xs, ys = [], []
-        for om, l1 in zip(od.omegas, od.l1):
-            if l1 is not None:
-                xs.append(np.full(l1.size, om + off))
-                ys.append(l1)
-        if xs:
-            a1.plot(np.concatenate(xs), np.concatenate(ys), ".", ms=2.5, color=c, label=lab)
-    for om, gr, ge in zip(oc.omegas, oc.gap_ref, oc.gap_eng):
-        if gr or ge:
-            a1.axvline(om, color="orange", lw=0.8, alpha=0.6)
-    a1.set_ylabel("l1 at t0 + nT (m)")
-    a1.set_title(f"orbit diagram {oc.scenario}: {oc.backend} against the reference "
-                 f"({oc.settings.periods} periods, last {oc.settings.record}; orange: gap)")
-    a1.legend(fontsize=8, markerscale=4)
-    d = np.where(oc.distance_mean > 0, oc.distance_mean, np.nan)
-    if np.any(np.isfinite(d)):
-        a2.semilogy(oc.omegas, d, "o-", ms=3, color=_color(oc.backend, 0), label="mean")
-        dh = np.where(oc.distance_hausdorff > 0, oc.distance_hausdorff, np.nan)
-        a2.semilogy(oc.omegas, dh, "x", ms=4, color="gray", label="Hausdorff")
-        a2.legend(fontsize=7)
-    a2.set_ylabel("set distance (m)")
-    a2.set_xlabel("omega (rad/s)")
-    return w.save(fig, f"orbit-{oc.scenario}-{oc.backend}")
-
-
-def _e(text) -> str:
+def _e(text: Any) -> str:
     return html.escape(str(text))
 
 
-def _agreement_table(res: ValidationResults) -> str:
-    from pendulab.validation.metrics import UNITS
+def _is_truth(res: ValidationResults, backend: str) -> bool:
+    """The reference compared with itself (no test-only override): every error exactly 0."""
+    if backend != "reference":
+        return False
+    runs = [sr.runs[backend] for sr in res.scenarios if backend in sr.runs]
+    return all(r.metrics.get("pos_max_run", math.nan) == 0.0 for r in runs)
 
-    cols = "".join(f"<th>{_e(m)}<br>({_e(UNITS.get(m, ''))})</th>" for m in TABLE_METRICS)
+
+def _engines(res: ValidationResults) -> list[str]:
+    return [b for b in res.backends if not _is_truth(res, b)]
+
+
+# --- settings ----------------------------------------------------------------------------
+
+def run_settings(res: ValidationResults, backend: str) -> EngineSettings:
+    """The settings ``backend`` ran at in ``res``, resolved on its first scenario (the
+    overrides are the same for every entry)."""
+    from pendulab.validation.suite import split_overrides
+
+    from pendulab.scenario import load_scenario
+
+    test = split_overrides(res.overrides)[1]
+    if res.scenarios:
+        truth = res.scenarios[0].scenario
+    else:  # studies only: their scenario, with the physics overrides of the run
+        name = next(s.scenario for s in [*res.convergence, *res.orbits])
+        truth = load_scenario(name, split_overrides(res.overrides)[0])
+    return engine_settings(truth, backend, test)
+
+
+# --- plain text of the backends' own notes ------------------------------------------------
+
+def plain_text(doc: str) -> str:
+    """reStructuredText markup removed: ````x```` -> x, ``:func:`~a.b``` -> b,
+    ``:class:`text <target>``` -> text, ``*x*`` -> x."""
+    doc = re.sub(r":[a-z]+:`~?([^`<]*?)\s*<[^>]*>`", r"\1", doc)
+    doc = re.sub(r":[a-z]+:`~([^`]*)`", lambda m: m.group(1).rsplit(".", 1)[-1], doc)
+    doc = re.sub(r":[a-z]+:`([^`]*)`", r"\1", doc)
+    doc = re.sub(r"``([^`]*)``", r"\1", doc)
+    doc = re.sub(r"`([^`]*)`_?", r"\1", doc)
+    return re.sub(r"(?<![\w*])\*([^*\s][^*]*?)\*(?![\w*])", r"\1", doc)
+
+
+def _paragraphs(doc: str) -> str:
+    """Plain text as HTML paragraphs; ``- `` lines as a list."""
+    out = []
+    for block in re.split(r"\n\s*\n", plain_text(doc).strip()):
+        lines = [ln.strip() for ln in block.splitlines() if ln.strip()]
+        if lines and all(ln.startswith("- ") or not ln.startswith(("- ",)) for ln in lines) \
+                and lines[0].startswith("- "):
+            items, cur = [], []
+            for ln in lines:
+                if ln.startswith("- ") and cur:
+                    items.append(" ".join(cur))
+                    cur = []
+                cur.append(ln[2:] if ln.startswith("- ") else ln)
+            items.append(" ".join(cur))
+            out.append("<ul>" + "".join(f"<li>{_e(i)}</li>" for i in items) + "</ul>")
+        elif lines:
+            out.append(f"<p>{_e(' '.join(lines))}</p>")
+    return "".join(out)
+
+
+# --- tables ------------------------------------------------------------------------------
+
+def _t_exceed(run, sr) -> str:
+    """The first time the position error exceeds 1 mm, or "never" within the horizon."""
+    pos = run.metrics.get("pos_max", math.nan)
+    if math.isfinite(pos) and pos <= DEFAULT_THRESHOLD:
+        return "never"
+    return f"{fmt(run.metrics.get('t_exceed', math.nan))} s"
+
+
+def _badge(status: str) -> str:
+    css = {PASS: "PASS", FAIL: "FAIL", NO_BASELINE: "NONE"}[status]
+    return f"<span class='badge {css}'>{_e(status)}</span>"
+
+
+def _swatch(backend: str) -> str:
+    return (f"<span class=nw><span class=sw style='background:{backend_color(backend)}'>"
+            f"</span>{_e(backend)}</span>")
+
+
+def _worst_text(v: EngineVerdict) -> str:
+    if v.status == NO_BASELINE:
+        return ("no threshold for " + _e(", ".join(v.uncovered[:3]))
+                + (f" and {len(v.uncovered) - 3} more" if len(v.uncovered) > 3 else ""))
+    w = v.worst
+    if w is None:
+        return "-"
+    unit = UNITS.get(w.metric, "")
+    return (f"<code>{_e(w.metric)}</code> {_e(fmt(w.value))} {_e(unit)} of "
+            f"{_e(fmt(w.threshold))} {_e(unit)}: <b>{w.margin:.2g}</b> of its threshold "
+            f"<span class=note>({_e(w.entry)})</span>")
+
+
+def _verdict_table(res: ValidationResults, verdicts: dict[str, EngineVerdict]) -> str:
+    rows = []
+    for b, v in verdicts.items():
+        st = run_settings(res, b)
+        more = (f"<details><summary>other options (defaults)</summary>{_e(st.rest_label)}"
+                "</details>") if st.rest_label else ""
+        rows.append(
+            f"<tr><td class=l>{_swatch(b)}</td>"
+            f"<td class=l data-verdict='{_e(v.status)}' data-backend='{_e(b)}'>"
+            f"{_badge(v.status)}</td><td class=l>{_worst_text(v)}</td>"
+            f"<td class=l><code>{_e(st.label)}</code>{more}</td></tr>")
+    return ("<table class=verdicts><tr><th class=l>engine</th><th class=l>verdict</th>"
+            "<th class=l>worst metric against its baseline</th><th class=l>settings it ran "
+            "at</th></tr>" + "".join(rows) + "</table>")
+
+
+def _entry_status(verdicts: dict[str, EngineVerdict], backend: str, entry: str) -> str:
+    v = verdicts.get(backend)
+    for e in v.entries if v else ():
+        if e.entry == entry:
+            return e.status
+    return NO_BASELINE
+
+
+def _horizon_text(sr) -> str:
+    sim = sr.scenario.simulation
+    span = sim.t_end - sim.t_start
+    h = sr.horizon
+    compared = h.t_end - sim.t_start
+    if compared >= span - 1e-9:
+        return f"{span:g} s simulated, compared over the whole run"
+    lam = f", lambda1 = {h.lambda1:.3g} 1/s" if math.isfinite(h.lambda1) else ""
+    return (f"{span:g} s simulated, compared over the first {compared:.3g} s "
+            f"({h.source}{lam})")
+
+
+def _key_table(res: ValidationResults, verdicts: dict[str, EngineVerdict],
+               remarks: list[Remark]) -> str:
+    engines = _engines(res)
+    heads = "".join(f"<th>{_e(h)}<br><span class=note>{_e(UNITS.get(m, ''))}</span></th>"
+                    for m, h in KEY_METRICS)
     rows = []
     for sr in res.scenarios:
-        for b, run in sr.runs.items():
-            st = run.traj.attrs.get("status") if run.traj is not None else "-"
-            cells = "".join(
-                f"<td>{_e(fmt(run.metrics.get(m, math.nan)))}</td>" for m in TABLE_METRICS)
-            rows.append(f"<tr><td class=l>{_e(sr.name)}</td><td class=l>{_e(b)}</td>"
-                        f"<td class=l>{_e(sr.horizon.describe)}</td>{cells}"
-                        f"<td class=l>{_e(st)}</td><td class=l>{_e(run.note)}</td></tr>")
-    return ("<table><tr><th class=l>scenario</th><th class=l>backend</th>"
-            f"<th class=l>horizon</th>{cols}<th class=l>status</th><th class=l>note</th></tr>"
-            + "".join(rows) + "</table>")
+        runs = [(b, sr.runs[b]) for b in engines if b in sr.runs]
+        if not runs:
+            continue
+        rows.append(f"<tr class=group><td colspan={len(KEY_METRICS) + 3}>{_e(sr.name)} "
+                    f"<span>&mdash; {_e(_horizon_text(sr))}</span></td></tr>")
+        for b, run in runs:
+            status = _entry_status(verdicts, b, sr.name)
+            cells = []
+            for m, _ in KEY_METRICS:
+                text = _t_exceed(run, sr) if m == "t_exceed" else fmt(
+                    run.metrics.get(m, math.nan))
+                ref = [i for i, r in enumerate(remarks, 1)
+                       if (r.scenario, r.backend, r.metric) == (sr.name, b, m)]
+                flag = "".join(f" <a class=flag href='#remark-{i}' title='see remark {i}'>"
+                               f"[{i}]</a>" for i in ref)
+                cells.append(f"<td class=num>{_e(text)}{flag}</td>")
+            note = _e(run.note) if run.note else ""
+            rows.append(f"<tr><td class=l>{_swatch(b)}</td><td class=l>{_badge(status)}</td>"
+                        f"{''.join(cells)}<td class='l note'>{note}</td></tr>")
+    if not rows:
+        return ""
+    return ("<table><tr><th class=l>engine</th><th class=l>verdict</th>" + heads
+            + "<th class=l>note</th></tr>" + "".join(rows) + "</table>")
 
 
-def _capability_matrix(res: ValidationResults) -> str:
-    caps = sorted(set().union(*(c for c, _ in res.capabilities.values())) if
-                  res.capabilities else [])
-    heads = "".join(f"<th>{_e(b)}</th>" for b in res.capabilities)
+def _detail_table(res: ValidationResults) -> str:
+    engines = _engines(res)
+    heads = "".join(f"<th>{_e(m)}<br><span class=note>{_e(UNITS.get(m, ''))}</span></th>"
+                    for m in DETAIL_METRICS)
     rows = []
-    for cap in caps:
-        cells = "".join('<td class=yes>&#10003;</td>' if cap in c else '<td class=no>-</td>'
-                        for c, _ in res.capabilities.values())
-        rows.append(f"<tr><td class=l>{_e(cap)}</td>{cells}</tr>")
-    docs = "".join(f"<h3>{_e(b)}</h3><pre>{_e(doc)}</pre>"
-                   for b, (_, doc) in res.capabilities.items())
-    return (f"<table><tr><th class=l>capability</th>{heads}</tr>{''.join(rows)}</table>"
-            f"<p class=note>Each backend's own account of what its engine represents natively "
-            f"and what pendulab adds on top:</p>{docs}")
+    for sr in res.scenarios:
+        for b in engines:
+            run = sr.runs.get(b)
+            if run is None:
+                continue
+            cells = "".join(f"<td class=num>{_e(fmt(run.metrics.get(m, math.nan)))}</td>"
+                            for m in DETAIL_METRICS)
+            rows.append(f"<tr><td class=l>{_e(sr.name)}</td><td class=l>{_swatch(b)}</td>"
+                        f"{cells}</tr>")
+    if not rows:
+        return ""
+    return ("<details><summary>every metric of every run</summary><div style='overflow-x:"
+            "auto'><table><tr><th class=l>scenario</th><th class=l>engine</th>" + heads
+            + "</tr>" + "".join(rows) + "</table></div><p class=note>Errors are the largest "
+            "(max) or RMS difference from the reference over the comparison horizon: world "
+            "positions of M, m1, m2 (m), generalized coordinates, the cable length rebuilt "
+            "from the positions, the cable tension at M and the mechanical energy; "
+            "t_exceed is the first time the position error exceeds 1 mm (the horizon when it "
+            "never does); pos_max_run is the position error over the whole run; wall_time is "
+            "the run's own.</p></details>")
 
 
-def write_report(results: ValidationResults, path: str | Path) -> Path:
-    """Write the report page at ``path`` (``.html``) and its PNGs next to it; returns the
-    path. The files appear whole or not at all (staged, then moved)."""
+def _threshold_table(verdicts: dict[str, EngineVerdict]) -> str:
+    rows = []
+    for b, v in verdicts.items():
+        for e in v.entries:
+            reg = "; ".join(f"{r.metric} = {fmt(r.value)} (threshold {r.direction} "
+                            f"{fmt(r.threshold)})" for r in e.regressions)
+            worst = (f"{e.worst.metric}: {e.worst.margin:.2g}" if e.worst else
+                     ("missing: " + e.missing if e.missing else "-"))
+            rows.append(f"<tr><td class=l>{_swatch(b)}</td><td class=l>{_e(e.entry)}</td>"
+                        f"<td class=l>{_badge(e.status)}</td><td class=l>{_e(worst)}</td>"
+                        f"<td class='l bad'>{_e(reg)}</td></tr>")
+    if not rows:
+        return ""
+    return ("<details><summary>verdict of every entry</summary><table><tr><th class=l>engine"
+            "</th><th class=l>entry</th><th class=l>verdict</th><th class=l>worst margin</th>"
+            "<th class=l>regressions</th></tr>" + "".join(rows) + "</table></details>")
+
+
+# --- remarks the numbers call for --------------------------------------------------------
+
+@dataclass(frozen=True)
+class Remark:
+    """A number of the key table that needs words: which one, and the measured account."""
+
+    scenario: str
+    backend: str
+    metric: str
+    text: str
+
+
+def _tension_remarks(res: ValidationResults) -> list[Remark]:
+    """An engine whose tension error stands out from the others', with where it comes from."""
+    out = []
+    for sr in res.scenarios:
+        errs = {b: sr.runs[b].metrics.get("tension_max", math.nan) for b in _engines(res)
+                if b in sr.runs and sr.runs[b].traj is not None}
+        for b, e in errs.items():
+            others = sorted(x for k, x in errs.items() if k != b and math.isfinite(x))
+            if not others or not math.isfinite(e):
+                continue
+            median = others[len(others) // 2]
+            if median > 0 and e > TENSION_OUTLIER * median:
+                out.append(Remark(sr.name, b, "tension_max", (
+                    f"{b} on {sr.name}: tension error {fmt(e)} N, {e / median:.0f} times the "
+                    f"other engines' ({fmt(median)} N). " + _tension_diagnosis(sr, b))))
+    return out
+
+
+def _tension_diagnosis(sr, backend: str) -> str:
+    """What the tension error is, measured: the sample it comes from, the error elsewhere,
+    and, for a soft-constraint engine that declares its impedance (MuJoCo's ``solimp``),
+    whether the first sample's tension is the impedance's lower bound times the truth."""
+    import numpy as np
+    from pendulab.validation.metrics import aligned
+
+    traj = sr.runs[backend].traj
+    it, ir = aligned(traj, sr.ref, sr.horizon.t_end)
+    if it.size < 2:
+        return ""
+    t_eng, t_ref = traj["tension"].values[it], sr.ref["tension"].values[ir]
+    err = np.abs(t_eng - t_ref)
+    k = int(np.argmax(err))
+    when = float(sr.ref.time.values[ir[k]])
+    if k != 0:
+        return (f"Its largest error is at t = {when:.3g} s; its RMS is "
+                f"{fmt(float(np.sqrt(np.mean(err**2))))} N.")
+    rest = float(np.max(err[1:]))
+    text = (f"It comes from the first sample alone (t = {when:g} s), where the engine's "
+            f"tension is {t_eng[0]:.5g} N against {t_ref[0]:.5g} N ({t_eng[0] / t_ref[0]:.4f} "
+            f"of it); from the next sample on the error is at most {fmt(rest)} N, like the "
+            "other engines'.")
+    solimp = traj.attrs.get("solimp")
+    if solimp is not None and t_ref[0] and abs(t_eng[0] / t_ref[0] - float(solimp[0])) < 1e-3:
+        text += (f" The ratio is the engine's constraint impedance at zero violation "
+                 f"(solimp dmin = {float(solimp[0]):g}): the run starts with the cable exactly "
+                 "at its length, where the soft tendon limit carries dmin times the force a "
+                 "hard constraint would; the impedance rises to dmax = "
+                 f"{float(solimp[1]):g} as the tendon stretches into the impedance width, "
+                 "before the next sample.")
+    return text
+
+
+# --- page ----------------------------------------------------------------------------------
+
+def _img(data: bytes | None, alt: str) -> str:
+    if not data:
+        return ""
+    return (f'<img src="data:image/png;base64,{base64.b64encode(data).decode("ascii")}" '
+            f'alt="{_e(alt)}">')
+
+
+def _is_zero(oc) -> bool:
+    m = oc.metrics()
+    return (m["orbit_distance_max"] == 0.0 and m["orbit_period_mismatch"] == 0
+            and m["orbit_gap_mismatch"] == 0)
+
+
+def _orbit_note(oc) -> str:
+    m = oc.metrics()
+    return (f"<p class=note>{_e(oc.backend)}: median set distance "
+            f"{_e(fmt(m['orbit_distance_median']))} m, largest "
+            f"{_e(fmt(m['orbit_distance_max']))} m; detected period differs at "
+            f"{int(m['orbit_period_mismatch'])} of {oc.omegas.size} omegas; one-sided gaps "
+            f"{int(m['orbit_gap_mismatch'])}; wall time {oc.wall_ref:.1f} s (reference), "
+            f"{oc.wall_eng:.1f} s ({_e(oc.backend)})</p>")
+
+
+def _overlay_caption(sr, res: ValidationResults) -> str:
+    worst = max((sr.runs[b].metrics.get("pos_max", math.nan) for b in _engines(res)
+                 if b in sr.runs), default=math.nan)
+    if math.isfinite(worst) and worst < 1e-4:
+        return (f"The engines' lines cover the reference (wide grey line) at this scale: the "
+                f"largest position error of any engine is {fmt(worst)} m.")
+    return "The reference is the wide grey line under the engines'."
+
+
+def _convergence_table(res: ValidationResults) -> str:
+    rows = "".join(
+        f"<tr><td class=l>{_swatch(s.backend)}</td><td class=l>{_e(s.scenario)}</td>"
+        f"<td class=l><code>{_e(s.key)}</code></td><td class=num>{_e(fmt(s.order))}</td>"
+        f"<td class=num>{_e(fmt(s.floor))}</td><td class=l>"
+        f"{'yes' if s.floor_reached else 'no'}</td><td class='l note'>{_e(s.note)}</td></tr>"
+        for s in res.convergence)
+    return ("<table><tr><th class=l>backend</th><th class=l>scenario</th><th class=l>knob</th>"
+            "<th>observed order</th><th>error floor (m)</th><th class=l>floor reached</th>"
+            f"<th class=l>note</th></tr>{rows}</table>")
+
+
+def backend_notes(backend: str) -> str:
+    """The backend's own account of what its engine represents natively and what pendulab
+    adds, as plain text: the first of its module's, its class's and its package's docstrings
+    that speaks of what is native, else the longest of them."""
+    import importlib
+    import inspect
+
+    from pendulab.validation.convergence import engine_package
+
+    from pendulab.registry import get_backend
+
+    cls = type(get_backend(backend))
+    docs = [inspect.getdoc(importlib.import_module(cls.__module__)) or "",
+            inspect.getdoc(cls) or "", inspect.getdoc(engine_package(backend)) or ""]
+    native = [d for d in docs if "nativ" in d.lower()]
+    return plain_text(native[0] if native else max(docs, key=len))
+
+
+def _capability_section(res: ValidationResults) -> str:
+    if not res.capabilities:
+        return ""
+    caps = sorted(set().union(*(c for c, _ in res.capabilities.values())))
+    heads = "".join(f"<th>{_swatch(b)}</th>" for b in res.capabilities)
+    rows = "".join(
+        f"<tr><td class=l>{_e(cap)}</td>" + "".join(
+            "<td class=yes>&#10003;</td>" if cap in c else "<td class=no>&ndash;</td>"
+            for c, _ in res.capabilities.values()) + "</tr>" for cap in caps)
+    notes = []
+    for b in res.capabilities:
+        try:
+            doc = backend_notes(b)
+        except Exception:  # a backend that no longer loads: its recorded account
+            doc = plain_text(res.capabilities[b][1])
+        if doc.strip():
+            notes.append(f"<details><summary>{_swatch(b)}: what the engine represents "
+                         f"natively and what pendulab adds</summary><div class=notes>"
+                         f"{_paragraphs(doc)}</div></details>")
+    return ("<h2>Backends</h2><details><summary>capabilities each backend declares</summary>"
+            f"<table><tr><th class=l>capability</th>{heads}</tr>{rows}</table></details>"
+            + "".join(notes))
+
+
+def _title_settings(res: ValidationResults) -> str:
+    return "; ".join(f"{b}: {run_settings(res, b).label}"
+                     for b in _engines(res))
+
+
+def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str:
+    engines = _engines(res)
+    measured = {k: v for k, v in res.measured().items() if k[0] in engines}
+    verdicts = engine_verdicts(measured, baselines, engines)
+    entries = [sr.name for sr in res.scenarios] + sorted(
+        {f"convergence:{s.scenario}" for s in res.convergence}
+        | {f"orbit:{o.scenario}" for o in res.orbits})
+    when = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    parts = [
+        "<h1>Do the engines reproduce the reference?</h1>",
+        f"<p class=meta>pendulab validation, {_e(when)}: {_e(', '.join(entries))}; "
+        f"{'full' if res.full else 'quick (CI)'} studies, {res.wall_time:.0f} s wall time; "
+        f"overrides: {_e(res.overrides or 'none')}; thresholds from {_e(baselines_source)}. "
+        "Truth: the reference backend (the paper's equations, adaptive "
+        f"{_e(run_settings(res, 'reference').label)}).</p>"]
+    if res.skipped:
+        parts.append("<p class=note>" + "<br>".join(
+            f"backend {_e(b)} skipped: {_e(why)}" for b, why in res.skipped.items()) + "</p>")
+    if verdicts:
+        parts.append(_verdict_table(res, verdicts))
+        parts.append("<p class=note>Margin: the share of its threshold a metric uses "
+                     "(value / threshold for an error; 1 is at the threshold). A verdict "
+                     "covers every entry of the run; an entry without a threshold is "
+                     "NO BASELINE, not a pass.</p>")
+    remarks = _tension_remarks(res)
+    parts.append(_key_table(res, verdicts, remarks))
+    parts.append(_threshold_table(verdicts))
+    parts.append(_detail_table(res))
+    if remarks:
+        parts.append("<h2>Remarks</h2>" + "".join(
+            f"<p class=remark id='remark-{i}'>[{i}] {_e(r.text)}</p>"
+            for i, r in enumerate(remarks, 1)))
+    labels = _title_settings(res)
+    for sr in res.scenarios:
+        parts.append(f"<h2>{_e(sr.name)}</h2><p class=note>{_e(sr.scenario.description)}; "
+                     f"{_e(_horizon_text(sr))}</p>")
+        parts.append(_img(figs.error_curves(sr, res.backends, DEFAULT_THRESHOLD),
+                          f"error in time {sr.name}"))
+        parts.append(_img(figs.overlay(sr, res.backends, "engines at the settings above"),
+                          f"time histories {sr.name}"))
+        parts.append(f"<p class=note>{_e(_overlay_caption(sr, res))}</p>")
+    studies = [s for s in res.convergence if s.points or s.note]
+    if studies:
+        parts.append("<h2>Convergence under timestep refinement</h2>")
+        parts.append(_img(figs.convergence(res.convergence), "convergence"))
+        parts.append(_convergence_table(res))
+    sa = figs.speed_accuracy(res)
+    if sa:
+        parts.append("<h2>Speed against accuracy</h2>" + _img(sa, "speed against accuracy"))
+    # the reference's diagram against itself (no test-only override) is exactly zero
+    orbits = [oc for oc in res.orbits if not (oc.backend == "reference" and _is_zero(oc))]
+    if orbits:
+        parts.append("<h2>Orbit diagrams</h2>")
+        for oc in orbits:
+            parts.append(_img(figs.orbit(oc), f"orbit diagram {oc.backend}"))
+            parts.append(_orbit_note(oc))
+    parts.append(_capability_section(res))
+    body = "\n".join(p for p in parts if p)
+    title = "pendulab validation: " + ", ".join(
+        f"{b} {v.status}" for b, v in verdicts.items())
+    return ("<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8>"
+            "<meta name=viewport content='width=device-width, initial-scale=1'>"
+            f"<meta name=description content='{_e(labels)}'>"
+            f"<title>{_e(title)}</title><style>{CSS}</style></head>"
+            f"<body data-images=pending>\n{body}\n<script>{CHECK_JS}</script></body></html>\n")
+
+
+def write_report(results: ValidationResults, path: str | Path, *,
+                 baselines: dict | str | Path | None = None) -> Path:
+    """Write the report at ``path`` (``.html``, one self-contained file); returns the path.
+
+    ``baselines``: the thresholds the verdicts are read against, as loaded by
+    :func:`.baselines.load_baselines`, or the path of a baselines file (default: the
+    checked-in ``validation/baselines.toml``). The file appears whole or not at all.
+    """
+    from pendulab.validation.baselines import DEFAULT_PATH, load_baselines
+
     from pendulab.output import staged_output
 
     path = Path(path)
@@ -262,69 +554,12 @@ def write_report(results: ValidationResults, path: str | Path) -> Path:
         from pendulab.scenario import ScenarioError
 
         raise ScenarioError(f"--report '{path}': expected an .html file name")
+    if isinstance(baselines, dict):
+        data, source = baselines, "the given baselines"
+    else:
+        data = load_baselines(baselines)
+        source = f"{Path(baselines).name if baselines else DEFAULT_PATH.name}"
+    text = _page(results, data, source)
     with staged_output(path.parent) as stage:
-        _write(results, stage / path.name, path.stem)
+        (stage / path.name).write_text(text, encoding="utf-8")
     return path
-
-
-def _img(src: str | None, alt: str) -> str:
-    return f'<p><img src="{_e(src)}" alt="{_e(alt)}"></p>' if src else ""
-
-
-def _write(res: ValidationResults, page: Path, stem: str) -> None:
-    w = _Writer(page.parent, stem)
-    parts = [f"<h1>pendulab validation report</h1><p class=note>written "
-             f"{_dt.datetime.now(_dt.UTC).isoformat(timespec='seconds')}; backends: "
-             f"{_e(', '.join(res.backends))}; overrides: {_e(res.overrides or 'none')}; "
-             f"{'full' if res.full else 'quick (CI)'} studies; wall time "
-             f"{res.wall_time:.1f} s</p>"]
-    if res.skipped:
-        parts.append("<p class=note>" + "<br>".join(
-            f"backend {_e(b)} skipped: {_e(why)}" for b, why in res.skipped.items()) + "</p>")
-    parts.append("<h2>Agreement with the reference</h2>")
-    parts.append("<p class=note>Largest and RMS world-position error of M, m1, m2 over the "
-                 "comparison horizon (declared by the scenario, or a few Lyapunov times "
-                 "estimated from the reference when the run is chaotic), coordinate, cable-"
-                 "length, tension and energy errors, the first time the position error "
-                 "exceeds 1e-3 m, and the error over the whole run.</p>")
-    parts.append(_agreement_table(res))
-    for sr in res.scenarios:
-        parts.append(f"<h2>{_e(sr.name)}</h2><p class=note>{_e(sr.scenario.description)}; "
-                     f"horizon {_e(sr.horizon.describe)}</p>")
-        parts.append(_img(_overlay(sr, w, res.backends), f"time histories {sr.name}"))
-        parts.append(_img(_error_curves(sr, w, res.backends), f"error in time {sr.name}"))
-    parts.append("<h2>Convergence under timestep refinement</h2>")
-    conv = _convergence_plot(res, w)
-    parts.append(_img(conv, "convergence") if conv else "<p>No refinement study in this run.</p>")
-    rows = "".join(
-        f"<tr><td class=l>{_e(s.backend)}</td><td class=l>{_e(s.scenario)}</td>"
-        f"<td class=l>{_e(s.key)}</td><td>{_e(fmt(s.order))}</td><td>{_e(fmt(s.floor))}</td>"
-        f"<td class=l>{'yes' if s.floor_reached else 'no'}</td>"
-        f"<td class=l>{_e(s.note)}</td></tr>" for s in res.convergence)
-    if rows:
-        parts.append("<table><tr><th class=l>backend</th><th class=l>scenario</th><th class=l>"
-                     "knob</th><th>observed order</th><th>error floor (m)</th><th class=l>"
-                     f"floor reached</th><th class=l>note</th></tr>{rows}</table>")
-    parts.append("<h2>Speed against accuracy</h2>")
-    sa = _speed_accuracy(res, w)
-    parts.append(_img(sa, "speed against accuracy") if sa else "<p>No timed runs.</p>")
-    parts.append("<h2>Orbit diagrams</h2>")
-    if not res.orbits:
-        parts.append("<p>No orbit-diagram comparison in this run.</p>")
-    for oc in res.orbits:
-        m = oc.metrics()
-        parts.append(_img(_orbit_plot(oc, w), f"orbit diagram {oc.backend}"))
-        parts.append(
-            f"<p class=note>{_e(oc.backend)}: median set distance "
-            f"{_e(fmt(m['orbit_distance_median']))} m, largest {_e(fmt(m['orbit_distance_max']))}"
-            f" m; detected period differs at {int(m['orbit_period_mismatch'])} of "
-            f"{oc.omegas.size} omegas; one-sided gaps {int(m['orbit_gap_mismatch'])}; wall "
-            f"time {oc.wall_ref:.1f} s (reference), {oc.wall_eng:.1f} s ({_e(oc.backend)})</p>")
-    parts.append("<h2>Capability matrix</h2>")
-    parts.append(_capability_matrix(res))
-    body = "\n".join(parts)
-    page.write_text(
-        "<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8>"
-        "<title>pendulab validation</title>"
-        f"<style>{CSS}</style></head><body data-images=pending>\n{body}\n"
-        f"<script>{CHECK_JS}</script></body></html>\n", encoding="utf-8")
