@@ -1,5 +1,6 @@
 """Plots of Trajectories (matplotlib, Agg): the paper's Fig. 12-style time histories and phase
-planes. Every function returns the PNG paths it wrote."""
+planes, drawn in the backend's colour (:mod:`pendulab.colors`). Every function returns the PNG
+paths it wrote."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from pendulab.colors import backend_color  # noqa: E402
 
 LABELS = {
     "phi1": r"$\varphi_1$ [rad]", "phi2": r"$\varphi_2$ [rad]", "X0": r"$X_0$ [m]",
@@ -29,14 +32,15 @@ def time_histories(ds, path: Path, variables=("phi1", "phi2", "X0", "l1", "l2"))
     fig, axes = plt.subplots(len(variables), 1, sharex=True, figsize=(8, 1.7 * len(variables)))
     axes = np.atleast_1d(axes)
     t = ds["time"].values
+    color = backend_color(str(ds.attrs.get("backend", "")))
     for ax, v in zip(axes, variables):
-        ax.plot(t, ds[v].values, lw=0.8)
+        ax.plot(t, ds[v].values, lw=0.8, color=color)
         ax.set_ylabel(LABELS.get(v, v))
         ax.grid(alpha=0.3)
     if "slack" in ds and bool(ds["slack"].any()):
         for ax in axes:
             ax.fill_between(t, 0, 1, where=ds["slack"].values, transform=ax.get_xaxis_transform(),
-                            color="red", alpha=0.12, lw=0, label="cable slack / T0 < 0")
+                            color="0.5", alpha=0.18, lw=0, label="cable slack / T0 < 0")
         axes[0].legend(loc="upper right", fontsize=7)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(_title(ds), fontsize=9)
@@ -49,8 +53,9 @@ def time_histories(ds, path: Path, variables=("phi1", "phi2", "X0", "l1", "l2"))
 def phase_planes(ds, path: Path) -> Path:
     """(phi1, phi1') and (l1, l1') phase planes."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    color = backend_color(str(ds.attrs.get("backend", "")))
     for ax, (x, v) in zip(axes, (("phi1", "phi1_dot"), ("l1", "l1_dot"))):
-        ax.plot(ds[x].values, ds[v].values, lw=0.5)
+        ax.plot(ds[x].values, ds[v].values, lw=0.5, color=color)
         ax.set_xlabel(LABELS[x])
         ax.set_ylabel(LABELS[v])
         ax.grid(alpha=0.3)

@@ -13,7 +13,8 @@ Everything is inline: the CSS, the figures (PNG as ``data:`` URIs) and one small
 script checks, once the page has loaded, that every image decoded (``naturalWidth > 0``),
 and writes into ``<body>`` what a headless browser (``chromium --headless --dump-dom``) needs
 to test the page: ``data-images`` ("ok N" or "missing ..."), ``data-scroll-width`` (px) and
-``data-verdicts`` (``backend:STATUS:bottom`` per verdict, bottom in px from the page top).
+``data-verdicts`` (``backend:STATUS:bottom`` per verdict, separated by ``;``, bottom in px
+from the page top).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from pendulab.validation.verdict import FAIL, NO_BASELINE, PASS, EngineVerdict, 
 
 from pendulab.colors import backend_color
 
-__all__ = ["write_report", "run_settings", "plain_text", "backend_notes"]
+__all__ = ["write_report", "report_verdicts", "run_settings", "plain_text", "backend_notes"]
 
 # The first screen's table: (metric, column heading); the rest is folded below it.
 KEY_METRICS = (("pos_max", "position error, max"), ("pos_rms", "position error, RMS"),
@@ -94,7 +95,7 @@ window.addEventListener('load', function () {
     var r = c.getBoundingClientRect();
     return c.getAttribute('data-backend') + ':' + c.getAttribute('data-verdict') + ':' +
       Math.round(r.bottom + window.scrollY);
-  }).join(' '));
+  }).join(';'));
   document.title = document.title + ' [images ' + v + ']';
 });
 """
@@ -470,10 +471,16 @@ def _title_settings(res: ValidationResults) -> str:
                      for b in _engines(res))
 
 
-def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str:
+def report_verdicts(res: ValidationResults, baselines: dict) -> dict[str, EngineVerdict]:
+    """{engine: verdict} of the engines ``res`` compared with the reference (the reference
+    itself only where a test-only override made it differ from the truth)."""
     engines = _engines(res)
     measured = {k: v for k, v in res.measured().items() if k[0] in engines}
-    verdicts = engine_verdicts(measured, baselines, engines)
+    return engine_verdicts(measured, baselines, engines)
+
+
+def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str:
+    verdicts = report_verdicts(res, baselines)
     entries = [sr.name for sr in res.scenarios] + sorted(
         {f"convergence:{s.scenario}" for s in res.convergence}
         | {f"orbit:{o.scenario}" for o in res.orbits})

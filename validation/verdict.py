@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from pendulab.validation.baselines import GATED, BaselineError, Regression, check
+from pendulab.validation.baselines import GATED, Regression, check
 from pendulab.validation.metrics import HIGHER_IS_BETTER, INFORMATIONAL
 
 __all__ = ["PASS", "FAIL", "NO_BASELINE", "MetricMargin", "EntryVerdict", "EngineVerdict",
@@ -97,19 +97,19 @@ def _worst(candidates: list[MetricMargin]) -> MetricMargin | None:
 def entry_verdict(backend: str, entry: str, metrics: dict[str, float],
                   baselines: dict[str, dict[str, dict[str, float]]]) -> EntryVerdict:
     """The verdict of ``metrics`` measured for (``backend``, ``entry``)."""
-    try:
-        regs = check({(backend, entry): metrics}, baselines)
-    except BaselineError:
-        base = baselines.get(backend, {}).get(entry)
-        if base is None:
-            return EntryVerdict(backend, entry, NO_BASELINE)
-        missing = sorted(m for m, v in metrics.items()
-                         if m in GATED and m not in base and math.isfinite(v))
+    base = baselines.get(backend, {}).get(entry)
+    if base is None:
+        return EntryVerdict(backend, entry, NO_BASELINE)
+    missing = sorted(m for m, v in metrics.items()
+                     if m in GATED and m not in base and math.isfinite(v))
+    # the covered metrics are still checked: a regression is a FAIL, thresholds missing or not
+    covered = {m: v for m, v in metrics.items() if m not in missing}
+    regs = check({(backend, entry): covered}, baselines)
+    if missing and not regs:
         return EntryVerdict(backend, entry, NO_BASELINE, missing=", ".join(missing))
-    base = baselines[backend][entry]
     if regs:
         worst = _worst([MetricMargin(entry, r.metric, r.value, r.threshold) for r in regs])
-        return EntryVerdict(backend, entry, FAIL, worst, tuple(regs))
+        return EntryVerdict(backend, entry, FAIL, worst, tuple(regs), ", ".join(missing))
     errors = [MetricMargin(entry, m, metrics[m], thr) for m, thr in base.items()
               if m in metrics and m not in INFORMATIONAL and m not in HIGHER_IS_BETTER]
     return EntryVerdict(backend, entry, PASS, _worst(errors))
@@ -141,13 +141,14 @@ def _short(v: EngineVerdict) -> str:
     if v.worst is None:
         return f"{v.backend} {v.status}"
     w = v.worst
-    return (f"{v.backend} {v.status} (worst {w.metric} {w.margin:.2g} of baseline, "
-            f"{w.entry})")
+    where = f", {w.entry}" if len(v.entries) > 1 else ""
+    return f"{v.backend} {v.status} (worst {w.metric} {w.margin:.2g} of baseline{where})"
 
 
 def verdict_line(verdicts: dict[str, EngineVerdict]) -> str:
-    """One line for a terminal: ``verdict: mujoco PASS (worst pos_max 0.41 of baseline,
-    engine_agreement:quick), exudyn PASS (...), ...``."""
+    """One line for a terminal: ``verdict: mujoco PASS (worst pos_max 0.41 of baseline),
+    exudyn PASS (...), ...`` (the entry of the worst metric named where an engine has
+    several)."""
     if not verdicts:
         return "verdict: no engine was compared with the reference"
     return "verdict: " + ", ".join(_short(v) for v in verdicts.values())
