@@ -74,9 +74,9 @@ def test_first_screen_answers_the_question(report):
     res, path = report
     text = path.read_text()
     first = text[:text.index("<h2>")]  # everything before the first section heading
-    verdicts = dict(re.findall(r"data-verdict='([^']+)' data-backend='([^']+)'", first))
-    assert sorted(verdicts.values()) == sorted(_engines(res))  # one per engine, no reference
-    assert set(verdicts) <= {PASS, FAIL, NO_BASELINE}
+    verdicts = re.findall(r"data-verdict='([^']+)' data-backend='([^']+)'", first)
+    assert sorted(b for _, b in verdicts) == sorted(_engines(res))  # one each, no reference
+    assert {status for status, _ in verdicts} <= {PASS, FAIL, NO_BASELINE}
     for b in _engines(res):
         label = run_settings(res, b).label
         assert "timestep" in label and label in first, (b, label)

@@ -65,7 +65,7 @@ td.num{font-variant-numeric:tabular-nums;white-space:nowrap}
 tr.group td{background:#f6f8fa;text-align:left;font-weight:600;border-top:2px solid var(--line)}
 tr.group span{font-weight:400;color:var(--muted)}
 .badge{display:inline-block;min-width:4.6em;padding:1px 8px;border-radius:10px;color:#fff;
-font-weight:700;font-size:.85em;text-align:center}
+font-weight:700;font-size:.85em;text-align:center;white-space:nowrap}
 .PASS{background:var(--pass)}.FAIL{background:var(--fail)}.NONE{background:var(--none)}
 .sw{display:inline-block;width:.8em;height:.8em;border-radius:2px;margin-right:6px;
 vertical-align:-1px}
@@ -153,8 +153,7 @@ def _paragraphs(doc: str) -> str:
     out = []
     for block in re.split(r"\n\s*\n", plain_text(doc).strip()):
         lines = [ln.strip() for ln in block.splitlines() if ln.strip()]
-        if lines and all(ln.startswith("- ") or not ln.startswith(("- ",)) for ln in lines) \
-                and lines[0].startswith("- "):
+        if lines and lines[0].startswith("- "):
             items, cur = [], []
             for ln in lines:
                 if ln.startswith("- ") and cur:
@@ -170,7 +169,7 @@ def _paragraphs(doc: str) -> str:
 
 # --- tables ------------------------------------------------------------------------------
 
-def _t_exceed(run, sr) -> str:
+def _t_exceed(run) -> str:
     """The first time the position error exceeds 1 mm, or "never" within the horizon."""
     pos = run.metrics.get("pos_max", math.nan)
     if math.isfinite(pos) and pos <= DEFAULT_THRESHOLD:
@@ -217,12 +216,14 @@ def _verdict_table(res: ValidationResults, verdicts: dict[str, EngineVerdict]) -
             "at</th></tr>" + "".join(rows) + "</table>")
 
 
-def _entry_status(verdicts: dict[str, EngineVerdict], backend: str, entry: str) -> str:
+def _entry(verdicts: dict[str, EngineVerdict], backend: str, entry: str
+           ) -> tuple[str, set[str]]:
+    """(the verdict of one entry of ``backend``, the metrics of it that regressed)."""
     v = verdicts.get(backend)
     for e in v.entries if v else ():
         if e.entry == entry:
-            return e.status
-    return NO_BASELINE
+            return e.status, {r.metric for r in e.regressions}
+    return NO_BASELINE, set()
 
 
 def _horizon_text(sr) -> str:
@@ -250,16 +251,17 @@ def _key_table(res: ValidationResults, verdicts: dict[str, EngineVerdict],
         rows.append(f"<tr class=group><td colspan={len(KEY_METRICS) + 3}>{_e(sr.name)} "
                     f"<span>&mdash; {_e(_horizon_text(sr))}</span></td></tr>")
         for b, run in runs:
-            status = _entry_status(verdicts, b, sr.name)
+            status, regressed = _entry(verdicts, b, sr.name)
             cells = []
             for m, _ in KEY_METRICS:
-                text = _t_exceed(run, sr) if m == "t_exceed" else fmt(
+                text = _t_exceed(run) if m == "t_exceed" else fmt(
                     run.metrics.get(m, math.nan))
                 ref = [i for i, r in enumerate(remarks, 1)
                        if (r.scenario, r.backend, r.metric) == (sr.name, b, m)]
                 flag = "".join(f" <a class=flag href='#remark-{i}' title='see remark {i}'>"
                                f"[{i}]</a>" for i in ref)
-                cells.append(f"<td class=num>{_e(text)}{flag}</td>")
+                css = "num bad" if m in regressed else "num"
+                cells.append(f"<td class='{css}'>{_e(text)}{flag}</td>")
             note = _e(run.note) if run.note else ""
             rows.append(f"<tr><td class=l>{_swatch(b)}</td><td class=l>{_badge(status)}</td>"
                         f"{''.join(cells)}<td class='l note'>{note}</td></tr>")
@@ -466,11 +468,6 @@ def _capability_section(res: ValidationResults) -> str:
             + "".join(notes))
 
 
-def _title_settings(res: ValidationResults) -> str:
-    return "; ".join(f"{b}: {run_settings(res, b).label}"
-                     for b in _engines(res))
-
-
 def report_verdicts(res: ValidationResults, baselines: dict) -> dict[str, EngineVerdict]:
     """{engine: verdict} of the engines ``res`` compared with the reference (the reference
     itself only where a test-only override made it differ from the truth)."""
@@ -509,7 +506,6 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
         parts.append("<h2>Remarks</h2>" + "".join(
             f"<p class=remark id='remark-{i}'>[{i}] {_e(r.text)}</p>"
             for i, r in enumerate(remarks, 1)))
-    labels = _title_settings(res)
     for sr in res.scenarios:
         parts.append(f"<h2>{_e(sr.name)}</h2><p class=note>{_e(sr.scenario.description)}; "
                      f"{_e(_horizon_text(sr))}</p>")
@@ -539,7 +535,6 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
         f"{b} {v.status}" for b, v in verdicts.items())
     return ("<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8>"
             "<meta name=viewport content='width=device-width, initial-scale=1'>"
-            f"<meta name=description content='{_e(labels)}'>"
             f"<title>{_e(title)}</title><style>{CSS}</style></head>"
             f"<body data-images=pending>\n{body}\n<script>{CHECK_JS}</script></body></html>\n")
 
