@@ -134,6 +134,8 @@ def test_report_verdict_follows_the_baselines(report, tmp_path):
     assert report_verdicts(res, {})[b].status == NO_BASELINE
     page = write_report(res, tmp_path / "r.html", baselines={}).read_text()
     assert "NO BASELINE" in page and ">PASS<" not in page
+    missing = write_report(res, tmp_path / "m.html", baselines=tmp_path / "none.toml")
+    assert "none.toml (not found" in missing.read_text()
 
 
 @given(value=st.floats(1e-12, 1e3), threshold=st.floats(1e-12, 1e3))

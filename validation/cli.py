@@ -110,5 +110,5 @@ def validate_cli(args) -> int:
     if report:
         from pendulab.validation.report import write_report
 
-        print(f"report: {write_report(res, report)}")
+        print(f"report: {write_report(res, report, baselines=path)}")
     return code

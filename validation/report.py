@@ -545,7 +545,8 @@ def write_report(results: ValidationResults, path: str | Path, *,
 
     ``baselines``: the thresholds the verdicts are read against, as loaded by
     :func:`.baselines.load_baselines`, or the path of a baselines file (default: the
-    checked-in ``validation/baselines.toml``). The file appears whole or not at all.
+    checked-in ``validation/baselines.toml``; a path that does not exist gives every engine
+    NO BASELINE, as the page says). The file appears whole or not at all.
     """
     from pendulab.validation.baselines import DEFAULT_PATH, load_baselines
 
@@ -558,9 +559,11 @@ def write_report(results: ValidationResults, path: str | Path, *,
         raise ScenarioError(f"--report '{path}': expected an .html file name")
     if isinstance(baselines, dict):
         data, source = baselines, "the given baselines"
+    elif baselines is not None and not Path(baselines).exists():
+        data, source = {}, f"{baselines} (not found: no engine has a baseline)"
     else:
         data = load_baselines(baselines)
-        source = f"{Path(baselines).name if baselines else DEFAULT_PATH.name}"
+        source = str(baselines) if baselines is not None else DEFAULT_PATH.name
     text = _page(results, data, source)
     with staged_output(path.parent) as stage:
         (stage / path.name).write_text(text, encoding="utf-8")
