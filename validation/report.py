@@ -227,15 +227,19 @@ def _entry(verdicts: dict[str, EngineVerdict], backend: str, entry: str
 
 
 def _horizon_text(sr) -> str:
+    """How long the scenario ran and over which span it is compared, and why (s)."""
+    from pendulab.validation.horizon import N_LYAPUNOV
+
     sim = sr.scenario.simulation
     span = sim.t_end - sim.t_start
     h = sr.horizon
     compared = h.t_end - sim.t_start
     if compared >= span - 1e-9:
         return f"{span:g} s simulated, compared over the whole run"
-    lam = f", lambda1 = {h.lambda1:.3g} 1/s" if math.isfinite(h.lambda1) else ""
-    return (f"{span:g} s simulated, compared over the first {compared:.3g} s "
-            f"({h.source}{lam})")
+    why = {"declared": "declared by the scenario",
+           "lyapunov": f"{N_LYAPUNOV:g} Lyapunov times of the reference, lambda1 = "
+                       f"{h.lambda1:.3g} 1/s: the run is chaotic"}.get(h.source, h.source)
+    return f"{span:g} s simulated, compared over the first {compared:.3g} s ({why})"
 
 
 def _key_table(res: ValidationResults, verdicts: dict[str, EngineVerdict],
