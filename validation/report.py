@@ -346,14 +346,15 @@ def _tension_remarks(res: ValidationResults) -> list[Remark]:
             if median > 0 and e > TENSION_OUTLIER * median:
                 out.append(Remark(sr.name, b, "tension_max", (
                     f"{b} on {sr.name}: tension error {fmt(e)} N, {e / median:.0f} times the "
-                    f"other engines' ({fmt(median)} N). " + _tension_diagnosis(sr, b))))
+                    f"other engines' ({fmt(median)} N). " + _tension_diagnosis(sr, b, median))))
     return out
 
 
-def _tension_diagnosis(sr, backend: str) -> str:
+def _tension_diagnosis(sr, backend: str, others: float) -> str:
     """What the tension error is, measured: the sample it comes from, the error elsewhere,
     and, for a soft-constraint engine that declares its impedance (MuJoCo's ``solimp``),
-    whether the first sample's tension is the impedance's lower bound times the truth."""
+    whether the first sample's tension is the impedance's lower bound times the truth.
+    ``others``: the other engines' median tension error (N)."""
     import numpy as np
     from pendulab.validation.metrics import aligned
 
@@ -371,8 +372,9 @@ def _tension_diagnosis(sr, backend: str) -> str:
     rest = float(np.max(err[1:]))
     text = (f"It comes from the first sample alone (t = {when:g} s), where the engine's "
             f"tension is {t_eng[0]:.5g} N against {t_ref[0]:.5g} N ({t_eng[0] / t_ref[0]:.4f} "
-            f"of it); from the next sample on the error is at most {fmt(rest)} N, like the "
-            "other engines'.")
+            f"of it); from the next sample on the error is at most {fmt(rest)} N"
+            + (", like the other engines'." if rest <= 3 * others else
+               f" (the other engines: {fmt(others)} N)."))
     solimp = traj.attrs.get("solimp")
     if solimp is not None and t_ref[0] and abs(t_eng[0] / t_ref[0] - float(solimp[0])) < 1e-3:
         text += (f" The ratio is the engine's constraint impedance at zero violation "

@@ -54,8 +54,10 @@ def overlay(sr, backends: list[str], settings_label: str) -> bytes:
             ax.axvline(sr.horizon.t_end, color="gray", ls=":", lw=1)
         ax.set_ylabel(f"{v} ({sr.ref[v].attrs.get('units', '')})")
         ax.grid(alpha=0.25)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=5)
-    axes[0].set_title(f"{sr.name}: time histories ({settings_label})", fontsize=10)
+    axes[0].set_title(f"{sr.name}: time histories ({settings_label})", fontsize=10, loc="left")
+    # above the axes, right of the title: inside, it would cover the lines wherever they run
+    axes[0].legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=6,
+                   frameon=False, borderaxespad=0.1)
     axes[-1].set_xlabel("t (s)")
     return png(fig)
 
