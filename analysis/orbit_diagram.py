@@ -1,7 +1,8 @@
 """Orbit diagrams of the rig: the point function for :mod:`.sweep_runner` and the sweep set-up.
 
 One point = one value of a scenario key (``excitation.omega`` or any other, and a second key
-for two-parameter maps): ``sweep.periods`` forcing periods on the compiled integrator, the
+for two-parameter maps): ``sweep.periods`` forcing periods of the scenario's system on the
+context's backend (:func:`.system.rig_system`, the same code for every backend), the
 stroboscopic samples of periods ``record_from + 1 ... periods`` (l1 and the full state), the
 status (a gap where an l1 bound ended the run), the detected period and optionally the leading
 Lyapunov exponents with their error and convergence check.
@@ -56,9 +57,10 @@ class OrbitContext:
     ``scenario`` is a scenario name or path and ``overrides`` its dotted overrides (the worker
     rebuilds the frozen Scenario, which holds read-only mappings that do not pickle).
     ``lyapunov``: number of leading exponents per point (0: none); ``lyapunov_checks``: the
-    convergence reruns of :func:`.rig_lyapunov.checked_spectrum`. ``backend``: "reference"
-    uses the compiled integrator; any other backend runs through ``pendulab.simulate`` on the
-    stroboscopic times (much slower; no exponents).
+    convergence reruns of :meth:`.system.RigSystem.spectrum` (those of the backend's
+    ``convergence_checks``). ``backend``: any registered backend, run through
+    :func:`.system.rig_system` ("reference": the compiled integrator with exact tangents; an
+    engine: ``pendulab.simulate`` on the stroboscopic times, finite-difference tangents).
     """
 
     scenario: str
@@ -99,41 +101,20 @@ def _period_of(y: np.ndarray, max_period: int) -> int:
     return detect_period(period_features(y), max_period=max_period)
 
 
-def _simulate_other(sc, backend: str, y0, periods: int, record_from: int):
-    """Stroboscopic samples through any backend's ``simulate`` (times t = n T)."""
-    import pendulab
-
-    from .stroboscopic import StroboscopicResult, forcing_period
-
-    T = forcing_period(sc)
-    n_all = np.arange(0, periods + 1)
-    traj = pendulab.simulate(sc, backend=backend, t_eval=n_all * T, initial_state=y0)
-    from pendulab.trajectory import COORDINATES, RATES
-
-    y = np.stack([np.asarray(traj[v].values, float) for v in (*COORDINATES, *RATES)], axis=1)
-    m = y.shape[0]
-    status = str(traj.attrs.get("status", "completed"))
-    keep = slice(record_from + 1, m)
-    return StroboscopicResult(
-        n=n_all[keep], t=n_all[keep] * T, y=y[keep], status=status,
-        t_final=float((m - 1) * T), y_final=y[-1].copy(), periods_done=max(m - 1, 0), period=T,
-        n_rhs=0, n_accepted=0, n_rejected=0)
-
-
 def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
                 ctx: OrbitContext) -> PointResult:
-    """One point of an orbit diagram (see the module docstring); a pure function."""
-    from .stroboscopic import stroboscopic_map
+    """One point of an orbit diagram (see the module docstring); a pure function.
+
+    Written against :class:`.system.RigSystem`: the same code for every backend."""
+    from .system import rig_system
 
     start = time.perf_counter()
     sc = _scenario_for(ctx, params)
     periods, record_from = sc.sweep.periods, sc.sweep.record_from
     n_rec = periods - record_from
     y0 = None if initial_state is None else np.asarray(initial_state, float)
-    if ctx.backend == "reference":
-        res = stroboscopic_map(sc, periods=periods, record_from=record_from, y0=y0)
-    else:
-        res = _simulate_other(sc, ctx.backend, y0, periods, record_from)
+    system = rig_system(sc, ctx.backend, y0)
+    res = system.orbit(periods, record_from)
     state = np.full((n_rec, 8), np.nan)
     state[: res.y.shape[0]] = res.y
     completed = res.status == "completed"
@@ -150,7 +131,7 @@ def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
     data: dict[str, np.ndarray] = {"l1": state[:, 0].copy(), "state": state}
     dims = {"l1": ("sample",), "state": ("sample", "state_var")}
     if ctx.lyapunov > 0:
-        data.update(_exponents(sc, ctx, res, attrs))
+        data.update(_exponents(system, ctx, res, attrs))
         dims.update({k: ("exponent",) for k in ("lyapunov", "lyapunov_error",
                                                  "lyapunov_delta", "lyapunov_flagged")})
     attrs["wall_s"] = time.perf_counter() - start
@@ -159,26 +140,24 @@ def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
     return PointResult(data=data, attrs=attrs, final_state=final, dims=dims)
 
 
-def _exponents(sc, ctx: OrbitContext, res, attrs: dict[str, Any]) -> dict[str, np.ndarray]:
+def _exponents(system, ctx: OrbitContext, res, attrs: dict[str, Any]) -> dict[str, np.ndarray]:
     """Leading exponents over the recorded window, from the end of the stroboscopic run."""
-    from .rig_lyapunov import checked_spectrum
-
     k = ctx.lyapunov
     nan = np.full(k, np.nan)
     out = {"lyapunov": nan.copy(), "lyapunov_error": nan.copy(), "lyapunov_delta": nan.copy(),
            "lyapunov_flagged": np.ones(k, dtype=bool)}
     attrs.update({"lyapunov_status": "skipped (gap)", "lyapunov_converged": False,
                   "kaplan_yorke": math.nan, "lyapunov_sum": math.nan, "trace_average": math.nan})
-    if res.status != "completed" or ctx.backend != "reference":
-        if ctx.backend != "reference":
-            attrs["lyapunov_status"] = "skipped (exponents need the reference backend)"
+    if res.status != "completed":
         return out
+    sc = system.scenario
     # Averaging window = the recorded periods (the paper's window); the orbit is already on
-    # its attractor, so the transient only has to align the tangent basis.
+    # its attractor, so the transient only has to align the tangent basis. The run ended
+    # after whole periods: restarting the clock at t = 0 keeps the forcing phase.
     window = (sc.sweep.periods - sc.sweep.record_from) * res.period
-    chk = checked_spectrum(sc, checks=ctx.lyapunov_checks, y0=res.y_final, t0=0.0,
-                           t_total=window, n_exponents=k,
-                           transient=min(sc.lyapunov.transient, BASIS_TRANSIENT))
+    system.reinit(res.y_final, t=0.0)
+    chk = system.spectrum(checks=ctx.lyapunov_checks, t_total=window, n_exponents=k,
+                          transient=min(sc.lyapunov.transient, BASIS_TRANSIENT))
     b = chk.base
     attrs["lyapunov_status"] = b.status
     if b.spectrum is not None:

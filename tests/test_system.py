@@ -1,0 +1,181 @@
+"""The system interface (analysis/system.py): the reference's orbit diagrams and sections
+through it equal the numbers recorded before it existed; engines start at t0 > 0 with the
+right forcing phase; finite-difference tangents; crossings by spline roots."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
+from pendulab.analysis.poincare import Hyperplane
+from pendulab.analysis.system import (
+    EngineSystem,
+    ReferenceSystem,
+    crossings,
+    rig_system,
+)
+
+from pendulab.scenario import ScenarioError, load_scenario
+
+# Recorded on main at 9ce4905 (before analysis/system.py): orbit_point of fig09_bifurcation:quick
+# (300 periods, recorded from 200) at three omegas, fresh and continued along the omegas, and
+# the sections of fig10_poincare_quasiperiodic:quick (stroboscopic and phi1 = 0 upwards).
+RECORDED = np.load(Path(__file__).parent / "data" / "reference_orbits.npz")
+EXACT = {"rtol": 1e-12, "atol": 1e-12}
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    from pendulab import progress
+
+    progress.set_enabled(False)
+
+
+def test_reference_orbit_diagram_equals_the_recorded_numbers():
+    ctx = OrbitContext(scenario="fig09_bifurcation:quick")
+    previous = None
+    for i, omega in enumerate(RECORDED["omegas"]):
+        fresh = orbit_point({"excitation.omega": float(omega)}, None, ctx)
+        np.testing.assert_allclose(fresh.data["l1"], RECORDED["fresh_l1"][i], **EXACT)
+        np.testing.assert_allclose(fresh.data["state"][::10], RECORDED["fresh_state_every10"][i],
+                                   **EXACT)
+        np.testing.assert_allclose(fresh.final_state, RECORDED["fresh_final_state"][i], **EXACT)
+        assert fresh.attrs["period"] == RECORDED["fresh_period"][i]
+        cont = orbit_point({"excitation.omega": float(omega)}, previous, ctx)
+        np.testing.assert_allclose(cont.data["l1"], RECORDED["continued_l1"][i], **EXACT)
+        np.testing.assert_allclose(cont.data["state"][::10],
+                                   RECORDED["continued_state_every10"][i], **EXACT)
+        np.testing.assert_allclose(cont.final_state, RECORDED["continued_final_state"][i],
+                                   **EXACT)
+        assert cont.attrs["period"] == RECORDED["continued_period"][i]
+        previous = cont.final_state
+
+
+def test_reference_sections_equal_the_recorded_numbers():
+    sc = load_scenario("fig10_poincare_quasiperiodic:quick")
+    system = rig_system(sc)
+    T = system.period
+    t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
+    sec = system.section(Hyperplane.coordinate("phi1", 0.0, 1), t_end=t_end, t_record=t_rec,
+                         dt_output=min(sc.simulation.dt_output, T / 50))
+    assert sec.t.size == RECORDED["phi1_n_points"]
+    np.testing.assert_allclose(sec.t[::3], RECORDED["phi1_t"], **EXACT)
+    np.testing.assert_allclose(sec.points[::3], RECORDED["phi1_points"], **EXACT)
+    np.testing.assert_allclose(sec.t_orbit[::200], RECORDED["orbit_t_every200"], **EXACT)
+    np.testing.assert_allclose(sec.y_orbit[::200], RECORDED["orbit_y_every200"], **EXACT)
+    assert system.time == pytest.approx(t_end)
+    system.reinit()
+    strob = system.orbit(sc.sweep.periods, sc.sweep.record_from)
+    np.testing.assert_allclose(strob.t[::3], RECORDED["strob_t"], **EXACT)
+    np.testing.assert_allclose(strob.y[::3], RECORDED["strob_points"], **EXACT)
+
+
+def test_state_time_reinit_and_set_parameter():
+    sc = load_scenario("fig09_bifurcation:quick")
+    system = rig_system(sc)
+    assert isinstance(system, ReferenceSystem) and system.time == 0.0
+    np.testing.assert_array_equal(system.state, sc.initial_state())
+    system.step(3)
+    assert system.time == pytest.approx(3 * system.period) and system.status == "completed"
+    system.set_parameter("excitation.omega", 8.5)
+    assert system.scenario.excitation.omega == 8.5
+    assert system.period == pytest.approx(2 * np.pi / 8.5)
+    y = np.arange(8) * 0.01 + 0.3
+    system.reinit(y, t=1.25)
+    np.testing.assert_array_equal(system.state, y)
+    assert system.time == 1.25
+    with pytest.raises(ScenarioError, match="initial_state"):
+        system.reinit(np.zeros(3))
+    with pytest.raises(ValueError, match="n = 0"):
+        system.step(0)
+    with pytest.raises(ScenarioError):
+        system.set_parameter("excitation.no_such_key", 1.0)
+
+
+def test_reference_two_steps_equal_two_single_steps_to_its_tolerance():
+    sc = load_scenario("fig09_bifurcation:quick", {"simulation.rtol": 1e-11,
+                                                   "simulation.atol": 1e-11})
+    system = rig_system(sc)
+    y2 = system.step(2)
+    system.reinit()
+    system.step(1)
+    np.testing.assert_allclose(system.step(1), y2, atol=1e-8)
+
+
+def test_engine_starts_at_t0_with_the_forcing_phase():
+    # A 2-period run equals two 1-period runs (the second starts at t0 = T > 0 from an
+    # 8-state) to MuJoCo's accuracy; a start at the wrong phase would be off by ~1e-2.
+    sc = load_scenario("fig09_bifurcation:quick")
+    system = rig_system(sc, "mujoco")
+    assert isinstance(system, EngineSystem)
+    y2 = system.step(2)
+    system.reinit()
+    system.step(1)
+    assert system.time == pytest.approx(system.period)
+    y11 = system.step(1)
+    np.testing.assert_allclose(y11, y2, atol=2e-6)
+    # and both agree with the reference to the engine's agreement level
+    ref = rig_system(sc.replace(**{"simulation.rtol": 1e-11, "simulation.atol": 1e-11}))
+    np.testing.assert_allclose(ref.step(2), y2, atol=1e-3)
+    # the phase matters: the same state started half a period later goes elsewhere
+    system.reinit(sc.initial_state(), t=0.5 * system.period)
+    assert np.max(np.abs(system.step(1) - ref.state)) > 1e-2
+
+
+def test_engine_tangents_approximate_the_reference_jacobian():
+    # The period map's Jacobian columns by forward differences on MuJoCo against central
+    # differences of the reference at a tight tolerance (the same model, ~1e-5 apart).
+    sc = load_scenario("fig09_bifurcation:quick", {"simulation.rtol": 1e-12,
+                                                   "simulation.atol": 1e-12})
+    q = np.linalg.qr(np.random.default_rng(1).standard_normal((8, 2)))[0]
+    engine = rig_system(sc, "mujoco")
+    y1, phi = engine.tangent_step(q)
+    assert engine.time == pytest.approx(engine.period)
+    np.testing.assert_array_equal(engine.state, y1)
+    ref = rig_system(sc)
+    y0, h = ref.state, 1e-5
+    cols = []
+    for c in range(2):
+        ref.reinit(y0 + h * q[:, c])
+        plus = ref.step(1)
+        ref.reinit(y0 - h * q[:, c])
+        cols.append((plus - ref.step(1)) / (2 * h))
+    exact = np.stack(cols, axis=1)
+    assert np.max(np.abs(phi - exact)) < 1e-2 * np.max(np.abs(exact))
+
+
+def test_engine_section_crossings_agree_with_the_reference_events():
+    sc = load_scenario("fig10_poincare_quasiperiodic:quick", {"simulation.rtol": 1e-10,
+                                                              "simulation.atol": 1e-10})
+    plane = Hyperplane.coordinate("phi1", 0.0, 1)
+    T = 2 * np.pi / sc.excitation.omega
+    kw = {"t_end": 24 * T, "t_record": 4 * T, "dt_output": T / 50}
+    ref = rig_system(sc).section(plane, **kw)
+    eng = rig_system(sc, "mujoco").section(plane, **kw)
+    assert eng.status == "completed" and eng.t.size == ref.t.size >= 5
+    np.testing.assert_allclose(eng.t, ref.t, atol=1e-4)
+    np.testing.assert_allclose(eng.points[:, 2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(eng.points, ref.points, atol=1e-3)
+    np.testing.assert_allclose(eng.t_orbit, ref.t_orbit)
+    assert np.all(np.diff(eng.t) > 0) and np.all(eng.t >= kw["t_record"])
+
+
+def test_crossings_of_a_sampled_sine_in_each_sense():
+    t = np.linspace(0.0, 10.0, 400)
+    y = np.zeros((t.size, 8))
+    y[:, 0] = np.sin(t)
+    y[:, 4] = np.cos(t)
+    up_t, up_y = crossings(t, y, Hyperplane.coordinate("l1", 0.0, 1))
+    np.testing.assert_allclose(up_t, [2 * np.pi], atol=1e-6)
+    np.testing.assert_allclose(up_y[:, 4], 1.0, atol=1e-6)
+    down_t, _ = crossings(t, y, Hyperplane.coordinate("l1", 0.5, -1))
+    np.testing.assert_allclose(down_t, [5 * np.pi / 6, 2 * np.pi + 5 * np.pi / 6], atol=1e-6)
+    both, _ = crossings(t, y, Hyperplane.coordinate("l1", 0.0, 0))
+    np.testing.assert_allclose(both, [np.pi, 2 * np.pi, 3 * np.pi], atol=1e-6)
+
+
+def test_unknown_backend_fails_before_any_work():
+    with pytest.raises(Exception, match="no_such_engine"):
+        rig_system(load_scenario("fig09_bifurcation:quick"), "no_such_engine")
