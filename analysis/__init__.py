@@ -1,70 +1,53 @@
-"""Nonlinear-dynamics analyses: stroboscopic maps, Poincare sections, orbit diagrams, period
-detection, Lyapunov spectra (generic and the rig's compiled variational loop), Kaplan-Yorke
-dimension, parameter sweeps and their plots.
+"""Nonlinear-dynamics analyses: the system interface every analysis is written against
+(:mod:`.system`: the stroboscopic map / flow of a scenario on any backend), stroboscopic maps,
+Poincare sections, orbit diagrams, period detection, Lyapunov spectra (generic and the rig's
+compiled variational loop), Kaplan-Yorke dimension, parameter sweeps and their plots.
 
 Exponent convention for the forced rig: the 8 exponents of the state without a phase variable
 (no structural zero exponent), see :data:`EXPONENT_CONVENTION`.
+
+The names below are imported on first use (PEP 562): ``import pendulab.analysis.periods``
+loads numpy only, not the compiled integrator, scipy or the sweep machinery.
 """
 
 from __future__ import annotations
 
-from .kaplan_yorke import kaplan_yorke_dimension
-from .lyapunov import (
-    LyapunovResult,
-    lyapunov_from_tangent_flow,
-    lyapunov_spectrum,
-    lyapunov_spectrum_map,
-)
-from .orbit_diagram import BASIS_TRANSIENT, OrbitContext, orbit_chains, orbit_point, parse_values
-from .periods import SetDistance, detect_period, set_distance
-from .poincare import (
-    STATE_NAMES,
-    Hyperplane,
-    phase_plane_plot,
-    poincare_plot,
-    poincare_points_from_events,
-)
-from .rig_lyapunov import (
-    EXPONENT_CONVENTION,
-    CheckedSpectrum,
-    RigLyapunovResult,
-    checked_spectrum,
-    rig_spectrum,
-)
-from .stroboscopic import (
-    SectionResult,
-    StroboscopicResult,
-    forcing_period,
-    poincare_section,
-    rig_equations,
-    stroboscopic_map,
-)
-from .sweep_runner import (
-    Point,
-    PointResult,
-    StoredPoint,
-    SweepError,
-    SweepResult,
-    collect,
-    continuation_chains,
-    fresh_chains,
-    grid_chains,
-    hash_context,
-    load_point,
-    make_chains,
-    run_sweep,
-    split_chain,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    "BASIS_TRANSIENT", "EXPONENT_CONVENTION", "STATE_NAMES",
-    "CheckedSpectrum", "Hyperplane", "LyapunovResult", "OrbitContext", "Point", "PointResult",
-    "RigLyapunovResult", "SectionResult", "SetDistance", "StoredPoint", "StroboscopicResult",
-    "SweepError", "SweepResult",
-    "checked_spectrum", "collect", "continuation_chains", "detect_period", "forcing_period",
-    "fresh_chains", "grid_chains", "hash_context", "kaplan_yorke_dimension", "load_point",
-    "lyapunov_from_tangent_flow", "lyapunov_spectrum", "lyapunov_spectrum_map", "make_chains",
-    "orbit_chains", "orbit_point", "parse_values", "phase_plane_plot", "poincare_plot",
-    "poincare_points_from_events", "poincare_section", "rig_spectrum", "rig_equations",
-    "run_sweep", "set_distance", "split_chain", "stroboscopic_map",
-]
+#: public name -> submodule that defines it
+_EXPORTS: dict[str, str] = {
+    "kaplan_yorke_dimension": "kaplan_yorke",
+    **dict.fromkeys(("LyapunovResult", "lyapunov_from_tangent_flow", "lyapunov_spectrum",
+                     "lyapunov_spectrum_map"), "lyapunov"),
+    **dict.fromkeys(("BASIS_TRANSIENT", "OrbitContext", "orbit_chains", "orbit_point",
+                     "parse_values"), "orbit_diagram"),
+    **dict.fromkeys(("SetDistance", "detect_period", "set_distance"), "periods"),
+    **dict.fromkeys(("STATE_NAMES", "Hyperplane", "phase_plane_plot", "poincare_plot",
+                     "poincare_points_from_events"), "poincare"),
+    **dict.fromkeys(("EXPONENT_CONVENTION", "CheckedSpectrum", "RigLyapunovResult",
+                     "checked_spectrum", "rig_spectrum"), "rig_lyapunov"),
+    **dict.fromkeys(("SectionResult", "StroboscopicResult", "forcing_period",
+                     "poincare_section", "rig_equations", "stroboscopic_map"), "stroboscopic"),
+    **dict.fromkeys(("Point", "PointResult", "StoredPoint", "SweepError", "SweepResult",
+                     "collect", "continuation_chains", "fresh_chains", "grid_chains",
+                     "hash_context", "load_point", "make_chains", "run_sweep", "split_chain"),
+                    "sweep_runner"),
+    **dict.fromkeys(("RigSystem", "ReferenceSystem", "EngineSystem", "FlowSamples",
+                     "system_for"), "system"),
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,5 +1,5 @@
 """``pendulab sweep``, ``pendulab poincare`` and ``pendulab lyapunov`` (argparse namespaces from
-:mod:`pendulab.cli`).
+:mod:`pendulab.cli`), each on any backend (``--backend``) through :mod:`.system`.
 
 ``sweep`` keeps its per-point store in ``DIR/store`` outside the staged output (that is what
 ``--resume`` continues after a crash) and writes ``DIR/orbit_diagram.nc`` and a plot whole or
@@ -49,11 +49,28 @@ def _values(text: str | None, default, flag: str) -> list[float]:
     return [float(v) for v in np.linspace(default.start, default.stop, default.num)]
 
 
-def _common_attrs(sc) -> dict[str, Any]:
-    from .rig_lyapunov import EXPONENT_CONVENTION
+def _system(sc, backend: str):
+    """The scenario's :class:`.system.RigSystem` on ``backend``; an unknown name or a
+    scenario the backend refuses is a user error."""
+    from pendulab.scenario import ScenarioError
 
-    return {"scenario": sc.full_name, "scenario_hash": sc.hash,
-            "exponent_convention": EXPONENT_CONVENTION,
+    from .system import system_for
+
+    try:
+        return system_for(sc, backend)
+    except ScenarioError:
+        raise
+    except Exception as exc:
+        raise _user_error(f"--backend {backend!r}: {exc}") from None
+
+
+def _common_attrs(sc, backend: str = "reference") -> dict[str, Any]:
+    from .rig_lyapunov import EXPONENT_CONVENTION
+    from .system import ENGINE_EXPONENT_CONVENTION
+
+    return {"scenario": sc.full_name, "scenario_hash": sc.hash, "backend": backend,
+            "exponent_convention": EXPONENT_CONVENTION if backend == "reference"
+            else ENGINE_EXPONENT_CONVENTION,
             "friction_cable_speed": sc.friction.cable_speed,
             "friction_eps": sc.friction.eps, "rtol": sc.simulation.rtol,
             "atol": sc.simulation.atol, "lyapunov_rtol": sc.lyapunov.rtol,
@@ -81,22 +98,21 @@ def sweep_cli(args) -> int:
             raise _user_error(f"--param {key!r}: {exc}") from None
     if not values or (param2 and not values2):
         raise _user_error("the sweep has no values (--values / --values2)")
-    if args.lyapunov and args.backend != "reference":
-        raise _user_error(f"--lyapunov needs --backend reference (got {args.backend!r})")
-    if args.backend != "reference":
-        from pendulab.registry import get_backend
-
-        try:
-            get_backend(args.backend)
-        except Exception as exc:
-            raise _user_error(f"--backend {args.backend!r}: {exc}") from None
+    system = _system(sc, args.backend)
+    for key, vals in ((param, values), (param2, values2 or [])):
+        for v in vals if key else ():
+            try:
+                system.set_parameter(key, v)
+                system.period  # noqa: B018 (raises for omega <= 0, before any worker starts)
+            except ValueError as exc:
+                raise _user_error(f"--param {key!r} = {v!r}: {exc}") from None
     continuation = sc.sweep.continuation and not args.fresh
     chains = orbit_chains(param, values, continuation=continuation, param2=param2,
                           values2=values2)
     ctx = OrbitContext(
         scenario=str(args.scenario), overrides=_overrides(args),
         lyapunov=(sc.lyapunov.n_exponents if param2 is None else 1) if args.lyapunov else 0,
-        backend=args.backend)
+        lyapunov_checks=system.convergence_checks[:1], backend=args.backend)
     out = Path(args.output)
     context_hash = "sha256:" + sc.hash + ":" + json.dumps(
         [ctx.lyapunov, list(ctx.lyapunov_checks), ctx.backend, ctx.max_period])
@@ -104,7 +120,7 @@ def sweep_cli(args) -> int:
                     executor=args.executor, n_workers=args.workers, resume=args.resume,
                     progress=enabled())
     ds = collect(res.store)
-    ds.attrs.update(_common_attrs(sc))
+    ds.attrs.update(_common_attrs(sc, args.backend))
     ds.attrs.update({"parameter": param, "parameter2": param2 or "",
                      "continuation": "up and down, phase reset" if continuation else "fresh",
                      "periods": sc.sweep.periods, "record_from": sc.sweep.record_from,
@@ -145,7 +161,8 @@ def parse_section(text: str):
 
 
 def poincare_cli(args) -> int:
-    """Stroboscopic or hyperplane section over the recorded periods, with the phase plane."""
+    """Stroboscopic or hyperplane section over the recorded periods, with the phase plane, on
+    any backend (:mod:`.system`)."""
     import xarray as xr
 
     from pendulab.output import staged_output
@@ -153,17 +170,18 @@ def poincare_cli(args) -> int:
     from .orbit_diagram import period_features
     from .periods import detect_period
     from .plots import section_figure
-    from .stroboscopic import forcing_period, poincare_section, stroboscopic_map
 
     sc = _load(args)
     section = parse_section(args.section)
-    T = forcing_period(sc)
-    t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
     try:
-        orbit = poincare_section(sc, section or _dummy_section(), t_end=t_end, t_record=t_rec,
-                                 dt_output=min(sc.simulation.dt_output, T / 50))
+        system = _system(sc, args.backend)
+        T = system.period
+        t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
+        orbit = system.section(section, t_end=t_end, t_record=t_rec,
+                               dt_output=min(sc.simulation.dt_output, T / 50))
         if section is None:
-            strob = stroboscopic_map(sc)
+            system.reinit()
+            strob = system.orbit(sc.sweep.periods, sc.sweep.record_from)
             t_pts, pts, status = strob.t, strob.y, strob.status
             label = "stroboscopic"
         else:
@@ -181,42 +199,36 @@ def poincare_cli(args) -> int:
          "orbit_t": (("sample",), orbit.t_orbit),
          "orbit_state": (("sample", "state_var"), orbit.y_orbit)},
         coords={"state_var": names},
-        attrs={**_common_attrs(sc), "section": label, "status": status,
+        attrs={**_common_attrs(sc, args.backend), "section": label, "status": status,
                "detected_period": int(period), "t_record": t_rec, "t_end": t_end})
     with staged_output(Path(args.output)) as stage:
         ds.to_netcdf(stage / "poincare.nc", engine="h5netcdf")
         section_figure(pts, orbit.y_orbit, stage / "poincare.png", section_label=label,
-                       title=f"{sc.full_name}: omega = {sc.excitation.omega:g} rad/s, "
-                             f"t = {t_rec:.2f} ... {t_end:.2f} s, period {period}")
+                       title=f"{sc.full_name} ({args.backend}): omega = "
+                             f"{sc.excitation.omega:g} rad/s, t = {t_rec:.2f} ... "
+                             f"{t_end:.2f} s, period {period}")
     print(Path(args.output) / "poincare.nc")
     return 0
 
 
-def _dummy_section():
-    from .poincare import Hyperplane
-
-    # The phase plane needs an integration anyway; a section through phi1 = 0 costs nothing.
-    return Hyperplane.coordinate("phi1", 0.0, 1)
-
-
 def lyapunov_cli(args) -> int:
-    """Full spectrum from the scenario's initial state: transient ``lyapunov.transient``, then
-    the recorded window ``(sweep.periods - sweep.record_from) T``; ``--check-convergence`` adds
-    reruns at a 10x tighter tolerance and a 10x wider regularisation."""
+    """Full spectrum from the scenario's initial state on any backend (:mod:`.system`):
+    transient ``lyapunov.transient``, then the recorded window ``(sweep.periods -
+    sweep.record_from) T``; ``--check-convergence`` adds the backend's reruns (reference: a 10x
+    tighter tolerance and a 10x wider regularisation; engines: a 10x larger difference
+    step of the finite-difference tangents)."""
     import xarray as xr
 
     from pendulab.output import staged_output
 
     from .plots import lyapunov_plot
-    from .rig_lyapunov import checked_spectrum
-    from .stroboscopic import forcing_period
 
     sc = _load(args)
-    T = forcing_period(sc)
-    window = (sc.sweep.periods - sc.sweep.record_from) * T
-    checks = ("tolerance", "regularization") if args.check_convergence else ()
     try:
-        chk = checked_spectrum(sc, checks=checks, t_total=window)
+        system = _system(sc, args.backend)
+        window = (sc.sweep.periods - sc.sweep.record_from) * system.period
+        checks = system.convergence_checks if args.check_convergence else ()
+        chk = system.spectrum(checks=checks, t_total=window)
     except ValueError as exc:
         raise _user_error(str(exc)) from None
     b = chk.base
@@ -234,7 +246,7 @@ def lyapunov_cli(args) -> int:
         data[f"exponents_{name}"] = (("exponent",), res.exponents)
         data[f"error_{name}"] = (("exponent",), res.error)
     kd = chk.kaplan_yorke
-    attrs = {**_common_attrs(sc), "kaplan_yorke": kd if math.isfinite(kd) else -1.0,
+    attrs = {**_common_attrs(sc, args.backend), "kaplan_yorke": kd if math.isfinite(kd) else -1.0,
              "sum": b.spectrum.sum, "trace_average": b.trace_average,
              "t_start": b.t_start, "t_total": b.t_total, "dt": b.spectrum.dt,
              "checks": ",".join(checks) or "none", "converged": int(chk.converged),
@@ -245,8 +257,8 @@ def lyapunov_cli(args) -> int:
         ds.to_netcdf(stage / "lyapunov.nc", engine="h5netcdf")
         lyapunov_plot(b.spectrum.times, b.spectrum.running, stage / "lyapunov.png",
                       exponents=b.exponents, error=b.error, flagged=flagged,
-                      title=f"{sc.full_name}: D_KY = {kd:.3f}, sum = {b.spectrum.sum:+.5f}, "
-                            f"<tr J> = {b.trace_average:+.5f} 1/s")
+                      title=f"{sc.full_name} ({args.backend}): D_KY = {kd:.3f}, "
+                            f"sum = {b.spectrum.sum:+.5f}, <tr J> = {b.trace_average:+.5f} 1/s")
         (stage / "lyapunov.json").write_text(json.dumps({
             "exponents": b.exponents.tolist(), "error": b.error.tolist(),
             "flagged": flagged.tolist(), "kaplan_yorke": kd, "sum": b.spectrum.sum,

@@ -2,7 +2,7 @@
 
 One point = one value of a scenario key (``excitation.omega`` or any other, and a second key
 for two-parameter maps): ``sweep.periods`` forcing periods of the scenario's system on the
-context's backend (:func:`.system.rig_system`, the same code for every backend), the
+context's backend (:func:`.system.system_for`, the same code for every backend), the
 stroboscopic samples of periods ``record_from + 1 ... periods`` (l1 and the full state), the
 status (a gap where an l1 bound ended the run), the detected period and optionally the leading
 Lyapunov exponents with their error and convergence check.
@@ -59,7 +59,7 @@ class OrbitContext:
     ``lyapunov``: number of leading exponents per point (0: none); ``lyapunov_checks``: the
     convergence reruns of :meth:`.system.RigSystem.spectrum` (those of the backend's
     ``convergence_checks``). ``backend``: any registered backend, run through
-    :func:`.system.rig_system` ("reference": the compiled integrator with exact tangents; an
+    :func:`.system.system_for` ("reference": the compiled integrator with exact tangents; an
     engine: ``pendulab.simulate`` on the stroboscopic times, finite-difference tangents).
     """
 
@@ -106,14 +106,14 @@ def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
     """One point of an orbit diagram (see the module docstring); a pure function.
 
     Written against :class:`.system.RigSystem`: the same code for every backend."""
-    from .system import rig_system
+    from .system import system_for
 
     start = time.perf_counter()
     sc = _scenario_for(ctx, params)
     periods, record_from = sc.sweep.periods, sc.sweep.record_from
     n_rec = periods - record_from
     y0 = None if initial_state is None else np.asarray(initial_state, float)
-    system = rig_system(sc, ctx.backend, y0)
+    system = system_for(sc, ctx.backend, y0)
     res = system.orbit(periods, record_from)
     state = np.full((n_rec, 8), np.nan)
     state[: res.y.shape[0]] = res.y

@@ -25,8 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.cluster.hierarchy import fcluster, linkage
-from scipy.spatial import cKDTree
 
 __all__ = ["SetDistance", "detect_period", "set_distance"]
 
@@ -72,6 +70,9 @@ def _period_clustered(x: FloatArray, max_period: int, gap_ratio: float, rel_tol:
     scale = float(np.sqrt(np.mean(np.sum(x * x, axis=1))))
     limit = rel_tol * scale
     if n >= 2:
+        # imported where used: scipy.cluster takes ~0.6 s to import, this module is numpy only
+        from scipy.cluster.hierarchy import fcluster, linkage
+
         z = linkage(x, method="single")
         heights = z[:, 2]  # non-decreasing for single linkage
         tiny = 1e-12 * max(scale, 1e-300)
@@ -156,6 +157,8 @@ def set_distance(a: ArrayLike, b: ArrayLike) -> SetDistance:
         raise ValueError(f"point dimensions differ: {pa.shape[1]} vs {pb.shape[1]}")
     if pa.shape[0] == 0 or pb.shape[0] == 0:
         raise ValueError("both point sets must be non-empty")
+    from scipy.spatial import cKDTree
+
     d_ab, _ = cKDTree(pb).query(pa)
     d_ba, _ = cKDTree(pa).query(pb)
     return SetDistance(

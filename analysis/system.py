@@ -16,7 +16,7 @@ Everything that integrates starts at the current (t, state) and leaves the syste
 sample it reached, so ``step(2)`` and ``step(1); step(1)`` follow the same orbit (the forcing
 phase omega t + theta is carried by t).
 
-Two implementations, chosen by :func:`rig_system`:
+Two implementations, chosen by :func:`system_for`:
 
 * :class:`ReferenceSystem`: the compiled integrator of the analyses
   (:func:`.stroboscopic.stroboscopic_map`, :func:`.stroboscopic.poincare_section`) with
@@ -48,7 +48,7 @@ from pendulab.backend import initial_vector
 
 from .poincare import Hyperplane
 
-__all__ = ["RigSystem", "ReferenceSystem", "EngineSystem", "FlowSamples", "rig_system",
+__all__ = ["RigSystem", "ReferenceSystem", "EngineSystem", "FlowSamples", "system_for",
            "REFERENCE", "FD_NOISE"]
 
 FloatArray = NDArray[np.float64]
@@ -87,7 +87,7 @@ def _forcing_period(scenario) -> float:
 
 class RigSystem(ABC):
     """The rig of a scenario on one backend, with a current state and time (see the module
-    docstring). Build one with :func:`rig_system`."""
+    docstring). Build one with :func:`system_for`."""
 
     backend: str
 
@@ -468,7 +468,7 @@ def crossings(t: FloatArray, y: FloatArray, plane: Hyperplane) -> tuple[FloatArr
     return roots, CubicSpline(t, y, axis=0)(roots)
 
 
-def rig_system(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,
+def system_for(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,
                t: float = 0.0) -> RigSystem:
     """The system of ``scenario`` on ``backend`` (any registered name), at (t, state)."""
     if backend == REFERENCE:

@@ -14,7 +14,7 @@ from pendulab.analysis.system import (
     EngineSystem,
     ReferenceSystem,
     crossings,
-    rig_system,
+    system_for,
 )
 
 from pendulab.scenario import ScenarioError, load_scenario
@@ -55,7 +55,7 @@ def test_reference_orbit_diagram_equals_the_recorded_numbers():
 
 def test_reference_sections_equal_the_recorded_numbers():
     sc = load_scenario("fig10_poincare_quasiperiodic:quick")
-    system = rig_system(sc)
+    system = system_for(sc)
     T = system.period
     t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
     sec = system.section(Hyperplane.coordinate("phi1", 0.0, 1), t_end=t_end, t_record=t_rec,
@@ -74,7 +74,7 @@ def test_reference_sections_equal_the_recorded_numbers():
 
 def test_state_time_reinit_and_set_parameter():
     sc = load_scenario("fig09_bifurcation:quick")
-    system = rig_system(sc)
+    system = system_for(sc)
     assert isinstance(system, ReferenceSystem) and system.time == 0.0
     np.testing.assert_array_equal(system.state, sc.initial_state())
     system.step(3)
@@ -97,7 +97,7 @@ def test_state_time_reinit_and_set_parameter():
 def test_reference_two_steps_equal_two_single_steps_to_its_tolerance():
     sc = load_scenario("fig09_bifurcation:quick", {"simulation.rtol": 1e-11,
                                                    "simulation.atol": 1e-11})
-    system = rig_system(sc)
+    system = system_for(sc)
     y2 = system.step(2)
     system.reinit()
     system.step(1)
@@ -108,7 +108,7 @@ def test_engine_starts_at_t0_with_the_forcing_phase():
     # A 2-period run equals two 1-period runs (the second starts at t0 = T > 0 from an
     # 8-state) to MuJoCo's accuracy; a start at the wrong phase would be off by ~1e-2.
     sc = load_scenario("fig09_bifurcation:quick")
-    system = rig_system(sc, "mujoco")
+    system = system_for(sc, "mujoco")
     assert isinstance(system, EngineSystem)
     y2 = system.step(2)
     system.reinit()
@@ -117,7 +117,7 @@ def test_engine_starts_at_t0_with_the_forcing_phase():
     y11 = system.step(1)
     np.testing.assert_allclose(y11, y2, atol=2e-6)
     # and both agree with the reference to the engine's agreement level
-    ref = rig_system(sc.replace(**{"simulation.rtol": 1e-11, "simulation.atol": 1e-11}))
+    ref = system_for(sc.replace(**{"simulation.rtol": 1e-11, "simulation.atol": 1e-11}))
     np.testing.assert_allclose(ref.step(2), y2, atol=1e-3)
     # the phase matters: the same state started half a period later goes elsewhere
     system.reinit(sc.initial_state(), t=0.5 * system.period)
@@ -130,11 +130,11 @@ def test_engine_tangents_approximate_the_reference_jacobian():
     sc = load_scenario("fig09_bifurcation:quick", {"simulation.rtol": 1e-12,
                                                    "simulation.atol": 1e-12})
     q = np.linalg.qr(np.random.default_rng(1).standard_normal((8, 2)))[0]
-    engine = rig_system(sc, "mujoco")
+    engine = system_for(sc, "mujoco")
     y1, phi = engine.tangent_step(q)
     assert engine.time == pytest.approx(engine.period)
     np.testing.assert_array_equal(engine.state, y1)
-    ref = rig_system(sc)
+    ref = system_for(sc)
     y0, h = ref.state, 1e-5
     cols = []
     for c in range(2):
@@ -152,8 +152,8 @@ def test_engine_section_crossings_agree_with_the_reference_events():
     plane = Hyperplane.coordinate("phi1", 0.0, 1)
     T = 2 * np.pi / sc.excitation.omega
     kw = {"t_end": 24 * T, "t_record": 4 * T, "dt_output": T / 50}
-    ref = rig_system(sc).section(plane, **kw)
-    eng = rig_system(sc, "mujoco").section(plane, **kw)
+    ref = system_for(sc).section(plane, **kw)
+    eng = system_for(sc, "mujoco").section(plane, **kw)
     assert eng.status == "completed" and eng.t.size == ref.t.size >= 5
     np.testing.assert_allclose(eng.t, ref.t, atol=1e-4)
     np.testing.assert_allclose(eng.points[:, 2], 0.0, atol=1e-9)
@@ -178,4 +178,4 @@ def test_crossings_of_a_sampled_sine_in_each_sense():
 
 def test_unknown_backend_fails_before_any_work():
     with pytest.raises(Exception, match="no_such_engine"):
-        rig_system(load_scenario("fig09_bifurcation:quick"), "no_such_engine")
+        system_for(load_scenario("fig09_bifurcation:quick"), "no_such_engine")
