@@ -470,10 +470,16 @@ def crossings(t: FloatArray, y: FloatArray, plane: Hyperplane) -> tuple[FloatArr
 
 def system_for(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,
                t: float = 0.0) -> RigSystem:
-    """The system of ``scenario`` on ``backend`` (any registered name), at (t, state)."""
+    """The system of ``scenario`` on ``backend`` (any registered name), at (t, state).
+
+    An unknown backend raises the registry's error, a scenario the engine cannot represent
+    its ``UnsupportedScenario`` (a ScenarioError), both before any integration."""
     if backend == REFERENCE:
         return ReferenceSystem(scenario, state, t)
     from pendulab.registry import get_backend
 
-    get_backend(backend)  # an unknown name fails here, before any work
+    engine = get_backend(backend)  # an unknown name fails here, before any work
+    check = getattr(engine, "check", None)
+    if check is not None:
+        check(scenario)  # and so does what the engine refuses (UnsupportedScenario)
     return EngineSystem(scenario, backend, state, t)

@@ -86,3 +86,10 @@ def test_engine_user_errors_exit_2_with_one_line(tmp_path, capsys, command):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_engine" in err[0]
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_engine_refusal_is_one_error_line_before_any_work(tmp_path, capsys):
+    assert _run("poincare", "fig10_poincare_quasiperiodic:quick", "--backend", "mujoco",
+                "--set", "friction.model=stick_slip", "-o", str(tmp_path / "a")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "friction.model" in err[0] and "stick_slip" in err[0]

@@ -104,11 +104,13 @@ def test_reference_two_steps_equal_two_single_steps_to_its_tolerance():
     np.testing.assert_allclose(system.step(1), y2, atol=1e-8)
 
 
-def test_engine_starts_at_t0_with_the_forcing_phase():
+@pytest.mark.parametrize("engine", ["mujoco", "exudyn", "pymunk"])
+def test_engine_starts_at_t0_with_the_forcing_phase(engine):
     # A 2-period run equals two 1-period runs (the second starts at t0 = T > 0 from an
-    # 8-state) to MuJoCo's accuracy; a start at the wrong phase would be off by ~1e-2.
+    # 8-state) to the engine's accuracy (measured 2e-7 .. 6e-7; the engines agree with the
+    # reference to 1e-5 .. 4e-5 here); a start at the wrong forcing phase is off by ~1.
     sc = load_scenario("fig09_bifurcation:quick")
-    system = system_for(sc, "mujoco")
+    system = system_for(sc, engine)
     assert isinstance(system, EngineSystem)
     y2 = system.step(2)
     system.reinit()
@@ -116,12 +118,12 @@ def test_engine_starts_at_t0_with_the_forcing_phase():
     assert system.time == pytest.approx(system.period)
     y11 = system.step(1)
     np.testing.assert_allclose(y11, y2, atol=2e-6)
-    # and both agree with the reference to the engine's agreement level
     ref = system_for(sc.replace(**{"simulation.rtol": 1e-11, "simulation.atol": 1e-11}))
-    np.testing.assert_allclose(ref.step(2), y2, atol=1e-3)
-    # the phase matters: the same state started half a period later goes elsewhere
+    np.testing.assert_allclose(ref.step(2), y2, atol=1e-4)
+    system.reinit()
+    y1 = system.step(1)
     system.reinit(sc.initial_state(), t=0.5 * system.period)
-    assert np.max(np.abs(system.step(1) - ref.state)) > 1e-2
+    assert np.max(np.abs(system.step(1) - y1)) > 0.1
 
 
 def test_engine_tangents_approximate_the_reference_jacobian():
@@ -163,7 +165,7 @@ def test_engine_section_crossings_agree_with_the_reference_events():
 
 
 def test_crossings_of_a_sampled_sine_in_each_sense():
-    t = np.linspace(0.0, 10.0, 400)
+    t = np.linspace(0.5, 10.0, 400)
     y = np.zeros((t.size, 8))
     y[:, 0] = np.sin(t)
     y[:, 4] = np.cos(t)
