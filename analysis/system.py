@@ -54,14 +54,18 @@ __all__ = ["RigSystem", "ReferenceSystem", "EngineSystem", "FlowSamples", "syste
 FloatArray = NDArray[np.float64]
 REFERENCE = "reference"
 
-#: Relative noise of an engine's period map: what an engine run from y and one from y + dy
-#: share besides the smooth dependence on dy (round-off over ~1e4 fixed steps and the
-#: iterative constraint solvers' stopping tolerance, 1e-12 in MuJoCo's defaults). The
-#: forward-difference tangent's error is ~ h |P''| + noise / h, smallest at h ~ sqrt(noise);
-#: :meth:`EngineSystem.tangent_step` uses h = sqrt(noise) (1 + |y|). A backend not listed
-#: gets :data:`DEFAULT_FD_NOISE`.
-FD_NOISE: dict[str, float] = {"mujoco": 1e-12, "exudyn": 1e-12, "pymunk": 1e-12}
-DEFAULT_FD_NOISE = 1e-12
+#: Noise level of an engine's period map P (state units per unit of 1 + |y|): what a run
+#: from y and one from y + dy do not share besides the smooth dependence on dy (round-off over
+#: ~1e4 fixed steps, the stopping tolerances of the constraint and Newton solvers). A forward
+#: difference errs by ~ h |P''| + noise / h, least at h ~ sqrt(noise), so
+#: :meth:`EngineSystem.tangent_step` takes h = sqrt(noise) (1 + |y|). Measured on
+#: fig09_bifurcation:quick (default options, one column of DP, h from 1e-4 to 1e-9): MuJoCo
+#: is flat for h = 1e-7 ... 1e-6 and noisy from 1e-8 (noise ~ 1e-13); pymunk flat for
+#: 1e-6 ... 1e-5, noisy from 1e-7 (~3e-11); Exudyn's implicit solver noisy below 1e-5
+#: (~1e-9). The "fd_step" check of :meth:`EngineSystem.spectrum` reruns at a 10x larger h.
+#: An engine not listed gets :data:`DEFAULT_FD_NOISE`.
+FD_NOISE: dict[str, float] = {"mujoco": 1e-13, "pymunk": 3e-11, "exudyn": 1e-9}
+DEFAULT_FD_NOISE = 1e-9
 
 
 @dataclass(frozen=True)
