@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 from pendulab.analysis.poincare import Hyperplane
 from pendulab.analysis.system import (
@@ -176,6 +178,22 @@ def test_crossings_of_a_sampled_sine_in_each_sense():
     np.testing.assert_allclose(down_t, [5 * np.pi / 6, 2 * np.pi + 5 * np.pi / 6], atol=1e-6)
     both, _ = crossings(t, y, Hyperplane.coordinate("l1", 0.0, 0))
     np.testing.assert_allclose(both, [np.pi, 2 * np.pi, 3 * np.pi], atol=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(omega=st.floats(0.5, 3.0), phase=st.floats(0.0, 2 * np.pi), level=st.floats(-0.9, 0.9))
+def test_spline_crossings_match_the_exact_ones(omega, phase, level):
+    t = np.linspace(0.0, 10.0, 2000)
+    y = np.zeros((t.size, 8))
+    y[:, 2] = np.sin(omega * t + phase)
+    found, states = crossings(t, y, Hyperplane.coordinate("phi1", level, 1))
+    # upward crossings of sin(omega t + phase) = level: omega t + phase = asin(level) + 2 pi k
+    k = np.arange(-2, 10)
+    exact = (np.arcsin(level) + 2 * np.pi * k - phase) / omega
+    exact = exact[(exact > 1e-3) & (exact < 10.0 - 1e-3)]
+    found = found[(found > 1e-3) & (found < 10.0 - 1e-3)]
+    np.testing.assert_allclose(found, exact, atol=1e-7)
+    np.testing.assert_allclose(states[:, 2], level, atol=1e-9)
 
 
 def test_unknown_backend_fails_before_any_work():
