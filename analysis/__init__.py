@@ -24,7 +24,7 @@ _EXPORTS: dict[str, str] = {
                      "parse_values"), "orbit_diagram"),
     **dict.fromkeys(("SetDistance", "detect_period", "set_distance"), "periods"),
     **dict.fromkeys(("STATE_NAMES", "Hyperplane", "phase_plane_plot", "poincare_plot",
-                     "poincare_points_from_events"), "poincare"),
+                     "poincare_points_from_events", "section_crossings"), "poincare"),
     **dict.fromkeys(("EXPONENT_CONVENTION", "CheckedSpectrum", "RigLyapunovResult",
                      "checked_spectrum", "rig_spectrum"), "rig_lyapunov"),
     **dict.fromkeys(("SectionResult", "StroboscopicResult", "forcing_period",

@@ -1,4 +1,5 @@
-"""Poincare sections as scipy-style events, section points from event logs, and their plots.
+"""Poincare sections as scipy-style events, section points from event logs or from sampled
+orbits, and their plots.
 
 A :class:`Hyperplane` is the same kind of small event object as the l1 bounds: a callable
 ``(t, y) -> float`` with ``terminal`` and ``direction`` attributes, so it goes unchanged into
@@ -22,6 +23,7 @@ __all__ = [
     "phase_plane_plot",
     "poincare_plot",
     "poincare_points_from_events",
+    "section_crossings",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -114,6 +116,27 @@ def poincare_points_from_events(
     if coordinates is not None:
         y = y[:, [_index(c) for c in coordinates]]
     return t, y
+
+
+def section_crossings(t: ArrayLike, y: ArrayLike, plane: Hyperplane
+                      ) -> tuple[FloatArray, FloatArray]:
+    """Crossings of ``plane`` by an orbit sampled at times ``t`` (s, shape (q,)), states ``y``
+    (shape (q, n)): the roots of a cubic spline (scipy) through ``plane(y)`` in the plane's
+    sense, and the states there from a cubic spline through y. For orbits that have no event
+    location of their own (the engines'). Returns (times s, shape (m,); states, (m, n))."""
+    from scipy.interpolate import CubicSpline
+
+    t = np.asarray(t, dtype=float).ravel()
+    y = np.asarray(y, dtype=float)
+    if t.size < 4:
+        return np.zeros(0), np.zeros((0, y.shape[1]))
+    normal = np.zeros(y.shape[1])
+    normal[: plane.normal.size] = plane.normal
+    g = CubicSpline(t, y @ normal - plane.offset)
+    roots = np.unique(g.roots(extrapolate=False))
+    if plane.direction:
+        roots = roots[np.sign(g(roots, 1)) == np.sign(plane.direction)]
+    return roots, CubicSpline(t, y, axis=0)(roots)
 
 
 def phase_plane_plot(

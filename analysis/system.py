@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pendulab.backend import initial_vector
 
-from .poincare import Hyperplane
+from .poincare import Hyperplane, section_crossings
 
 __all__ = ["RigSystem", "ReferenceSystem", "EngineSystem", "FlowSamples", "system_for",
            "REFERENCE", "FD_NOISE"]
@@ -342,7 +342,7 @@ class EngineSystem(RigSystem):
             self.status = status
         window = t >= t_orbit[0]
         t, y = t[window], y[window]
-        t_cross, points = crossings(t, y, plane) if plane is not None else (
+        t_cross, points = section_crossings(t, y, plane) if plane is not None else (
             np.zeros(0), np.zeros((0, 8)))
         return SectionResult(t=t_cross, points=points, t_orbit=t, y_orbit=y, status=status,
                              n_crossings=int(t_cross.size))
@@ -453,23 +453,6 @@ def _compare(cls, base, checks: dict, flag_sigma: float):
         delta = np.maximum(delta, d)
         flagged |= d > flag_sigma * np.hypot(base.error, res.error)
     return cls(base, checks, delta, flagged, flag_sigma)
-
-
-def crossings(t: FloatArray, y: FloatArray, plane: Hyperplane) -> tuple[FloatArray, FloatArray]:
-    """Crossings of ``plane`` by the sampled orbit (t, y): the roots of a cubic spline
-    (scipy) through ``plane(y)`` in the plane's sense, and the states there from a cubic
-    spline through y. Returns (times s, shape (m,); states, shape (m, 8))."""
-    from scipy.interpolate import CubicSpline
-
-    if t.size < 4:
-        return np.zeros(0), np.zeros((0, 8))
-    normal = np.zeros(y.shape[1])
-    normal[: plane.normal.size] = plane.normal
-    g = CubicSpline(t, y @ normal - plane.offset)
-    roots = np.unique(g.roots(extrapolate=False))
-    if plane.direction:
-        roots = roots[np.sign(g(roots, 1)) == np.sign(plane.direction)]
-    return roots, CubicSpline(t, y, axis=0)(roots)
 
 
 def system_for(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,

@@ -11,13 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
-from pendulab.analysis.poincare import Hyperplane
-from pendulab.analysis.system import (
-    EngineSystem,
-    ReferenceSystem,
-    crossings,
-    system_for,
-)
+from pendulab.analysis.poincare import Hyperplane, section_crossings
+from pendulab.analysis.system import EngineSystem, ReferenceSystem, system_for
 
 from pendulab.scenario import ScenarioError, load_scenario
 
@@ -171,12 +166,12 @@ def test_crossings_of_a_sampled_sine_in_each_sense():
     y = np.zeros((t.size, 8))
     y[:, 0] = np.sin(t)
     y[:, 4] = np.cos(t)
-    up_t, up_y = crossings(t, y, Hyperplane.coordinate("l1", 0.0, 1))
+    up_t, up_y = section_crossings(t, y, Hyperplane.coordinate("l1", 0.0, 1))
     np.testing.assert_allclose(up_t, [2 * np.pi], atol=1e-6)
     np.testing.assert_allclose(up_y[:, 4], 1.0, atol=1e-6)
-    down_t, _ = crossings(t, y, Hyperplane.coordinate("l1", 0.5, -1))
+    down_t, _ = section_crossings(t, y, Hyperplane.coordinate("l1", 0.5, -1))
     np.testing.assert_allclose(down_t, [5 * np.pi / 6, 2 * np.pi + 5 * np.pi / 6], atol=1e-6)
-    both, _ = crossings(t, y, Hyperplane.coordinate("l1", 0.0, 0))
+    both, _ = section_crossings(t, y, Hyperplane.coordinate("l1", 0.0, 0))
     np.testing.assert_allclose(both, [np.pi, 2 * np.pi, 3 * np.pi], atol=1e-6)
 
 
@@ -186,7 +181,7 @@ def test_spline_crossings_match_the_exact_ones(omega, phase, level):
     t = np.linspace(0.0, 10.0, 2000)
     y = np.zeros((t.size, 8))
     y[:, 2] = np.sin(omega * t + phase)
-    found, states = crossings(t, y, Hyperplane.coordinate("phi1", level, 1))
+    found, states = section_crossings(t, y, Hyperplane.coordinate("phi1", level, 1))
     # upward crossings of sin(omega t + phase) = level: omega t + phase = asin(level) + 2 pi k
     k = np.arange(-2, 10)
     exact = (np.arcsin(level) + 2 * np.pi * k - phase) / omega
