@@ -33,14 +33,12 @@ from typing import Any
 
 import numpy as np
 from numba import njit
-from pendulab.backends.reference import integrator as I
-from pendulab.backends.reference.backend import _status_name
+from pendulab.integrator.rig import analysis_path, integrate_rig
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.generated.equations import pulley_tensions
-from pendulab.models.parameters import pack
+from pendulab.models.linalg import lu_factor_inplace, lu_solve_inplace
 
-from . import rig_system as R
 from .orbit_diagram import OrbitContext, _period_of, _scenario_for
 from .sweep_runner import PointResult
 
@@ -80,11 +78,11 @@ def rhs_paper_tension(t, y, p, mode, dydt):
     # T0n gains -m1 l1'': -T_R gains +(P2 - 1) m1 l1'', which moves to the left-hand side.
     A[0, 0] -= s0 * (P2 - 1.0) * p[P.M1]
     piv = np.empty(4, dtype=np.int64)
-    if not R._lu(A, 4, piv):
+    if not lu_factor_inplace(A, 4, piv):
         for i in range(8):
             dydt[i] = np.nan
         return
-    R._lu_solve(A, 4, piv, b)
+    lu_solve_inplace(A, 4, piv, b)
     for i in range(4):
         dydt[i] = y[4 + i]
         dydt[4 + i] = b[i]
@@ -98,26 +96,25 @@ def paper_point(params: dict[str, Any], initial_state: np.ndarray | None,
     octx, variants = ctx
     start = time.perf_counter()
     sc = variant_scenario(_scenario_for(octx, params), variants)
-    if sc.rig.connection != "spring" or not R.supports(sc):
+    if sc.rig.connection != "spring" or not analysis_path(sc):
         raise ValueError("paper variants need the spring link, smooth friction, bilateral cable")
     periods, record_from = sc.sweep.periods, sc.sweep.record_from
     T = 2 * np.pi / sc.excitation.omega
-    rhs = rhs_paper_tension if "tension" in variants else R.rhs
     y = np.array(sc.initial_state()) if initial_state is None else np.array(initial_state[:8])
     t_eval = np.arange(1, periods + 1) * T
-    out = I.integrate(rhs, R.events, R.jump, K.N_EVENTS, K.DIRECTIONS, 0.0, y, 0,
-                      pack(sc).p, t_eval, sc.simulation.rtol, np.array([sc.simulation.atol]),
-                      I.METHODS["dopri5"], 0.0, np.inf, sc.simulation.max_steps, True, 16)
-    m = int(out.n_out)
-    rec = out.y[record_from:m, :8]
+    run = integrate_rig(sc, t_eval, y, t0=0.0, land_on_eval=True, method="dopri5",
+                        event_capacity=16, analysis=True,
+                        rhs=rhs_paper_tension if "tension" in variants else None)
+    m = run.t.size
+    rec = run.y[record_from:m, :8]
     state = np.full((periods - record_from, 8), np.nan)
     state[: rec.shape[0]] = rec
-    status = _status_name(int(out.status))
+    status = run.status
     done = status == "completed"
     attrs = {"status": status, "gap": not done, "periods_done": m,
              "period": _period_of(rec, octx.max_period) if done else -1,
              "variants": ",".join(variants), "wall_s": time.perf_counter() - start}
-    final = out.y_final[:8].copy() if done else (None if initial_state is None
+    final = run.y_final[:8].copy() if done else (None if initial_state is None
                                                  else np.array(initial_state[:8]))
     return PointResult(data={"l1": state[:, 0].copy(), "state": state}, attrs=attrs,
                        final_state=final, dims={"l1": ("sample",),

@@ -1,13 +1,18 @@
 """The rig's Lyapunov spectrum through its variational equations, QR loop compiled with numba.
 
 Method: Benettin / Shimada-Nagashima QR. The state and ``k`` tangent vectors (``Phi' = J Phi``,
-``J`` from the generated derivatives, :func:`.rig_system.rhs_tangent`) are integrated over one
-re-orthonormalisation interval ``dt`` (s) by the compiled Dormand-Prince kernel
-(``integrator.kernel()``, called from this module's own jitted loop: a Python-level call costs
-~0.25 ms, too much for the 60k intervals of one omega); then ``Phi = Q R`` and
-``log |R_ii|`` accumulate. The last augmented component integrates ``tr J``, so each interval
-also yields the exact integral of the phase-space contraction rate: the sum of all 8 exponents
-must equal its time average (Liouville), checked by :attr:`RigLyapunovResult.trace_average`.
+``J`` from the generated derivatives, ``kernel.rhs_tangent``) are integrated over one
+re-orthonormalisation interval ``dt`` (s) by the compiled Dormand-Prince kernel, then
+``Phi = Q R`` and ``log |R_ii|`` accumulate. The loop is compiled and calls the compiled kernel
+(``pendulab.integrator.dopri.kernel()``) itself: a Python-level call of the integrator costs
+~0.25 ms, too much for the 60k intervals of one omega. Everything else goes through the rig's
+one door: the equations, parameter vector and event senses come from
+:func:`pendulab.integrator.rig.rig_equations` (the analysis path, as every analysis), the
+status names from :func:`pendulab.integrator.rig.status_name`, the tolerance layout from
+:data:`pendulab.integrator.rig.TANGENT_UNCONTROLLED`. The last augmented component integrates
+``tr J``, so each interval also yields the exact integral of the phase-space contraction rate:
+the sum of all 8 exponents must equal its time average (Liouville), checked by
+:attr:`RigLyapunovResult.trace_average`.
 
 Convention for the forced (non-autonomous) rig: the exponents are those of the 8-D state
 [l1, l2, phi1, phi2, l1', l2', phi1', phi2'] without a phase variable, in 1/s, sorted
@@ -27,13 +32,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from pendulab.backends.reference import integrator as I
+from pendulab.integrator import dopri
+from pendulab.integrator.rig import TANGENT_UNCONTROLLED, rig_equations, status_name
 from pendulab.models import kernel as K
-from pendulab.models.parameters import pack
 
 from pendulab.backend import initial_vector
 
-from . import rig_system as R
 from .kaplan_yorke import kaplan_yorke_dimension
 from .lyapunov import LyapunovResult, _build_result, _initial_basis
 
@@ -51,12 +55,19 @@ EXPONENT_CONVENTION = (
     "QR (Benettin/Shimada-Nagashima) on the variational equations"
 )
 
-_KERN = I.kernel()
-_NO_SECTION = np.array(K.DIRECTIONS, dtype=np.int64)
+_KERN = None
+"""The compiled integrator kernel, loaded on the first spectrum (not at import: 0.5-0.75 s from
+numba's cache). Set before :func:`_qr_loop` is first compiled, which resolves it then."""
+
+
+def _load_kernel() -> None:
+    global _KERN
+    if _KERN is None:
+        _KERN = dopri.kernel()
 
 
 @njit(cache=True, error_model="numpy")
-def _qr_impl(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, max_steps):
+def _qr_loop(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, max_steps):
     """The compiled QR loop; returns (status, blocks done, logs, trace integrals, Y, t, n_rhs)."""
     logs = np.zeros((n_steps, k))
     traces = np.zeros(n_steps)
@@ -71,8 +82,8 @@ def _qr_impl(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, ma
     for i in range(n_total):
         t_eval[0] = t0 + (i + 1) * dt
         Y[last] = 0.0
-        out = _KERN(R.rhs_tangent, R.events, R.jump, 4, dirs, t, Y, 0, p, t_eval, rtol, atol,
-                    method, first, np.inf, max_steps, False, 1)
+        out = _KERN(K.rhs_tangent, K.events, K.jump, K.N_EVENTS, dirs, t, Y, 0, p, t_eval,
+                    rtol, atol, method, first, np.inf, max_steps, False, 1)
         status = out[3]
         n_rhs += out[11]
         if status != 0:
@@ -98,9 +109,6 @@ def _qr_impl(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, ma
             traces[i - n_transient] = Y[last]
             done += 1
     return status, done, logs, traces, Y, t, n_rhs
-
-
-_qr_loop = _qr_impl
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,11 +168,7 @@ def rig_spectrum(
     over ``t_total`` (s); ``dt`` (s), ``rtol``, ``atol`` default to the scenario's ``lyapunov``
     block. PHYSICS.md: exponents need ``rtol <= 1e-9`` with tanh(v / 1e-4) friction.
     """
-    if not R.supports(scenario):
-        raise ValueError(
-            "the variational equations cover friction.model 'none'/'coulomb_viscous' with "
-            f"rig.cable = 'bilateral'; got friction.model = {scenario.friction.model!r}, "
-            f"rig.cable = {scenario.rig.cable!r}")
+    eq = rig_equations(scenario, analysis=True, tangents=1)  # refuses what has no Jacobian
     if scenario.rig.connection != "spring":
         raise ValueError(f"scenario key 'rig.connection' = {scenario.rig.connection!r}: the "
                          "8-D spectrum is defined for the spring link only (the reduced "
@@ -182,15 +186,14 @@ def rig_spectrum(
     if n_steps < 1:
         raise ValueError(f"t_total = {t_total} s is shorter than one interval dt = {dt} s")
     y = initial_vector(scenario, None) if y0 is None else np.asarray(y0, float).ravel()[:8]
-    Y = np.zeros(R.tangent_size(k))
+    Y = np.zeros(K.tangent_size(k))
     Y[:8] = y
     Y[8:8 + 8 * k] = _initial_basis(8, k, None, seed).ravel()
-    p = pack(scenario).p
     start = time.perf_counter()
-    # The tr J integral takes no part in the step control (an atol of 1e30): it is a
-    # diagnostic and would otherwise cost ~15 % more steps; state and tangents are controlled.
+    # The tr J integral takes no part in the step control: it is a diagnostic and would
+    # otherwise cost ~15 % more steps; state and tangents are controlled.
     atol_vec = np.full(Y.size, atol)
-    atol_vec[-1] = 1e30
+    atol_vec[-1] = TANGENT_UNCONTROLLED
     if control_tangent is None:
         control_tangent = k == 8  # the full spectrum: its sum must match mean tr J exactly
     if not control_tangent:
@@ -199,22 +202,21 @@ def rig_spectrum(
         # 600 s at rtol 1e-9: 30-40 % fewer evaluations, lambda1 within its error estimate of
         # the fully controlled run; the sum of all 8 exponents then matches mean tr J only to
         # ~2e-4, so the full spectrum keeps the tangents under control.
-        atol_vec[8:8 + 8 * k] = 1e30
-    from pendulab.backends.reference.backend import _status_name
-
+        atol_vec[8:8 + 8 * k] = TANGENT_UNCONTROLLED
+    _load_kernel()
     try:
         status, done, logs, traces, Yf, t_end, n_rhs = _qr_loop(
-            Y, p, _NO_SECTION, float(t0), dt, n_tr, n_steps, k,
-            max(rtol, 100 * np.finfo(float).eps), atol_vec, I.METHODS[method],
+            Y, eq.p, eq.directions, float(t0), dt, n_tr, n_steps, k,
+            max(rtol, 100 * np.finfo(float).eps), atol_vec, dopri.METHODS[method],
             scenario.simulation.max_steps)
-        status_name = _status_name(int(status))
+        status_text = status_name(int(status))
     except ZeroDivisionError:
         # Seen once in a 250-omega sweep (omega = 7.98): compiled code raises on x / 0.0 where
         # C would give inf, here inside the kernel's event root finder when the orbit meets
         # an l1 bound (the secant step of Brent's method with equal end values). The orbit
         # reached a bound either way: report no exponents rather than lose the sweep.
         status, done, logs, traces, Yf, n_rhs = -4, 0, None, None, Y, 0
-        status_name = "failed: division by zero in the kernel (l1 bound event)"
+        status_text = "failed: division by zero in the kernel (l1 bound event)"
     wall = time.perf_counter() - start
     spectrum = None
     trace_avg = math.nan
@@ -222,7 +224,7 @@ def rig_spectrum(
         q = Yf[8:8 + 8 * k].reshape(8, k).copy()
         spectrum = _build_result(logs, dt, n_blocks, Yf[:8].copy(), q)
         trace_avg = float(np.sum(traces) / (n_steps * dt))
-    return RigLyapunovResult(spectrum, trace_avg, status_name, float(t0) + n_tr * dt,
+    return RigLyapunovResult(spectrum, trace_avg, status_text, float(t0) + n_tr * dt,
                              n_steps * dt, rtol, atol, float(scenario.friction.eps), int(n_rhs),
                              wall)
 

@@ -1,6 +1,6 @@
 """Stroboscopic map and Poincare sections of the rig on the compiled integrator.
 
-Conventions (PHYSICS.md, "Dynamics analysis conventions"):
+Conventions (docs/physics.md, "Dynamics analysis conventions"):
 
 * stroboscopic samples at ``t = t0 + n T``, ``T = 2 pi / omega`` (s), integrating TO each sample
   time: the compiled Dormand-Prince kernel with ``land_on_eval=True`` clips every step that
@@ -11,9 +11,10 @@ Conventions (PHYSICS.md, "Dynamics analysis conventions"):
 * a run that meets an l1 bound ends there with the status "l1_lower_bound" / "l1_upper_bound":
   the orbit diagram shows a gap.
 
-Scenarios covered by :mod:`.rig_system` (smooth friction, bilateral cable) run on its
-allocation-light equations; the others on the reference kernel itself (slack cable, LuGre).
-The exact stick-slip model needs the reference backend's own event loop and is not offered here.
+Both go through :func:`pendulab.integrator.rig.integrate_rig` with ``analysis=True`` (the
+kernel's analysis path for smooth friction and a bilateral cable; slack cables and LuGre run on
+the kernel's general path). The exact stick-slip model needs the reference backend's own event
+loop and is not offered here.
 """
 
 from __future__ import annotations
@@ -23,14 +24,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pendulab.backends.reference import integrator as I
-from pendulab.backends.reference.backend import _status_name
+from pendulab.integrator.dopri import METHODS
+from pendulab.integrator.rig import integrate_rig, rig_equations
 from pendulab.models import kernel as K
-from pendulab.models.parameters import pack
 
-from pendulab.backend import initial_vector
-
-from . import rig_system as R
 from .poincare import Hyperplane
 
 __all__ = [
@@ -52,41 +49,12 @@ def forcing_period(scenario) -> float:
     return 2.0 * math.pi / omega
 
 
-def rig_equations(scenario, section: Hyperplane | None = None) -> tuple[Any, Any, Any, np.ndarray,
-                                                                    np.ndarray, int]:
-    """(rhs, events, jump, p, directions, n_state) of the scenario for the compiled kernel."""
-    if scenario.friction.model == "stick_slip":
-        raise ValueError("scenario key 'friction.model' = 'stick_slip': the exact stick-slip "
-                         "model runs only through the reference backend; use "
-                         "'coulomb_viscous' (tanh) for the analyses")
-    packed = pack(scenario, section)
-    directions = K.DIRECTIONS.copy()
-    if section is not None:
-        # The kernel's direction table is fixed (0 for the section); the sense is ours to set.
-        directions[K.EV_SECTION] = int(section.direction)
-    if R.supports(scenario):
-        return R.rhs, R.events, R.jump, packed.p, directions, packed.n_state
-    return K.rhs, K.events, K.jump, packed.p, directions, packed.n_state
-
-
-def _tolerances(scenario, rtol, atol, method):
-    sim = scenario.simulation
-    method = method or sim.integrator
-    if method not in I.METHODS:
+def _compiled_method(scenario, method: str | None) -> str:
+    method = method or scenario.simulation.integrator
+    if method not in METHODS:
         raise ValueError(f"scenario key 'simulation.integrator' = {method!r}: the analyses run "
-                         f"on the compiled kernel ({', '.join(sorted(I.METHODS))})")
-    return (float(sim.rtol if rtol is None else rtol), float(sim.atol if atol is None else atol),
-            I.METHODS[method])
-
-
-def _start_state(scenario, y0, n_state):
-    y = np.zeros(n_state)
-    if y0 is None:
-        y[:8] = initial_vector(scenario, None)
-    else:
-        y0 = np.asarray(y0, dtype=float).ravel()
-        y[: min(y0.size, n_state)] = y0[:n_state]
-    return y
+                         f"on the compiled kernel ({', '.join(sorted(METHODS))})")
+    return method
 
 
 @dataclass(frozen=True)
@@ -146,20 +114,18 @@ def stroboscopic_map(
     if not 0 <= record_from < periods:
         raise ValueError(f"record_from = {record_from} must lie in [0, periods = {periods})")
     T = forcing_period(scenario)
-    rtol, atol, code = _tolerances(scenario, rtol, atol, method)
-    rhs, events, jump, p, dirs, n_state = rig_equations(scenario)
-    y = _start_state(scenario, y0, n_state)
     n_all = np.arange(1, periods + 1)
     t_eval = t0 + n_all * T
-    out = I.integrate(rhs, events, jump, K.N_EVENTS, dirs, t0, y, 0, p, t_eval, rtol,
-                      np.array([atol]), code, 0.0, np.inf, scenario.simulation.max_steps, True, 16)
-    m = int(out.n_out)
+    run = integrate_rig(scenario, t_eval, y0, t0=t0, land_on_eval=True,
+                        method=_compiled_method(scenario, method), rtol=rtol, atol=atol,
+                        event_capacity=16, analysis=True)
+    m = run.t.size
     keep = slice(record_from, m) if m > record_from else slice(0, 0)
     return StroboscopicResult(
-        n=n_all[keep], t=t_eval[keep], y=np.ascontiguousarray(out.y[keep, :8]),
-        status=_status_name(int(out.status)) if int(out.status) != I.DIVERGED else "diverged",
-        t_final=float(out.t_final), y_final=out.y_final[:8].copy(), periods_done=m, period=T,
-        n_rhs=int(out.n_rhs), n_accepted=int(out.n_accepted), n_rejected=int(out.n_rejected))
+        n=n_all[keep], t=t_eval[keep], y=np.ascontiguousarray(run.y[keep, :8]),
+        status=run.status, t_final=float(run.t_final), y_final=run.y_final[:8].copy(),
+        periods_done=m, period=T, n_rhs=run.n_rhs, n_accepted=run.n_accepted,
+        n_rejected=run.n_rejected)
 
 
 @dataclass(frozen=True)
@@ -204,21 +170,17 @@ def poincare_section(
     """
     if section.normal.size > 8:
         raise ValueError("a section normal has at most 8 components (the rig's state)")
-    rtol, atol, code = _tolerances(scenario, rtol, atol, method)
-    rhs, events, jump, p, dirs, n_state = rig_equations(scenario, section)
-    y = _start_state(scenario, y0, n_state)
     dt = float(scenario.simulation.dt_output if dt_output is None else dt_output)
     t_orbit = np.arange(max(t_record, t0), t_end, dt)
     t_orbit = np.append(t_orbit, t_end) if t_orbit.size == 0 or t_orbit[-1] < t_end else t_orbit
-    out = I.integrate(rhs, events, jump, K.N_EVENTS, dirs, t0, y, 0, p, t_orbit, rtol,
-                      np.array([atol]), code, 0.0, np.inf, scenario.simulation.max_steps, False,
-                      max_crossings)
-    n_ev = min(int(out.n_events), out.event_t.size)
-    ev_t, ev_k, ev_y = out.event_t[:n_ev], out.event_k[:n_ev], out.event_y[:n_ev]
-    sel = (ev_k == K.EV_SECTION) & (ev_t >= t_record)
-    status = int(out.status)
+    run = integrate_rig(scenario, t_orbit, y0, t0=t0, section=section,
+                        method=_compiled_method(scenario, method), rtol=rtol, atol=atol,
+                        event_capacity=max_crossings, analysis=True)
+    ev = run.events
+    sel = (ev.kind == K.EV_SECTION) & (ev.t >= t_record)
+    n_logged = ev.t.size
     return SectionResult(
-        t=ev_t[sel].copy(), points=np.ascontiguousarray(ev_y[sel, :8]),
-        t_orbit=t_orbit[: out.n_out], y_orbit=np.ascontiguousarray(out.y[: out.n_out, :8]),
-        status="diverged" if status == I.DIVERGED else _status_name(status),
-        n_crossings=int(np.sum(ev_k == K.EV_SECTION)) if n_ev == out.n_events else n_ev)
+        t=ev.t[sel].copy(), points=np.ascontiguousarray(ev.y[sel, :8]),
+        t_orbit=run.t, y_orbit=np.ascontiguousarray(run.y[:, :8]), status=run.status,
+        n_crossings=(int(np.sum(ev.kind == K.EV_SECTION)) if n_logged == ev.n_located
+                     else n_logged))

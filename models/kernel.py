@@ -44,6 +44,8 @@ from pendulab.models.generated.equations import (
     pulley_tensions,
 )
 from pendulab.models.linalg import (
+    lu_factor_inplace,
+    lu_solve_inplace,
     solve_small,
     solve_spd_inplace,
     solve_sym2,
@@ -63,9 +65,6 @@ DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1], dtype=np.int64)
 # status codes returned through jump (as negative numbers)
 STATUS_L1_LOWER = 1
 STATUS_L1_UPPER = 2
-
-# coordinates of each connection inside the 4-vector q
-ACTIVE = ((0, 1, 2, 3), (0, 2, 3), (0, 2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -217,6 +216,52 @@ def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
 
 
 @njit(cache=True, error_model="numpy")
+def _qdd_lu(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd):
+    """q'' into qdd (4,) from the array equations and one pivoted LU (see taut_qdd)."""
+    A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
+    idx = active_indices(conn)
+    n = idx.size
+    piv = np.empty(4, dtype=np.int64)
+    qdd[:] = 0.0
+    if not regular(y, p) or not lu_factor_inplace(A, n, piv):
+        qdd[:] = np.nan
+        return
+    lu_solve_inplace(A, n, piv, b)
+    for j in range(n):
+        qdd[idx[j]] = b[j]
+
+
+@njit(cache=True, error_model="numpy")
+def taut_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd):
+    """q'' (4,) of the taut rig with the friction coefficients f1, f2, into qdd.
+
+    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
+    (``linalg.solve_sym4``, the reference trajectories) and, where ``p[ANALYSIS_PATH] = 1``
+    (set by ``pendulab.integrator.rig`` for the analyses of a smooth-friction, bilateral-cable
+    rig), one pivoted LU of the array form (orbit diagrams, sections, Lyapunov spectra). They
+    agree to round-off, but the Fig. 9 orbits amplify one ulp of the start into 8 mm - 0.3 m
+    of the stroboscopic samples within 300 periods (omega = 8.1 / 8.9), so each keeps the
+    arithmetic its recorded numbers were computed with; ``benchmarks/kernel_cost.py`` times
+    both (the LDL^T is the faster one).
+    """
+    if p[P.ANALYSIS_PATH] == 1.0:
+        _qdd_lu(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd)
+    else:
+        _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
+
+
+@njit(cache=True, error_model="numpy")
+def _smooth_taut(t, y, p, qdd):
+    """q'' of the taut rig with a smooth friction law into qdd; returns (X0'', F_em)."""
+    conn = int(p[P.CONNECTION])
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    taut_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd)
+    return X0dd, Fem
+
+
+@njit(cache=True, error_model="numpy")
 def _jac(conn, y, X0d, X0dd, Fem, f1, f2, p):
     l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
     l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
@@ -250,14 +295,6 @@ def solve(A, b, y, p):
     if not regular(y, p):
         return np.full(b.shape, np.nan)
     return solve_spd_inplace(A, b)  # A and b are temporaries of the generated equations
-
-
-@njit(cache=True, error_model="numpy")
-def solve_keep(A, b, y, p):
-    """:func:`solve` that leaves A intact (for several right-hand sides)."""
-    if not regular(y, p):
-        return np.full(b.shape, np.nan)
-    return solve_small(A, b)
 
 
 # active coordinates of each connection (spring, cable, none), padded with -1
@@ -600,7 +637,7 @@ def accelerations(t, y, p, mode):
         return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
+    taut_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd)
     M, g = p[P.M], p[P.G]
     T0 = M * (g + X0dd + qdd[0]) - Fem
     T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
@@ -611,10 +648,16 @@ def accelerations(t, y, p, mode):
 
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
-    qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+    """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
+    if mode & SLACK or p[P.FRICTION] == 2.0:
+        qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+        for i in range(4):
+            dydt[4 + i] = qdd[i]
+    else:
+        # the hot path of every analysis: no tensions, no temporary arrays of its own
+        X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8])
     for i in range(4):
         dydt[i] = y[4 + i]
-        dydt[4 + i] = qdd[i]
     n = y.size
     for i in range(8, n):
         dydt[i] = 0.0
@@ -657,9 +700,14 @@ def events(t, y, p, mode, g):
         g[1] = p[P.LN] - p[P.S] - X0 - y[0]
         if p[P.FRICTION] == 2.0:
             _ss_events(t, y, p, mode, g)
+        elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
+            # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
+            # the analyses do not record it, and its solve was most of the events' cost
+            g[2] = 1.0
         else:
-            qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
-            g[2] = T0
+            qdd = np.empty(4)
+            X0dd, Fem = _smooth_taut(t, y, p, qdd)
+            g[2] = p[P.M] * (p[P.G] + X0dd + qdd[0]) - Fem  # T0, as in accelerations
     if p[P.FRICTION] != 2.0 or mode & SLACK:
         g[4] = 1.0
         g[5] = 1.0
@@ -716,68 +764,77 @@ def jump(t, y, p, mode, k):
 
 @njit(cache=True, error_model="numpy")
 def jacobian(t, y, p, J):
-    """d f / d y (8x8, taut mode, smooth friction) from the generated derivatives."""
+    """d f / d y (8 x 8) of the taut rig with smooth friction, from the generated derivatives:
+    one LU of the mass matrix serves the accelerations and all columns."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
-    yM = taut_yM(y, X0, p)
-    Fem, dF_dyM = solenoid(t, yM, p)
+    Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
     A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    qdd_r = solve_keep(A, b, y, p)
     dA_dy, db_dy, dA_df, db_df, db_dF = _jac(conn, y, X0d, X0dd, Fem, f1, f2, p)
     idx = active_indices(conn)
     n = idx.size
+    piv = np.empty(4, dtype=np.int64)
     for i in range(8):
         for j in range(8):
             J[i, j] = 0.0
+    if not regular(y, p) or not lu_factor_inplace(A, n, piv):
+        for i in range(8):
+            for j in range(8):
+                J[i, j] = np.nan
+        return
+    qdd = b.copy()
+    lu_solve_inplace(A, n, piv, qdd)
     for j in range(n):
         J[idx[j], 4 + idx[j]] = 1.0
-    # reduced state index m -> full column: m < n: coordinate idx[m]; else rate 4 + idx[m-n]
-    rhs_m = np.zeros(n)
+    col_rhs = np.empty(n)
+    # d qdd / d x_m = A^-1 (db/dx_m - dA/dx_m qdd): the chain rule of A qdd = b; reduced state
+    # index m -> full column: m < n the coordinate idx[m], else the rate 4 + idx[m - n]
     for m in range(2 * n):
         col = idx[m] if m < n else 4 + idx[m - n]
         for i in range(n):
             acc = db_dy[i, m]
             for j in range(n):
-                acc -= dA_dy[i, j, m] * qdd_r[j]
-            rhs_m[i] = acc
-        if m == n:  # l1' column: friction coefficients depend on the cable speeds
+                acc -= dA_dy[i, j, m] * qdd[j]
+            col_rhs[i] = acc
+        if m == n:  # l1' column: the friction coefficients depend on the cable speeds
             for i in range(n):
                 acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
                 for j in range(n):
-                    acc -= (dA_df[i, j, 0] * df1 + dA_df[i, j, 1] * df2) * qdd_r[j]
-                rhs_m[i] += acc
+                    acc -= (dA_df[i, j, 0] * df1 + dA_df[i, j, 1] * df2) * qdd[j]
+                col_rhs[i] += acc
         if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
             for i in range(n):
-                rhs_m[i] += db_dF[i] * (-dF_dyM)
-        sol = solve_keep(A, rhs_m, y, p)
+                col_rhs[i] += db_dF[i] * (-dF_dyM)
+        lu_solve_inplace(A, n, piv, col_rhs)
         for i in range(n):
-            J[4 + idx[i], col] = sol[i]
+            J[4 + idx[i], col] = col_rhs[i]
+
+
+def tangent_size(k: int) -> int:
+    """Length of the :func:`rhs_tangent` state for ``k`` tangent vectors."""
+    return 8 + 8 * k + 1
 
 
 @njit(cache=True, error_model="numpy")
-def rhs_variational(t, Y, p, mode, dYdt):
-    """State (8) plus k tangent vectors (8 x k, row-major after the state): Phi' = J Phi."""
-    y = Y[:8]
-    d = np.zeros(8)
-    rhs(t, y, p, mode, d)
-    dYdt[:8] = d
-    J = np.zeros((8, 8))
-    jacobian(t, y, p, J)
-    k = (Y.size - 8) // 8
-    Phi = Y[8:].reshape(8, k)
-    dPhi = J @ Phi
-    dYdt[8:] = dPhi.ravel()
-
-
-@njit(cache=True, error_model="numpy")
-def no_events(t, y, p, mode, g):
-    g[0] = 1.0
-
-
-@njit(cache=True, error_model="numpy")
-def no_jump(t, y, p, mode, k):
-    return mode
+def rhs_tangent(t, Y, p, mode, dYdt):
+    """The state (8), ``k`` tangent vectors (8 x k, row-major: ``Phi' = J Phi``) and one last
+    component whose rate is tr J: its increase over an interval is the exact integral of the
+    phase-space contraction rate, so the sum of the exponents can be checked against it
+    (Liouville) to integration accuracy. Taut rig, smooth friction (as :func:`jacobian`)."""
+    k = (Y.size - 9) // 8
+    rhs(t, Y[:8], p, mode, dYdt[:8])
+    J = np.empty((8, 8))
+    jacobian(t, Y[:8], p, J)
+    tr = 0.0
+    for i in range(8):
+        tr += J[i, i]
+        for c in range(k):
+            acc = 0.0
+            for j in range(8):
+                acc += J[i, j] * Y[8 + j * k + c]
+            dYdt[8 + i * k + c] = acc
+    dYdt[Y.size - 1] = tr
 
 
 @njit(cache=True, error_model="numpy")

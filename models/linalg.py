@@ -146,3 +146,55 @@ def _back_substitute(M, x):
             acc -= M[k, j] * x[j]
         x[k] = acc / M[k, k]
     return x
+
+
+@njit(cache=True, error_model="numpy")
+def lu_factor_inplace(A, n, piv):
+    """LU with partial pivoting of the leading n x n block of A, in place (L below the
+    diagonal, unit diagonal implied); row swaps into piv (n,). False where A is singular.
+    Factor once, then :func:`lu_solve_inplace` for every right-hand side (the Jacobian needs
+    nine: the accelerations and one per state column)."""
+    for c in range(n):
+        r = c
+        big = abs(A[c, c])
+        for i in range(c + 1, n):
+            if abs(A[i, c]) > big:
+                big = abs(A[i, c])
+                r = i
+        piv[c] = r
+        if big == 0.0:
+            return False
+        if r != c:
+            for j in range(n):
+                tmp = A[c, j]
+                A[c, j] = A[r, j]
+                A[r, j] = tmp
+        inv = 1.0 / A[c, c]
+        for i in range(c + 1, n):
+            A[i, c] *= inv
+            f = A[i, c]
+            if f != 0.0:
+                for j in range(c + 1, n):
+                    A[i, j] -= f * A[c, j]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def lu_solve_inplace(A, n, piv, x):
+    """Solve A x = b with the factors of :func:`lu_factor_inplace`, in place of x (= b)."""
+    for c in range(n):
+        r = piv[c]
+        if r != c:
+            tmp = x[c]
+            x[c] = x[r]
+            x[r] = tmp
+    for i in range(1, n):
+        acc = x[i]
+        for j in range(i):
+            acc -= A[i, j] * x[j]
+        x[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for j in range(i + 1, n):
+            acc -= A[i, j] * x[j]
+        x[i] = acc / A[i, i]

@@ -36,6 +36,9 @@ LINK_STIFFNESS = 58
 # exact stick-slip: 1 when both pulleys see the same sliding speed (cable_speed "paper", or no
 # slider motion), so they stick and slip together
 SS_LINKED = 59
+# 1 (set by pendulab.integrator.rig for the analyses, never by pack): the smooth taut path of the
+# orbit diagrams, see models.kernel.taut_accelerations
+ANALYSIS_PATH = 60
 TABLE = 64  # spline coefficients start here: 4 per interval
 
 CONNECTION_CODES = {"spring": 0, "cable": 1, "none": 2}

@@ -1,16 +1,18 @@
 """The reference backend: the generated equations integrated by the compiled RK integrator.
 
-``integrator = "dopri5" | "dop853"`` (compiled, :mod:`.integrator`) or ``"scipy"`` /
-``"scipy_dop853"`` / ``"scipy_lsoda"`` (scipy's ``solve_ivp`` on the same compiled right-hand
-side, an independent cross-check of the integrator and of the hybrid event logic).
+``simulation.integrator = "dopri5" | "dop853"`` (compiled, :mod:`pendulab.integrator.dopri`) or
+``"scipy"`` / ``"scipy_dop853"`` / ``"scipy_lsoda"`` (scipy's ``solve_ivp`` on the same compiled
+right-hand side, an independent cross-check of the integrator and of the hybrid event logic),
+both through :func:`pendulab.integrator.rig.integrate_rig`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time as _time
-from dataclasses import dataclass
 
 import numpy as np
+from pendulab.integrator.rig import EventLog, RigRun, integrate_rig
 from pendulab.models import kernel as K
 
 from pendulab.backend import (
@@ -29,173 +31,7 @@ OPTIONS = {
     "land_on_eval": Option(bool, False, None, "step exactly onto every output time"),
 }
 
-STATUS_NAMES = {0: "completed", K.STATUS_L1_LOWER: "l1_lower_bound",
-                K.STATUS_L1_UPPER: "l1_upper_bound"}
-
-
-@dataclass
-class RawResult:
-    """What the integrator returns, before it becomes a Trajectory."""
-
-    t: np.ndarray
-    y: np.ndarray  # (n_out, n_state)
-    modes: np.ndarray
-    status: str
-    t_final: float
-    y_final: np.ndarray
-    mode_final: int
-    event_t: np.ndarray
-    event_k: np.ndarray
-    event_y: np.ndarray
-    n_rhs: int
-    n_accepted: int
-    n_rejected: int
-    p: np.ndarray
-
-
-def full_state(packed, y8: np.ndarray) -> np.ndarray:
-    y = np.zeros(packed.n_state)
-    y[:8] = y8
-    return y
-
-
-def integrate_scenario(scenario: Scenario, t_eval: np.ndarray, y0: np.ndarray, *,
-                       section=None, mode0: int = 0, land_on_eval: bool = False,
-                       first_step: float = 0.0, max_step: float = np.inf,
-                       t0: float | None = None, method: str | None = None,
-                       rtol: float | None = None, atol: float | None = None,
-                       event_capacity: int = 100_000) -> RawResult:
-    """Integrate the reference model from ``y0`` (8-vector or full state) over ``t_eval``."""
-    from pendulab.models.parameters import pack
-
-    packed = pack(scenario, section)
-    y0 = np.asarray(y0, dtype=float)
-    y = full_state(packed, y0[:8]) if y0.size == 8 else y0.copy()
-    sim = scenario.simulation
-    method = method or sim.integrator
-    rtol = sim.rtol if rtol is None else rtol
-    atol = sim.atol if atol is None else atol
-    t0 = float(t_eval[0]) if t0 is None else t0
-    if method.startswith("scipy"):
-        return _integrate_scipy(packed.p, y, mode0, t0, t_eval, rtol, atol, method,
-                                first_step, max_step, sim.max_steps)
-    from . import integrator as I
-
-    out = I.integrate(K.rhs, K.events, K.jump, K.N_EVENTS, K.DIRECTIONS, t0, y, mode0,
-                      packed.p, np.asarray(t_eval, dtype=float), rtol, atol,
-                      I.METHODS[method], first_step, max_step, sim.max_steps,
-                      land_on_eval, event_capacity)
-    return _raw_from_compiled(out, t_eval, packed.p)
-
-
-def _status_name(code: int) -> str:
-    from . import integrator as I
-
-    if code in STATUS_NAMES:
-        return STATUS_NAMES[code]
-    if code == I.DIVERGED:
-        return "diverged"
-    if code == I.MAX_STEPS:
-        return "failed: maximum number of steps reached"
-    if code == I.STEP_TOO_SMALL:
-        return "failed: step size too small"
-    return f"failed: status {code}"
-
-
-def _raw_from_compiled(out, t_eval, p) -> RawResult:
-    res = out
-    n = res.n_out
-    return RawResult(
-        t=np.asarray(t_eval)[:n], y=res.y[:n], modes=res.modes[:n],
-        status=_status_name(res.status), t_final=res.t_final, y_final=res.y_final,
-        mode_final=res.mode_final, event_t=res.event_t[: res.n_events],
-        event_k=res.event_k[: res.n_events], event_y=res.event_y[: res.n_events],
-        n_rhs=res.n_rhs, n_accepted=res.n_accepted, n_rejected=res.n_rejected, p=p)
-
-
-def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max_step,
-                     max_steps) -> RawResult:
-    """solve_ivp from event to event; the compiled events/jump keep the same hybrid logic."""
-    from scipy.integrate import solve_ivp
-
-    name = {"scipy": "RK45", "scipy_dop853": "DOP853", "scipy_lsoda": "LSODA"}[method]
-    t_eval = np.asarray(t_eval, dtype=float)
-    n = y.size
-    ys = np.full((t_eval.size, n), np.nan)
-    modes = np.zeros(t_eval.size, dtype=np.int64)
-    g = np.zeros(K.N_EVENTS)
-    ev_t, ev_k, ev_y = [], [], []
-    n_rhs = 0
-    t = t0
-    status = "completed"
-
-    def make_event(k):
-        def ev(tt, yy):
-            K.events(tt, yy, p, mode, g)
-            return g[k]
-        ev.terminal = True
-        ev.direction = float(K.DIRECTIONS[k])
-        return ev
-
-    t_end = t_eval[-1]
-    while t < t_end:
-        def f(tt, yy, _m=mode):
-            d = np.empty_like(yy)
-            K.rhs(tt, yy, p, _m, d)
-            return d
-        evs = [make_event(k) for k in range(K.N_EVENTS)]
-        # an event that sits at the restart time (the one that just fired) is ignored for a
-        # short blind interval, as the compiled kernel's re-fire window does
-        K.events(t, y, p, mode, g)
-        active = [e for k, e in enumerate(evs) if abs(g[k]) > 1e-12 * (1 + abs(g[k]))]
-        seg_end = t_end
-        if len(active) < len(evs):
-            seg_end = min(t_end, t + 1e-6 * max(1.0, abs(t)))
-        te = t_eval[(t_eval >= t) & (t_eval <= seg_end)]
-        kw = {"first_step": first_step} if first_step > 0 else {}
-        sol = solve_ivp(f, (t, seg_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
-                        events=active, max_step=max_step, dense_output=True, **kw)
-        n_rhs += sol.nfev
-        sol_t = np.asarray(sol.t, dtype=float)
-        if sol_t.size:
-            idx = np.searchsorted(t_eval, sol_t)
-            ys[idx] = np.asarray(sol.y).T
-            modes[idx] = mode
-        if not np.all(np.isfinite(np.asarray(sol.y))) or sol.status == -1:
-            status = "diverged"
-            break
-        if sol.status != 1:
-            t = seg_end
-            y = sol.sol(t) if sol.sol is not None else y
-            if seg_end >= t_end:
-                break
-            continue
-        # the event that fired: the earliest among the active ones
-        times = [(e_t[0], i) for i, e_t in enumerate(sol.t_events) if e_t.size]
-        te_, i = min(times)
-        k = [kk for kk, e in enumerate(evs) if e in active][i]
-        y = sol.y_events[i][0].copy()
-        t = te_
-        ev_t.append(t)
-        ev_k.append(k)
-        new = K.jump(t, y, p, mode, k)
-        ev_y.append(y.copy())
-        if new < 0:
-            status = STATUS_NAMES[-new]
-            break
-        mode = new
-        if n_rhs > 12 * max_steps:  # solve_ivp does not report its steps: bound evaluations
-            status = "failed: maximum number of steps reached"
-            break
-    keep = np.isfinite(ys[:, 0])
-    return RawResult(
-        t=t_eval[keep], y=ys[keep], modes=modes[keep], status=status, t_final=t,
-        y_final=y, mode_final=mode, event_t=np.array(ev_t), event_k=np.array(ev_k, dtype=int),
-        event_y=np.array(ev_y).reshape(-1, n), n_rhs=n_rhs, n_accepted=-1,
-        n_rejected=-1, p=p)
-
-
-def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,
+def trajectory_from_raw(scenario: Scenario, raw: RigRun, wall_time: float,
                         backend: str = "reference", engine_version: str = ""):
     from pendulab.trajectory import make_trajectory
 
@@ -219,7 +55,8 @@ def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,
         "power_em": (diag[:, 15], "W"),
         "yM_dot": (diag[:, 12], "m/s"),
     }
-    n_slack_events = int(np.sum(raw.event_k == K.EV_CABLE)) if raw.event_k.size else 0
+    kinds = raw.events.kind
+    n_slack_events = int(np.sum(kinds == K.EV_CABLE)) if kinds.size else 0
     return make_trajectory(
         scenario, raw.t, raw.y[:, :8], X0=diag[:, 0], tension=diag[:, 3],
         friction=diag[:, 4], F_em=diag[:, 5], energy=diag[:, 6], status=raw.status,
@@ -236,8 +73,9 @@ def trajectory_from_raw(scenario: Scenario, raw: RawResult, wall_time: float,
 CHUNK = 200.0  # s of simulated time per compiled call in long runs (for the progress bar)
 
 
-def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts) -> RawResult:
-    """``integrate_scenario`` in pieces of ``CHUNK`` simulated seconds, with a progress bar.
+def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts) -> RigRun:
+    """:func:`~pendulab.integrator.rig.integrate_rig` in pieces of ``CHUNK`` simulated seconds,
+    with a progress bar.
 
     The piece boundaries depend only on t_start (not on the output times or on whether a bar
     is shown), so a run gives the same numbers with and without progress display.
@@ -246,9 +84,9 @@ def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts)
 
     t0, t1 = float(t[0]), float(t[-1])
     if t1 - t0 <= CHUNK or scenario.simulation.integrator.startswith("scipy"):
-        return integrate_scenario(scenario, t, y0, **opts)
+        return integrate_rig(scenario, t, y0, **opts)
     edges = [t0 + CHUNK * k for k in range(int(np.ceil((t1 - t0) / CHUNK)))] + [t1]
-    pieces: list[RawResult] = []
+    pieces: list[RigRun] = []
     y = np.asarray(y0, dtype=float)
     mode = 0
     with bar(t1 - t0, desc=f"reference {scenario.full_name}", unit="s") as pb:
@@ -257,22 +95,23 @@ def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts)
             te = t[sel]
             ext = te.size == 0 or te[-1] < b
             te_run = np.append(te, b) if ext else te
-            raw = integrate_scenario(scenario, te_run, y, mode0=mode, t0=a, **opts)
+            raw = integrate_rig(scenario, te_run, y, mode0=mode, t0=a, **opts)
             if ext and raw.t.size and raw.t[-1] == b:
-                raw.t, raw.y, raw.modes = raw.t[:-1], raw.y[:-1], raw.modes[:-1]
+                raw = dataclasses.replace(raw, t=raw.t[:-1], y=raw.y[:-1], modes=raw.modes[:-1])
             pieces.append(raw)
             pb.update(b - a)
             if raw.status != "completed":
                 break
             y, mode = raw.y_final, raw.mode_final
     last = pieces[-1]
-    return RawResult(
+    events = EventLog(np.concatenate([r.events.t for r in pieces]),
+                      np.concatenate([r.events.kind for r in pieces]),
+                      np.concatenate([r.events.y for r in pieces]),
+                      sum(r.events.n_located for r in pieces))
+    return RigRun(
         t=np.concatenate([r.t for r in pieces]), y=np.concatenate([r.y for r in pieces]),
         modes=np.concatenate([r.modes for r in pieces]), status=last.status,
-        t_final=last.t_final, y_final=last.y_final, mode_final=last.mode_final,
-        event_t=np.concatenate([r.event_t for r in pieces]),
-        event_k=np.concatenate([r.event_k for r in pieces]),
-        event_y=np.concatenate([r.event_y for r in pieces]),
+        t_final=last.t_final, y_final=last.y_final, mode_final=last.mode_final, events=events,
         n_rhs=sum(r.n_rhs for r in pieces), n_accepted=sum(r.n_accepted for r in pieces),
         n_rejected=sum(r.n_rejected for r in pieces), p=last.p)
 

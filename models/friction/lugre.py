@@ -138,11 +138,11 @@ def bristle_energy(scenario, ds) -> np.ndarray:
 
 
 def _bristle_states(scenario, ds) -> tuple[np.ndarray, np.ndarray]:
-    from pendulab.backends.reference.backend import integrate_scenario
+    from pendulab.integrator.rig import integrate_rig
 
     from pendulab.backend import initial_vector
 
     t = np.array(ds["time"].values, dtype=float)
-    raw = integrate_scenario(scenario, t, initial_vector(scenario, None))
+    raw = integrate_rig(scenario, t, initial_vector(scenario, None))
     iz = int(raw.p[P.IDX_Z])
     return raw.y[:, iz:iz + 2], raw.p

@@ -100,10 +100,10 @@ def integrate_stick_slip(scenario, t_eval: np.ndarray, y0: np.ndarray, **opts):
     """Integrate a ``friction.model = "stick_slip"`` scenario on the compiled integrator.
 
     The initial mode follows from y0 (a bearing at rest starts stuck if its static capacity holds
-    it). Returns the reference backend's ``RawResult``; its ``modes`` carry the stick flags and
+    it). Returns the integrator's ``RigRun``; its ``modes`` carry the stick flags and
     its events (indices 4, 5) the switching times.
     """
-    from pendulab.backends.reference.backend import full_state, integrate_scenario
+    from pendulab.integrator.rig import full_state, integrate_rig
     from pendulab.models.parameters import pack
 
     packed = pack(scenario)
@@ -114,4 +114,4 @@ def integrate_stick_slip(scenario, t_eval: np.ndarray, y0: np.ndarray, **opts):
     mode0 = int(opts.pop("mode0", -1))
     if mode0 < 0:
         mode0 = int(K.ss_initial_mode(t0, y, packed.p))
-    return integrate_scenario(scenario, t_eval, y, mode0=mode0, **opts)
+    return integrate_rig(scenario, t_eval, y, mode0=mode0, **opts)

@@ -33,7 +33,7 @@ declares its function arguments as first-class function types (``RHS_TYPE``, ``E
 is reused by every later process (measured on the 2-core dev machine: 18-22 s wall to compile
 once, then 0.55-0.75 s to load), and a system's functions are called through a function pointer
 (in a micro-benchmark as fast as a direct, specialized call). The kernel is built lazily on the
-first call of ``integrate``, so importing this module stays cheap. Passing a dispatcher costs
+first call of ``kernel()``, so importing this module stays cheap. Passing a dispatcher costs
 ~0.25 ms per call (numba resolves its address each time): fine for long integrations, worth
 batching for many very short ones. ``kernel()`` can also be called from other jitted code.
 Editing a system's functions never makes the kernel recompile: they are compiled and cached for
@@ -62,11 +62,11 @@ of the step each output came from.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numba import njit, types
-from pendulab.backends.reference import tableaus as tab
+from pendulab.integrator import tableaus as tab
 
 COMPLETED = 0
 """Status: ``t_eval[-1]`` reached. Positive statuses are terminal-event codes from ``jump``."""
@@ -680,91 +680,14 @@ _KERNEL: Any = None
 def kernel() -> Any:
     """The compiled kernel (a numba dispatcher with ``KERNEL_SIGNATURE``), built on first use.
 
-    Use this to call the integrator from other jitted code; from Python, ``integrate`` is the
-    same function.
+    Called from Python by :func:`solve` (any system, and through it
+    :func:`pendulab.integrator.rig.integrate_rig`, the rig), and directly from other jitted code
+    (the Lyapunov QR loop).
     """
     global _KERNEL
     if _KERNEL is None:
         _KERNEL = njit(KERNEL_SIGNATURE, cache=True, error_model="numpy")(_integrate_impl)
     return _KERNEL
-
-
-class KernelOutput(NamedTuple):
-    """The kernel's tuple with names; arrays are full length (see ``n_out`` and ``n_events``)."""
-
-    y: np.ndarray
-    """Shape (len(t_eval), n); rows from ``n_out`` on are NaN."""
-    modes: np.ndarray
-    """Mode at each output time; -1 past ``n_out``."""
-    n_out: int
-    status: int
-    t_final: float
-    y_final: np.ndarray
-    mode_final: int
-    event_t: np.ndarray
-    """Shape (event_capacity,): times of the first ``min(n_events, event_capacity)`` events."""
-    event_k: np.ndarray
-    event_y: np.ndarray
-    """States at the logged events, before ``jump`` changed them."""
-    n_events: int
-    """Every located event, also those that did not fit into the log."""
-    n_rhs: int
-    n_accepted: int
-    n_rejected: int
-
-
-def integrate(
-    rhs: Any,
-    events: Any,
-    jump: Any,
-    n_events: int,
-    directions: Any,
-    t0: float,
-    y0: Any,
-    mode0: int,
-    p: Any,
-    t_eval: Any,
-    rtol: float,
-    atol: Any,
-    method_code: int,
-    first_step: float,
-    max_step: float,
-    max_steps: int,
-    land_on_eval: bool,
-    event_capacity: int,
-) -> KernelOutput:
-    """Integrate ``rhs`` from ``t0`` to ``t_eval[-1]`` in compiled code.
-
-    Arrays are converted to the contiguous dtypes of ``KERNEL_SIGNATURE`` (``atol``: a scalar or
-    one value per component) but not checked otherwise: ``t_eval`` must be sorted with
-    ``t_eval[0] >= t0``, ``rtol > 0``. ``first_step <= 0``: scipy's automatic choice;
-    ``max_step <= 0`` or inf: unbounded; ``max_steps`` counts accepted steps. ``y0`` is not
-    modified. Returns the kernel's tuple ``(y_out, mode_out, n_out, status, t_final, y_final,
-    mode_final, ev_t, ev_k, ev_y, n_ev, n_rhs, n_accepted, n_rejected)`` as a ``KernelOutput``.
-    ``solve`` is the checked, keyword-friendly face of this function.
-    """
-    return KernelOutput(
-        *kernel()(
-            rhs,
-            events,
-            jump,
-            int(n_events),
-            np.ascontiguousarray(directions, dtype=np.int64).reshape(-1),
-            float(t0),
-            np.ascontiguousarray(y0, dtype=np.float64).reshape(-1),
-            int(mode0),
-            np.array(p, dtype=np.float64).reshape(-1),
-            np.ascontiguousarray(t_eval, dtype=np.float64).reshape(-1),
-            float(rtol),
-            np.array(atol, dtype=np.float64).reshape(-1),
-            int(method_code),
-            float(first_step),
-            float(max_step),
-            int(max_steps),
-            bool(land_on_eval),
-            int(event_capacity),
-        )
-    )
 
 
 @dataclass(frozen=True)
@@ -827,7 +750,7 @@ def solve(
     land_on_eval: bool = False,
     event_capacity: int = 1024,
 ) -> IntegrationResult:
-    """Checked Python face of ``integrate`` (same defaults as ``solve_ivp``).
+    """Integrate ``rhs`` from ``t0`` to ``t_eval[-1]`` in compiled code (defaults of ``solve_ivp``).
 
     ``directions`` defaults to 0 (both) for every event; ``events``/``jump`` default to
     ``no_events``/``no_jump``. Raises ``ValueError`` on inputs a caller can get wrong.
@@ -863,7 +786,8 @@ def solve(
     if n_events > 0 and events is None:
         raise ValueError("n_events > 0 needs an events function")
     pa = np.zeros(0) if p is None else np.array(p, dtype=np.float64).ravel()
-    out = integrate(
+    (y_out, modes, n_out, status, t_final, y_final, mode_final, ev_t, ev_k, ev_y, n_ev, n_rhs,
+     n_accepted, n_rejected) = kernel()(
         rhs,
         no_events if events is None else events,
         no_jump if jump is None else jump,
@@ -883,21 +807,20 @@ def solve(
         bool(land_on_eval),
         int(event_capacity),
     )
-    n_out = out.n_out
-    n_log = min(out.n_events, out.event_t.size)
+    n_log = min(n_ev, ev_t.size)
     return IntegrationResult(
         t=t_ev[:n_out],
-        y=out.y[:n_out],
-        mode=out.modes[:n_out],
-        status=int(out.status),
-        t_final=float(out.t_final),
-        y_final=out.y_final,
-        mode_final=int(out.mode_final),
-        event_t=out.event_t[:n_log],
-        event_index=out.event_k[:n_log],
-        event_y=out.event_y[:n_log],
-        n_events_located=int(out.n_events),
-        n_rhs=int(out.n_rhs),
-        n_accepted=int(out.n_accepted),
-        n_rejected=int(out.n_rejected),
+        y=y_out[:n_out],
+        mode=modes[:n_out],
+        status=int(status),
+        t_final=float(t_final),
+        y_final=y_final,
+        mode_final=int(mode_final),
+        event_t=ev_t[:n_log],
+        event_index=ev_k[:n_log],
+        event_y=ev_y[:n_log],
+        n_events_located=int(n_ev),
+        n_rhs=int(n_rhs),
+        n_accepted=int(n_accepted),
+        n_rejected=int(n_rejected),
     )
