@@ -50,7 +50,7 @@ def test_energy_lost_equals_work_dissipated(model):
     if model == "stick_slip":
         # the power has kinks at the switches: put output samples on them, integrate between
         raw = integrate_stick_slip(sc, t, y0)
-        breaks = raw.event_t[raw.event_k >= K.EV_PULLEY1]
+        breaks = raw.events.t[raw.events.kind >= K.EV_PULLEY1]
         assert breaks.size >= 5  # the run really switches
         t = np.unique(np.concatenate([t, breaks]))
         raw = integrate_stick_slip(sc, t, y0)
@@ -86,7 +86,7 @@ def test_stick_slip_fig08_60s_without_step_collapse(fig08_mu002):
     assert sc.simulation.t_end == 60.0
     assert raw.status == "completed"
     assert raw.n_rhs < 60_000  # measured ~18k; the plain sgn needs millions for 1.5 s
-    assert np.sum(raw.event_k >= K.EV_PULLEY1) > 100
+    assert np.sum(raw.events.kind >= K.EV_PULLEY1) > 100
 
 
 def test_plain_sgn_collapses_the_step_size_where_stick_exists():
@@ -203,7 +203,7 @@ def test_stick_needs_exactly_the_static_capacity():
     raw = integrate_stick_slip(sc, t, initial_vector(sc, None))
     ss = StickSlip.from_scenario(sc)
     checked = 0
-    for te, k, ye in zip(raw.event_t, raw.event_k, raw.event_y):
+    for te, k, ye in zip(raw.events.t, raw.events.kind, raw.events.y):
         if k != K.EV_PULLEY2:
             continue
         m = int(raw.modes[min(np.searchsorted(raw.t, te), raw.t.size - 1) - 1])

@@ -17,8 +17,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
-from pendulab.backends.reference import integrator as I
-from pendulab.backends.reference import tableaus as T
+from pendulab.integrator import dopri as I
+from pendulab.integrator import tableaus as T
 from scipy.integrate import solve_ivp
 
 METHOD_PAIRS = [("dopri5", "RK45"), ("dop853", "DOP853")]
@@ -490,10 +490,10 @@ def test_kernel_cache_is_reused_by_a_new_process():
     # process recompile (~10 s) and add a file to the cache index.
     I.solve(linear, 0.0, [1.0], [1.0], [-1.0])  # this process compiled or loaded it already
     cache_dir = Path(I.__file__).parent / "__pycache__"
-    before = sorted(cache_dir.glob("integrator._integrate_impl-*.nbc"))
+    before = sorted(cache_dir.glob("dopri._integrate_impl-*.nbc"))
     code = (
         "import sys; sys.path.insert(0, sys.argv[1]); import test_integrator as T; "
-        "from pendulab.backends.reference import integrator as I; "
+        "from pendulab.integrator import dopri as I; "
         "I.solve(T.linear, 0.0, [1.0], [1.0], [-1.0]); s = I.kernel().stats; "
         "print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))"
     )
@@ -506,4 +506,77 @@ def test_kernel_cache_is_reused_by_a_new_process():
     )
     hits, misses = map(int, out.stdout.split()[-2:])
     assert (hits, misses) == (1, 0)
-    assert sorted(cache_dir.glob("integrator._integrate_impl-*.nbc")) == before
+    assert sorted(cache_dir.glob("dopri._integrate_impl-*.nbc")) == before
+
+
+# --- the rig's door -------------------------------------------------------------------------
+
+
+def test_rig_door_takes_keywords_after_the_first_three():
+    from pendulab.integrator.rig import integrate_rig
+
+    import pendulab
+
+    sc = pendulab.load_scenario("conservative:quick")
+    with pytest.raises(TypeError):
+        integrate_rig(sc, [0.0, 0.1], None, 0.0)
+
+
+def test_status_names_of_the_kernel_codes():
+    from pendulab.integrator.rig import status_name
+    from pendulab.models import kernel as K
+
+    assert status_name(I.COMPLETED) == "completed"
+    assert status_name(K.STATUS_L1_LOWER) == "l1_lower_bound"
+    assert status_name(K.STATUS_L1_UPPER) == "l1_upper_bound"
+    assert status_name(I.DIVERGED) == "diverged"
+    for code in (I.MAX_STEPS, I.STEP_TOO_SMALL, 7):
+        assert status_name(code).startswith("failed: ")
+
+
+def test_rig_door_accepts_read_only_output_times():
+    """simulate(sc, t_eval=traj.time.values) hands in a read-only array (it once raised a
+    numba TypeError: the kernel's signature takes writable arrays)."""
+    from pendulab.integrator.rig import integrate_rig
+
+    import pendulab
+
+    sc = pendulab.load_scenario("conservative:quick")
+    t = np.linspace(0.0, 0.5, 6)
+    t.flags.writeable = False
+    run = integrate_rig(sc, t)
+    assert run.completed and run.t.size == 6
+    ds = pendulab.simulate(sc, t_eval=t)
+    np.testing.assert_array_equal(ds["l1"].values, run.y[:, 0])
+
+
+def test_rig_tangents_are_the_flow_derivative_and_obey_liouville():
+    from pendulab.integrator.rig import integrate_rig
+
+    import pendulab
+
+    # frictionless: tanh(v / 1e-4) makes the flow nearly non-smooth where l1' changes sign,
+    # too sharp for a finite difference
+    sc = pendulab.load_scenario("fig09_bifurcation", {"friction.model": "none"})
+    y0 = np.array(sc.initial_state())
+    kw = {"t0": 0.0, "rtol": 1e-11, "atol": 1e-11, "analysis": True}
+    run = integrate_rig(sc, [0.5], y0, tangents=8, **kw)
+    assert run.completed and run.tangents.shape == (1, 8, 8)
+    np.testing.assert_array_equal(run.tangents[-1], run.tangents_final)
+    # Liouville: det Phi(t) = exp(integral of tr J), both from the one run
+    assert np.linalg.det(run.tangents_final) == pytest.approx(np.exp(run.trace_integral),
+                                                               rel=1e-6)
+    for j in (0, 2, 6):
+        h = 1e-6
+        yp, ym = y0.copy(), y0.copy()
+        yp[j] += h
+        ym[j] -= h
+        fd = (integrate_rig(sc, [0.5], yp, **kw).y_final[:8]
+              - integrate_rig(sc, [0.5], ym, **kw).y_final[:8]) / (2 * h)
+        np.testing.assert_allclose(run.tangents_final[:, j], fd, rtol=1e-4,
+                                   atol=1e-5 * np.max(np.abs(fd)))
+    # state-only step control: the same state path to tolerance, the tangents follow it
+    loose = integrate_rig(sc, [0.5], y0, tangents=2, tangent_control=False, **kw)
+    np.testing.assert_allclose(loose.y_final, run.y_final, atol=1e-8)
+    np.testing.assert_allclose(loose.tangents_final, run.tangents_final[:, :2], rtol=1e-5,
+                               atol=1e-6)

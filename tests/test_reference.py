@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pendulab.backends.reference.backend import integrate_scenario
+from pendulab.integrator.rig import integrate_rig
 
 import pendulab
 
@@ -86,7 +86,7 @@ def test_nan_state_gives_diverged_not_an_exception():
     sc = pendulab.load_scenario("conservative:quick")
     y0 = np.array(sc.initial_state())
     y0[6] = np.nan
-    raw = integrate_scenario(sc, np.linspace(0, 1, 11), y0)
+    raw = integrate_rig(sc, np.linspace(0, 1, 11), y0)
     assert raw.status == "diverged"
     from pendulab.backend import initial_vector
     from pendulab.scenario import ScenarioError
@@ -99,14 +99,14 @@ def test_violent_spin_flings_m1_to_the_upper_bound():
     # near the pulley with a huge swing rate: the centrifugal pull sends l1 to its upper bound
     sc = pendulab.load_scenario("sam_limit", overrides={"simulation.t_end": 5.0})
     y0 = np.array([1e-3, 0, 0.3, 0, -50.0, 0, 1e6, 0])
-    raw = integrate_scenario(sc, np.linspace(0, 5, 11), y0)
+    raw = integrate_rig(sc, np.linspace(0, 5, 11), y0)
     assert raw.status == "l1_upper_bound"
     assert raw.t_final < 0.5
 
 
 def test_diverging_rhs_in_the_kernel_gives_diverged():
     """A state that turns non-finite mid-run ends with "diverged", never an exception."""
-    from pendulab.backends.reference import integrator as I
+    from pendulab.integrator import dopri
     from pendulab.models import kernel as K
     from pendulab.models.parameters import pack
 
@@ -116,9 +116,10 @@ def test_diverging_rhs_in_the_kernel_gives_diverged():
     y[:8] = sc.initial_state()
     p = pk.p.copy()
     p[0] = np.inf  # an infinite counterweight mass: the first stage is non-finite
-    out = I.integrate(K.rhs, K.events, K.jump, K.N_EVENTS, K.DIRECTIONS, 0.0, y, 0, p,
-                      np.linspace(0, 1, 5), 1e-8, 1e-8, 0, 0.0, np.inf, 10_000, False, 10)
-    assert out.status == I.DIVERGED
+    out = dopri.solve(K.rhs, 0.0, y, np.linspace(0, 1, 5), p, events=K.events, jump=K.jump,
+                      n_events=K.N_EVENTS, directions=K.DIRECTIONS, rtol=1e-8, atol=1e-8,
+                      max_steps=10_000, event_capacity=10)
+    assert out.status == dopri.DIVERGED
 
 
 def test_bilateral_slack_is_detected_and_reported():

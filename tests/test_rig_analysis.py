@@ -1,4 +1,5 @@
-"""The analyses applied to the rig: fast equations, stroboscopic map, sections, exponents."""
+"""The analyses applied to the rig: the kernel's analysis path and Jacobian, stroboscopic map,
+sections, exponents."""
 
 from __future__ import annotations
 
@@ -6,14 +7,14 @@ import math
 
 import numpy as np
 import pytest
-from pendulab.analysis import rig_system as R
 from pendulab.analysis.lyapunov import lyapunov_spectrum
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point, parse_values
 from pendulab.analysis.poincare import Hyperplane
 from pendulab.analysis.rig_lyapunov import EXPONENT_CONVENTION, rig_spectrum
 from pendulab.analysis.stroboscopic import poincare_section, stroboscopic_map
-from pendulab.backends.reference.backend import integrate_scenario
+from pendulab.integrator.rig import analysis_path, integrate_rig, rig_equations
 from pendulab.models import kernel as K
+from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
 
 from pendulab import load_scenario
@@ -21,38 +22,96 @@ from pendulab import load_scenario
 FIG9 = "fig09_bifurcation"
 
 
-@pytest.mark.parametrize("overrides", [
-    {},
-    {"friction.model": "none"},
-    {"friction.cable_speed": "paper", "friction.d": [0.05, 0.02]},
-    {"rig.connection": "cable"},
-    {"rig.connection": "none"},
-])
-def test_fast_equations_equal_the_kernel(overrides):
-    sc = load_scenario(FIG9, overrides)
-    assert R.supports(sc)
-    p = pack(sc).p
-    rng = np.random.default_rng(0)
-    for _ in range(5):
+def _taut_states(sc, rng, n=5):
+    """(t, y) pairs near the scenario's initial state, reduced coordinates zeroed."""
+    for _ in range(n):
         y = np.array(sc.initial_state()) + 0.1 * rng.standard_normal(8)
         if sc.rig.connection != "spring":
             y[[1, 5]] = 0.0
         if sc.rig.connection == "none":
             y[[3, 7]] = 0.0
-        t = float(rng.uniform(0, 5))
+        yield float(rng.uniform(0, 5)), y
+
+
+SMOOTH_BILATERAL = [
+    {},
+    {"friction.model": "none"},
+    {"friction.cable_speed": "paper", "friction.d": [0.05, 0.02]},
+    {"rig.connection": "cable"},
+    {"rig.connection": "none"},
+]
+
+
+@pytest.mark.parametrize("overrides", SMOOTH_BILATERAL)
+def test_analysis_path_equals_the_reference_path_to_round_off(overrides):
+    """The two arithmetics of kernel.taut_qdd (pivoted LU, scalar LDL^T) solve one system."""
+    sc = load_scenario(FIG9, overrides)
+    assert analysis_path(sc)
+    p_ref = pack(sc).p
+    p_ana = rig_equations(sc, analysis=True).p
+    assert p_ana[P.ANALYSIS_PATH] == 1.0 and p_ref[P.ANALYSIS_PATH] == 0.0
+    for t, y in _taut_states(sc, np.random.default_rng(0)):
         d_ref, d = np.zeros(8), np.zeros(8)
-        K.rhs(t, y, p, 0, d_ref)
-        R.rhs(t, y, p, 0, d)
+        K.rhs(t, y, p_ref, 0, d_ref)
+        K.rhs(t, y, p_ana, 0, d)
         np.testing.assert_allclose(d, d_ref, rtol=1e-12, atol=1e-12)
-        J_ref, J = np.zeros((8, 8)), np.zeros((8, 8))
-        K.jacobian(t, y, p, J_ref)
-        R.jacobian(t, y, p, J)
-        np.testing.assert_allclose(J, J_ref, rtol=1e-11, atol=1e-10)
+        g_ref, g = np.ones(K.N_EVENTS), np.ones(K.N_EVENTS)
+        K.events(t, y, p_ref, 0, g_ref)
+        K.events(t, y, p_ana, 0, g)
+        assert g[K.EV_CABLE] == 1.0 and g_ref[K.EV_CABLE] != 1.0  # no tension watch
+        keep = np.arange(K.N_EVENTS) != K.EV_CABLE
+        np.testing.assert_array_equal(g[keep], g_ref[keep])
 
 
-def test_fast_equations_refuse_slack_and_lugre():
-    assert not R.supports(load_scenario(FIG9, {"rig.cable": "unilateral"}))
-    assert not R.supports(load_scenario(FIG9, {"friction.model": "lugre"}))
+@pytest.mark.parametrize("overrides", SMOOTH_BILATERAL)
+def test_jacobian_matches_central_differences_of_the_rhs(overrides):
+    sc = load_scenario(FIG9, overrides)
+    p = pack(sc).p
+    active = [0, 1, 2, 3] if sc.rig.connection == "spring" else (
+        [0, 2, 3] if sc.rig.connection == "cable" else [0, 2])
+    cols = active + [4 + a for a in active]
+    for t, y in _taut_states(sc, np.random.default_rng(1), n=3):
+        J = np.zeros((8, 8))
+        K.jacobian(t, y, p, J)
+        fd = np.zeros((8, 8))
+        for c in cols:
+            h = 1e-6 * max(1.0, abs(y[c]))
+            yp, ym = y.copy(), y.copy()
+            yp[c] += h
+            ym[c] -= h
+            dp, dm = np.zeros(8), np.zeros(8)
+            K.rhs(t, yp, p, 0, dp)
+            K.rhs(t, ym, p, 0, dm)
+            fd[:, c] = (dp - dm) / (2 * h)
+        np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-4 * np.max(np.abs(J)))
+
+
+def test_rhs_tangent_carries_the_jacobian_and_its_trace():
+    sc = load_scenario(FIG9)
+    p = rig_equations(sc, analysis=True).p
+    rng = np.random.default_rng(2)
+    k = 3
+    t, y = next(_taut_states(sc, rng, n=1))
+    Y = np.zeros(K.tangent_size(k))
+    Y[:8] = y
+    Phi = rng.standard_normal((8, k))
+    Y[8:8 + 8 * k] = Phi.ravel()
+    dY, d, J = np.zeros(Y.size), np.zeros(8), np.zeros((8, 8))
+    K.rhs_tangent(t, Y, p, 0, dY)
+    K.rhs(t, y, p, 0, d)
+    K.jacobian(t, y, p, J)
+    np.testing.assert_array_equal(dY[:8], d)
+    np.testing.assert_allclose(dY[8:8 + 8 * k].reshape(8, k), J @ Phi, rtol=1e-13, atol=1e-12)
+    assert dY[-1] == pytest.approx(np.trace(J), rel=1e-14)
+
+
+def test_analysis_path_and_tangents_refuse_slack_and_lugre():
+    for over in ({"rig.cable": "unilateral"}, {"friction.model": "lugre"}):
+        sc = load_scenario(FIG9, over)
+        assert not analysis_path(sc)
+        assert rig_equations(sc, analysis=True).p[P.ANALYSIS_PATH] == 0.0  # general path
+        with pytest.raises(ValueError, match="variational equations"):
+            rig_equations(sc, tangents=1)
 
 
 def test_stroboscopic_samples_land_on_the_periods_and_match_the_reference():
@@ -61,8 +120,9 @@ def test_stroboscopic_samples_land_on_the_periods_and_match_the_reference():
     T = 2 * math.pi / 8.3
     assert res.completed and res.n[0] == 11 and res.n[-1] == 30
     np.testing.assert_allclose(res.t, res.n * T, rtol=0, atol=1e-12)
-    ref = integrate_scenario(sc, np.arange(1, 31) * T, np.array(sc.initial_state()),
-                             land_on_eval=True, t0=0.0, rtol=1e-11, atol=1e-11)
+    # the reference path (LDL^T, tension watched) against the analysis path
+    ref = integrate_rig(sc, np.arange(1, 31) * T, np.array(sc.initial_state()),
+                        land_on_eval=True, t0=0.0, rtol=1e-11, atol=1e-11)
     np.testing.assert_allclose(res.y, ref.y[10:, :8], atol=1e-7)
     np.testing.assert_array_equal(res.y_final, res.y[-1])
 
