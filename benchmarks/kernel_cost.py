@@ -12,9 +12,16 @@ reported, so the numbers are the functions' own cost, not numba's Python dispatc
 * ``events``: ``kernel.events`` (every accepted step, every Brent iteration);
 * ``rhs_tangent``: ``kernel.rhs_tangent`` with 8 tangent vectors.
 
-A module of the same equations given with ``--compare MODULE`` (a dotted name with ``rhs``,
-``events``, ``jacobian``, ``rhs_tangent`` of the same signatures) is timed alongside; that is
-how the numbers of the former ``analysis/rig_system`` were measured before it was folded in.
+Two columns for the kernel: its reference path (what ``simulate`` runs) and its analysis path
+(``p[ANALYSIS_PATH] = 1``: what the orbit diagrams, sections and exponents run, see
+``kernel.taut_qdd``). A module of the same equations given with ``--compare MODULE`` (a dotted
+name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of the same signatures) is timed
+alongside on the reference parameter vector; that is how the numbers of the former
+``analysis/rig_system`` were measured before it was folded into the kernel:
+
+    git worktree add --detach /tmp/base 9ce4905   # the last commit with analysis/rig_system.py
+    cp benchmarks/kernel_cost.py /tmp/base/benchmarks/   # then, in /tmp/base with its own venv:
+    .venv/bin/python benchmarks/kernel_cost.py --compare pendulab.analysis.rig_system
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ import time
 import numpy as np
 from numba import njit
 from pendulab.models import kernel as K
+from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
 
 import pendulab
@@ -118,15 +126,20 @@ def main() -> int:
     ap.add_argument("--compare", default=None, help="dotted module with the same functions")
     args = ap.parse_args()
     ts, ys, p = taut_states(args.states)
-    mods = {"kernel": K}
+    kernel_loops = _loops(K)
+    columns = [("kernel", kernel_loops, p)]
+    if hasattr(P, "ANALYSIS_PATH"):
+        p_analysis = p.copy()
+        p_analysis[P.ANALYSIS_PATH] = 1.0
+        columns.append(("kernel analysis", kernel_loops, p_analysis))
     if args.compare:
-        mods[args.compare.rsplit(".", 1)[-1]] = importlib.import_module(args.compare)
+        columns.append((args.compare.rsplit(".", 1)[-1],
+                        _loops(importlib.import_module(args.compare)), p))
     print(f"{ts.size} taut states of {SCENARIO}, {args.repeats} repeats, best of 5 rounds")
-    print(f"{'ns per call':14s}" + "".join(f"{name:>14s}" for name in mods))
-    table = {name: _loops(mod) for name, mod in mods.items()}
+    print(f"{'ns per call':14s}" + "".join(f"{name:>17s}" for name, _, _ in columns))
     for fn in ("rhs", "jacobian", "events", "rhs_tangent"):
-        cells = [ns_per_call(table[name][fn], ts, ys, p, args.repeats) for name in mods]
-        print(f"{fn:14s}" + "".join(f"{c:14.0f}" for c in cells), flush=True)
+        cells = [ns_per_call(loops[fn], ts, ys, pc, args.repeats) for _, loops, pc in columns]
+        print(f"{fn:14s}" + "".join(f"{c:17.0f}" for c in cells), flush=True)
     return 0
 
 

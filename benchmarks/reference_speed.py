@@ -18,7 +18,7 @@ import argparse
 import time
 
 import numpy as np
-from pendulab.backends.reference.backend import integrate_scenario
+from pendulab.integrator.rig import integrate_rig
 from pendulab.models import kernel as K
 from pendulab.models.parameters import pack
 from plain_rhs import check, make_plain_rhs
@@ -44,10 +44,10 @@ def main() -> int:
     rows = []
     # 3. compiled (warm up the caches first: compile time is reported separately)
     t0 = time.perf_counter()
-    integrate_scenario(sc, np.array([0.0, T]), y0)
+    integrate_rig(sc, np.array([0.0, T]), y0)
     compile_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    raw = integrate_scenario(sc, np.array([0.0, t_end]), y0)
+    raw = integrate_rig(sc, np.array([0.0, t_end]), y0)
     wall = time.perf_counter() - t0
     rows.append(("compiled DOPRI5 (numba)", wall, raw.n_rhs, raw.y_final[:8]))
 

@@ -1,6 +1,10 @@
 """Speed of the Fig. 9 orbit diagram on this machine, and the scipy baseline.
 
-    .venv/bin/python benchmarks/sweep_speed.py [--quick] [--no-lyapunov] [--scipy-periods N]
+    .venv/bin/python benchmarks/sweep_speed.py [--quick] [--no-lyapunov] [--no-scipy]
+                                               [--scipy-periods N]
+
+``--quick --no-lyapunov --no-scipy`` is the short before/after measurement of a kernel change:
+the one-pass diagram on 20 of the 250 omegas (every 12th), 8000 periods each.
 
 1. the full diagram: 250 omega values x 8000 periods at rtol = atol = 1.5e-6 (the up pass,
    split into 2 continuation chains per core (load balance); each chain starts fresh at its
@@ -124,6 +128,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="20 omegas instead of 250")
     ap.add_argument("--no-lyapunov", action="store_true")
     ap.add_argument("--no-diagram", action="store_true")
+    ap.add_argument("--no-scipy", action="store_true", help="skip the solve_ivp comparison")
     ap.add_argument("--scipy-periods", type=int, default=8000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", default=None)
@@ -155,9 +160,10 @@ def main() -> None:
             i = int(np.argmin(np.abs(om - target)))
             summary[name] = {"omega": float(om[i]), "lambda1": float(lam[i]),
                              "error": float(ds["lyapunov_error"].values[i, 0])}
-    rows = scipy_vs_compiled([8.168, 8.908], args.scipy_periods)
-    summary["scipy"] = rows
-    summary["scipy_ratio_min"] = min(r["ratio"] for r in rows)
+    if not args.no_scipy:
+        rows = scipy_vs_compiled([8.168, 8.908], args.scipy_periods)
+        summary["scipy"] = rows
+        summary["scipy_ratio_min"] = min(r["ratio"] for r in rows)
     summary["load_avg_end"] = os.getloadavg()
     print(json.dumps(summary, indent=1))
     if args.json:
