@@ -24,16 +24,18 @@ with ``t`` float64, ``y, p, dydt, g`` C-contiguous float64 1-D arrays and ``mode
 event that is inactive in a mode writes a constant (e.g. 1.0). Use ``no_events``/``no_jump`` for a
 system without events.
 
-Caching (measured with numba 0.68, see the test-suite and the report of the founding session):
+Caching (numba 0.68; ``tests/test_integrator.py::test_kernel_cache_is_reused_by_a_new_process``
+checks it):
 a ``@njit(cache=True)`` function that receives other jitted functions as arguments is typed on
 the *dispatcher objects* themselves, so every new process misses the cache, recompiles and
 appends one more ``.nbc`` file to the index (it grows without bound). This kernel therefore
 declares its function arguments as first-class function types (``RHS_TYPE``, ``EVENTS_TYPE``,
 ``JUMP_TYPE``) in an explicit signature: it is compiled once for *all* systems, the on-disk cache
-is reused by every later process (measured on the 2-core dev machine: 18-22 s wall to compile
-once, then 0.55-0.75 s to load), and a system's functions are called through a function pointer
-(in a micro-benchmark as fast as a direct, specialized call). The kernel is built lazily on the
-first call of ``kernel()``, so importing this module stays cheap. Passing a dispatcher costs
+is reused by every later process (on the 2-core dev machine about 20 s to compile once, then
+0.5-1.6 s to load, depending on the machine's load), and a system's functions are called
+through a function pointer (in a micro-benchmark as fast as a direct, specialized call). The
+kernel is built lazily on the first call of ``kernel()``, so importing this module stays cheap.
+Passing a dispatcher costs
 ~0.25 ms per call (numba resolves its address each time): fine for long integrations, worth
 batching for many very short ones. ``kernel()`` can also be called from other jitted code.
 Editing a system's functions never makes the kernel recompile: they are compiled and cached for

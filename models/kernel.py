@@ -17,6 +17,14 @@ hyperplane, 4 / 5 the stick-slip switch of O1 / O2 (slipping: s_i v_i falls thro
 the static capacity margin falls through 0; linked pulleys use event 5 only). Jumps: the bounds
 end the run; re-tensioning is an inelastic jerk along the cable; a stick-slip switch picks the
 next mode (:func:`ss_decide`) and sets the stuck speed exactly to zero.
+
+The analysis path (``p[ANALYSIS_PATH] = 1``, set by :mod:`pendulab.integrator.rig` for the
+analyses of a smooth-friction, bilateral-cable rig): the accelerations by one pivoted LU
+(:func:`taut_qdd` says why there are two arithmetics) and no tension event. The hot path of
+:func:`rhs` (taut, smooth friction) computes the accelerations only, not the tensions;
+:func:`jacobian` factors the mass matrix once for the accelerations and all eight columns;
+:func:`rhs_tangent` adds k tangent vectors and the tr J integral (Lyapunov spectra).
+``benchmarks/kernel_cost.py`` measures the cost of each.
 """
 
 from __future__ import annotations
