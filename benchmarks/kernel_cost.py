@@ -4,8 +4,10 @@
 
 The states are the reference trajectory of ``fig09_bifurcation`` (its own initial state,
 20 s, every 0.05 s: taut cable, the motion an orbit diagram integrates). Each function is
-called from a compiled loop over all states, ``--repeats`` times, and the best of 5 rounds is
-reported, so the numbers are the functions' own cost, not numba's Python dispatch:
+called from a compiled loop over all states, ``--repeats`` times, and the best of 7 rounds is
+reported (thread CPU time). The loop calls each function through a first-class function type,
+as the integrator does, so the numbers are the cost of one call from the integrator, not of
+numba's Python dispatch nor of other processes' share of the core:
 
 * ``rhs``: ``kernel.rhs`` (what every Runge-Kutta stage calls);
 * ``jacobian``: ``kernel.jacobian`` (8 x 8, every stage of the Lyapunov QR loop);
@@ -31,12 +33,18 @@ import importlib
 import time
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
 
 import pendulab
+
+# the integrator's first-class function types; defined here so that the benchmark runs on
+# trees from before the integrator moved out of backends/
+RHS_TYPE = types.FunctionType(types.none(types.float64, types.float64[::1], types.float64[::1],
+                                         types.int64, types.float64[::1]))
+EVENTS_TYPE = RHS_TYPE
 
 SCENARIO = "fig09_bifurcation"
 
@@ -49,73 +57,84 @@ def taut_states(n_states: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     names = ("l1", "l2", "phi1", "phi2", "l1_dot", "l2_dot", "phi1_dot", "phi2_dot")
     y = np.stack([ds[v].values for v in names], axis=1)[:n_states]
     t = ds["time"].values[:n_states]
-    return np.ascontiguousarray(t), np.ascontiguousarray(y), pack(sc).p
+    return np.array(t, dtype=float), np.array(y, dtype=float), pack(sc).p  # writable copies
 
 
-def _loops(mod):
-    """Compiled timing loops over ``mod``'s functions (one specialisation per module)."""
-    rhs, events, jacobian = mod.rhs, mod.events, mod.jacobian
-    rhs_tangent = getattr(mod, "rhs_tangent", None)
-
-    @njit(error_model="numpy")
-    def loop_rhs(ts, ys, p, reps):
-        d = np.empty(8)
-        acc = 0.0
-        for _ in range(reps):
-            for i in range(ts.size):
-                rhs(ts[i], ys[i], p, 0, d)
-                acc += d[4]
-        return acc
-
-    @njit(error_model="numpy")
-    def loop_events(ts, ys, p, reps):
-        g = np.ones(K.N_EVENTS)
-        acc = 0.0
-        for _ in range(reps):
-            for i in range(ts.size):
-                events(ts[i], ys[i], p, 0, g)
-                acc += g[2]
-        return acc
-
-    @njit(error_model="numpy")
-    def loop_jacobian(ts, ys, p, reps):
-        J = np.empty((8, 8))
-        acc = 0.0
-        for _ in range(reps):
-            for i in range(ts.size):
-                jacobian(ts[i], ys[i], p, J)
-                acc += J[4, 0]
-        return acc
-
-    @njit(error_model="numpy")
-    def loop_tangent(ts, ys, p, reps):
-        k = 8
-        Y = np.zeros(8 + 8 * k + 1)
-        for a in range(8):
-            Y[8 + a * k + a] = 1.0
-        d = np.empty(Y.size)
-        acc = 0.0
-        for _ in range(reps):
-            for i in range(ts.size):
-                Y[:8] = ys[i]
-                rhs_tangent(ts[i], Y, p, 0, d)
-                acc += d[20]
-        return acc
-
-    return {"rhs": loop_rhs, "jacobian": loop_jacobian, "events": loop_events,
-            "rhs_tangent": loop_tangent if rhs_tangent is not None else None}
+_f8, _i8, _vec = types.float64, types.int64, types.float64[::1]
+_mat = types.float64[:, ::1]
+JACOBIAN_TYPE = types.FunctionType(types.none(_f8, _vec, _vec, _mat))
+"""First-class type of ``jacobian(t, y, p, J)``."""
+_LOOP_ARGS = (_vec, _mat, _vec, _i8)  # ts, ys, p, repeats
 
 
-def ns_per_call(loop, ts, ys, p, reps: int, rounds: int = 5) -> float:
-    """Best time per call (ns) of a timing loop; NaN where the module lacks the function."""
-    if loop is None:
+# Each loop calls its function through a first-class function type, as the integrator's kernel
+# does (a pointer call: no inlining into the loop, which would flatter small functions).
+@njit((RHS_TYPE, *_LOOP_ARGS), error_model="numpy")
+def _loop_rhs(f, ts, ys, p, reps):
+    d = np.empty(8)
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(ts.size):
+            f(ts[i], ys[i], p, 0, d)
+            acc += d[4]
+    return acc
+
+
+@njit((EVENTS_TYPE, *_LOOP_ARGS), error_model="numpy")
+def _loop_events(f, ts, ys, p, reps):
+    g = np.ones(K.N_EVENTS)
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(ts.size):
+            f(ts[i], ys[i], p, 0, g)
+            acc += g[2]
+    return acc
+
+
+@njit((JACOBIAN_TYPE, *_LOOP_ARGS), error_model="numpy")
+def _loop_jacobian(f, ts, ys, p, reps):
+    J = np.empty((8, 8))
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(ts.size):
+            f(ts[i], ys[i], p, J)
+            acc += J[4, 0]
+    return acc
+
+
+@njit((RHS_TYPE, *_LOOP_ARGS), error_model="numpy")
+def _loop_tangent(f, ts, ys, p, reps):
+    k = 8
+    Y = np.zeros(8 + 8 * k + 1)
+    for a in range(8):
+        Y[8 + a * k + a] = 1.0
+    d = np.empty(Y.size)
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(ts.size):
+            Y[:8] = ys[i]
+            f(ts[i], Y, p, 0, d)
+            acc += d[20]
+    return acc
+
+
+LOOPS = {"rhs": _loop_rhs, "jacobian": _loop_jacobian, "events": _loop_events,
+         "rhs_tangent": _loop_tangent}
+
+
+def ns_per_call(fn: str, f, ts, ys, p, reps: int, rounds: int = 7) -> float:
+    """Best time per call (ns) of ``f`` in the loop of ``fn``; NaN where f is None."""
+    if f is None:
         return float("nan")
-    loop(ts, ys, p, 1)  # compile
+    loop = LOOPS[fn]
+    loop(f, ts, ys, p, 1)  # warm up
     best = np.inf
     for _ in range(rounds):
-        t0 = time.perf_counter()
-        loop(ts, ys, p, reps)
-        best = min(best, time.perf_counter() - t0)
+        # CPU time of this thread, not wall time: on a shared machine the wall clock also
+        # counts the time other processes held the core
+        t0 = time.thread_time()
+        loop(f, ts, ys, p, reps)
+        best = min(best, time.thread_time() - t0)
     return best / (reps * ts.size) * 1e9
 
 
@@ -126,19 +145,19 @@ def main() -> int:
     ap.add_argument("--compare", default=None, help="dotted module with the same functions")
     args = ap.parse_args()
     ts, ys, p = taut_states(args.states)
-    kernel_loops = _loops(K)
-    columns = [("kernel", kernel_loops, p)]
+    columns = [("kernel", K, p)]
     if hasattr(P, "ANALYSIS_PATH"):
         p_analysis = p.copy()
         p_analysis[P.ANALYSIS_PATH] = 1.0
-        columns.append(("kernel analysis", kernel_loops, p_analysis))
+        columns.append(("kernel analysis", K, p_analysis))
     if args.compare:
-        columns.append((args.compare.rsplit(".", 1)[-1],
-                        _loops(importlib.import_module(args.compare)), p))
-    print(f"{ts.size} taut states of {SCENARIO}, {args.repeats} repeats, best of 5 rounds")
+        columns.append((args.compare.rsplit(".", 1)[-1], importlib.import_module(args.compare),
+                        p))
+    print(f"{ts.size} taut states of {SCENARIO}, {args.repeats} repeats, best of 7 rounds")
     print(f"{'ns per call':14s}" + "".join(f"{name:>17s}" for name, _, _ in columns))
     for fn in ("rhs", "jacobian", "events", "rhs_tangent"):
-        cells = [ns_per_call(loops[fn], ts, ys, pc, args.repeats) for _, loops, pc in columns]
+        cells = [ns_per_call(fn, getattr(mod, fn, None), ts, ys, pc, args.repeats)
+                 for _, mod, pc in columns]
         print(f"{fn:14s}" + "".join(f"{c:17.0f}" for c in cells), flush=True)
     return 0
 

@@ -230,13 +230,41 @@ def _qdd_lu(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd):
     idx = active_indices(conn)
     n = idx.size
     piv = np.empty(4, dtype=np.int64)
-    qdd[:] = 0.0
+    for i in range(4):
+        qdd[i] = 0.0
     if not regular(y, p) or not lu_factor_inplace(A, n, piv):
-        qdd[:] = np.nan
+        for i in range(4):
+            qdd[i] = np.nan
         return
     lu_solve_inplace(A, n, piv, b)
     for j in range(n):
         qdd[idx[j]] = b[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_analysis(t, y, p, dydt):
+    """:func:`rhs` on the analysis path (taut, smooth friction, pivoted LU), in one piece:
+    through the integrator's function pointer it costs 20 % less than the branches of the
+    general rhs reaching :func:`_qdd_lu` (benchmarks/kernel_cost.py)."""
+    conn = int(p[P.CONNECTION])
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
+    idx = active_indices(conn)
+    n = idx.size
+    piv = np.empty(4, dtype=np.int64)
+    for i in range(y.size):
+        dydt[i] = 0.0
+    if not regular(y, p) or not lu_factor_inplace(A, n, piv):
+        for i in range(8):
+            dydt[i] = np.nan
+        return
+    lu_solve_inplace(A, n, piv, b)
+    for j in range(n):
+        q = idx[j]
+        dydt[q] = y[4 + q]
+        dydt[4 + q] = b[j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -657,6 +685,9 @@ def accelerations(t, y, p, mode):
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
+    if p[P.ANALYSIS_PATH] == 1.0:
+        _rhs_analysis(t, y, p, dydt)
+        return
     if mode & SLACK or p[P.FRICTION] == 2.0:
         qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
         for i in range(4):
