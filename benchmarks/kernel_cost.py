@@ -15,8 +15,8 @@ numba's Python dispatch nor of other processes' share of the core:
 * ``rhs_tangent``: ``kernel.rhs_tangent`` with 8 tangent vectors.
 
 Two columns for the kernel: its reference path (what ``simulate`` runs) and its analysis path
-(``p[ANALYSIS_PATH] = 1``: what the orbit diagrams, sections and exponents run, see
-``kernel.taut_qdd``). A module of the same equations given with ``--compare MODULE`` (a dotted
+(``p[ANALYSIS_PATH] = 1`` and ``kernel.rhs_analysis``: what the orbit diagrams, sections and
+exponents run). A module of the same equations given with ``--compare MODULE`` (a dotted
 name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of the same signatures) is timed
 alongside on the reference parameter vector; that is how the numbers of the former
 ``analysis/rig_system`` were measured before it was folded into the kernel:
@@ -145,19 +145,22 @@ def main() -> int:
     ap.add_argument("--compare", default=None, help="dotted module with the same functions")
     args = ap.parse_args()
     ts, ys, p = taut_states(args.states)
-    columns = [("kernel", K, p)]
+    names = ("rhs", "jacobian", "events", "rhs_tangent")
+    columns = [("kernel", {fn: getattr(K, fn, None) for fn in names}, p)]
     if hasattr(P, "ANALYSIS_PATH"):
         p_analysis = p.copy()
         p_analysis[P.ANALYSIS_PATH] = 1.0
-        columns.append(("kernel analysis", K, p_analysis))
+        # what pendulab.integrator.rig hands the integrator on this path
+        funcs = {fn: getattr(K, fn) for fn in names} | {"rhs": K.rhs_analysis}
+        columns.append(("kernel analysis", funcs, p_analysis))
     if args.compare:
-        columns.append((args.compare.rsplit(".", 1)[-1], importlib.import_module(args.compare),
-                        p))
+        mod = importlib.import_module(args.compare)
+        columns.append((args.compare.rsplit(".", 1)[-1],
+                        {fn: getattr(mod, fn, None) for fn in names}, p))
     print(f"{ts.size} taut states of {SCENARIO}, {args.repeats} repeats, best of 7 rounds")
     print(f"{'ns per call':14s}" + "".join(f"{name:>17s}" for name, _, _ in columns))
-    for fn in ("rhs", "jacobian", "events", "rhs_tangent"):
-        cells = [ns_per_call(fn, getattr(mod, fn, None), ts, ys, pc, args.repeats)
-                 for _, mod, pc in columns]
+    for fn in names:
+        cells = [ns_per_call(fn, funcs[fn], ts, ys, pc, args.repeats) for _, funcs, pc in columns]
         print(f"{fn:14s}" + "".join(f"{c:17.0f}" for c in cells), flush=True)
     return 0
 

@@ -19,8 +19,9 @@ end the run; re-tensioning is an inelastic jerk along the cable; a stick-slip sw
 next mode (:func:`ss_decide`) and sets the stuck speed exactly to zero.
 
 The analysis path (``p[ANALYSIS_PATH] = 1``, set by :mod:`pendulab.integrator.rig` for the
-analyses of a smooth-friction, bilateral-cable rig): the accelerations by one pivoted LU
-(:func:`taut_qdd` says why there are two arithmetics) and no tension event. The hot path of
+analyses of a smooth-friction, bilateral-cable rig): :func:`rhs` solves by one pivoted LU
+(:func:`rhs_analysis` says why there are two arithmetics) and :func:`events` has no tension
+event. The hot path of
 :func:`rhs` (taut, smooth friction) computes the accelerations only, not the tensions;
 :func:`jacobian` factors the mass matrix once for the accelerations and all eight columns;
 :func:`rhs_tangent` adds k tangent vectors and the tr J integral (Lyapunov spectra).
@@ -224,76 +225,51 @@ def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
 
 
 @njit(cache=True, error_model="numpy")
-def _qdd_lu(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd):
-    """q'' into qdd (4,) from the array equations and one pivoted LU (see taut_qdd)."""
-    A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    idx = active_indices(conn)
-    n = idx.size
-    piv = np.empty(4, dtype=np.int64)
-    for i in range(4):
-        qdd[i] = 0.0
-    if not regular(y, p) or not lu_factor_inplace(A, n, piv):
-        for i in range(4):
-            qdd[i] = np.nan
-        return
-    lu_solve_inplace(A, n, piv, b)
-    for j in range(n):
-        qdd[idx[j]] = b[j]
+def rhs_analysis(t, y, p, mode, dydt):
+    """:func:`rhs` on the analysis path: taut cable, smooth friction, one pivoted LU.
 
-
-@njit(cache=True, error_model="numpy")
-def _rhs_analysis(t, y, p, dydt):
-    """:func:`rhs` on the analysis path (taut, smooth friction, pivoted LU), in one piece:
-    through the integrator's function pointer it costs 20 % less than the branches of the
-    general rhs reaching :func:`_qdd_lu` (benchmarks/kernel_cost.py)."""
+    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
+    (``linalg.solve_sym4``, the reference trajectories, the faster one) and, where
+    ``p[ANALYSIS_PATH] = 1`` (set by ``pendulab.integrator.rig`` for the analyses of a
+    smooth-friction, bilateral-cable rig), this pivoted LU of the array form (orbit diagrams,
+    sections, Lyapunov spectra). They agree to round-off, but the Fig. 9 orbits amplify one ulp
+    of the start into 8 mm - 0.3 m of the stroboscopic samples within 300 periods (omega = 8.1
+    / 8.9), so each keeps the arithmetic its recorded numbers were computed with. :func:`rhs`
+    comes here when the flag is set (``mode`` is 0 on this path); ``pendulab.integrator.rig``
+    hands this function to the integrator itself, since the general rhs's branches in front of
+    it cost 15-20 % of a call through the integrator's function pointer
+    (``benchmarks/kernel_cost.py``).
+    """
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
     A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
-    idx = active_indices(conn)
-    n = idx.size
+    n = N_ACTIVE[conn]
     piv = np.empty(4, dtype=np.int64)
     for i in range(y.size):
         dydt[i] = 0.0
-    if not regular(y, p) or not lu_factor_inplace(A, n, piv):
+    # a zero pivot (l1 = 0 or L2 = 0 exactly: A singular) gives NaN, as a non-finite state does
+    # through the solve: the integrator retries with a smaller step
+    if not lu_factor_inplace(A, n, piv):
         for i in range(8):
             dydt[i] = np.nan
         return
     lu_solve_inplace(A, n, piv, b)
     for j in range(n):
-        q = idx[j]
+        q = ACTIVE_TABLE[conn, j]
         dydt[q] = y[4 + q]
         dydt[4 + q] = b[j]
 
 
 @njit(cache=True, error_model="numpy")
-def taut_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd):
-    """q'' (4,) of the taut rig with the friction coefficients f1, f2, into qdd.
-
-    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
-    (``linalg.solve_sym4``, the reference trajectories) and, where ``p[ANALYSIS_PATH] = 1``
-    (set by ``pendulab.integrator.rig`` for the analyses of a smooth-friction, bilateral-cable
-    rig), one pivoted LU of the array form (orbit diagrams, sections, Lyapunov spectra). They
-    agree to round-off, but the Fig. 9 orbits amplify one ulp of the start into 8 mm - 0.3 m
-    of the stroboscopic samples within 300 periods (omega = 8.1 / 8.9), so each keeps the
-    arithmetic its recorded numbers were computed with; ``benchmarks/kernel_cost.py`` times
-    both (the LDL^T is the faster one).
-    """
-    if p[P.ANALYSIS_PATH] == 1.0:
-        _qdd_lu(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd)
-    else:
-        _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
-
-
-@njit(cache=True, error_model="numpy")
 def _smooth_taut(t, y, p, qdd):
-    """q'' of the taut rig with a smooth friction law into qdd; returns (X0'', F_em)."""
+    """q'' of the taut rig with a smooth friction law into qdd (4,); returns (X0'', F_em)."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    taut_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd)
+    _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     return X0dd, Fem
 
 
@@ -673,7 +649,7 @@ def accelerations(t, y, p, mode):
         return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    taut_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, qdd)
+    _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     M, g = p[P.M], p[P.G]
     T0 = M * (g + X0dd + qdd[0]) - Fem
     T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
@@ -686,7 +662,7 @@ def accelerations(t, y, p, mode):
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
     if p[P.ANALYSIS_PATH] == 1.0:
-        _rhs_analysis(t, y, p, dydt)
+        rhs_analysis(t, y, p, mode, dydt)
         return
     if mode & SLACK or p[P.FRICTION] == 2.0:
         qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
@@ -862,7 +838,10 @@ def rhs_tangent(t, Y, p, mode, dYdt):
     phase-space contraction rate, so the sum of the exponents can be checked against it
     (Liouville) to integration accuracy. Taut rig, smooth friction (as :func:`jacobian`)."""
     k = (Y.size - 9) // 8
-    rhs(t, Y[:8], p, mode, dYdt[:8])
+    if p[P.ANALYSIS_PATH] == 1.0:
+        rhs_analysis(t, Y[:8], p, mode, dYdt[:8])
+    else:
+        rhs(t, Y[:8], p, mode, dYdt[:8])
     J = np.empty((8, 8))
     jacobian(t, Y[:8], p, J)
     tr = 0.0

@@ -37,7 +37,7 @@ LINK_STIFFNESS = 58
 # slider motion), so they stick and slip together
 SS_LINKED = 59
 # 1 (set by pendulab.integrator.rig for the analyses, never by pack): the smooth taut path of the
-# orbit diagrams, see models.kernel.taut_accelerations
+# orbit diagrams, see models.kernel.rhs_analysis
 ANALYSIS_PATH = 60
 TABLE = 64  # spline coefficients start here: 4 per interval
 

@@ -44,7 +44,7 @@ SMOOTH_BILATERAL = [
 
 @pytest.mark.parametrize("overrides", SMOOTH_BILATERAL)
 def test_analysis_path_equals_the_reference_path_to_round_off(overrides):
-    """The two arithmetics of kernel.taut_qdd (pivoted LU, scalar LDL^T) solve one system."""
+    """The two arithmetics of kernel.rhs (pivoted LU, scalar LDL^T) solve one system."""
     sc = load_scenario(FIG9, overrides)
     assert analysis_path(sc)
     p_ref = pack(sc).p
