@@ -4,7 +4,10 @@
                                                [--scipy-periods N]
 
 ``--quick --no-lyapunov --no-scipy`` is the short before/after measurement of a kernel change:
-the one-pass diagram on 20 of the 250 omegas (every 12th), 8000 periods each.
+the one-pass diagram on 20 of the 250 omegas (every 12th), 8000 periods each. On a shared
+machine its wall time swings by +-30 %; ``--cpu N`` adds the thread CPU time of the
+stroboscopic map (8000 periods, fresh start) at N of those omegas in this process, which does
+not count other processes' share of the cores.
 
 1. the full diagram: 250 omega values x 8000 periods at rtol = atol = 1.5e-6 (the up pass,
    split into 2 continuation chains per core (load balance); each chain starts fresh at its
@@ -129,6 +132,8 @@ def main() -> None:
     ap.add_argument("--no-lyapunov", action="store_true")
     ap.add_argument("--no-diagram", action="store_true")
     ap.add_argument("--no-scipy", action="store_true", help="skip the solve_ivp comparison")
+    ap.add_argument("--cpu", type=int, default=0, metavar="N",
+                    help="CPU time of the stroboscopic map at N omegas, in this process")
     ap.add_argument("--scipy-periods", type=int, default=8000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", default=None)
@@ -149,6 +154,17 @@ def main() -> None:
               f"({n_gap} gaps)", flush=True)
         summary["diagram_s"] = wall
         summary["diagram_gaps"] = n_gap
+    if args.cpu:
+        stroboscopic_map(load_scenario(SCENARIO), periods=2, record_from=0)  # load the caches
+        cpu = 0.0
+        for om in values[:: max(1, values.size // args.cpu)][: args.cpu]:
+            one = load_scenario(SCENARIO, {"excitation.omega": float(om)})
+            t0 = time.thread_time()
+            stroboscopic_map(one)
+            cpu += time.thread_time() - t0
+        print(f"stroboscopic map, {args.cpu} omegas x {sc.sweep.periods} periods: {cpu:.2f} s "
+              "CPU", flush=True)
+        summary["strobo_cpu_s"] = cpu
     if not args.no_lyapunov:
         wall, ds = timed_sweep(list(values), 1, args.workers)
         lam = ds["lyapunov"].values[:, 0]

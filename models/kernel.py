@@ -787,13 +787,14 @@ def jacobian(t, y, p, J):
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
     A, b = _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M])
     dA_dy, db_dy, dA_df, db_df, db_dF = _jac(conn, y, X0d, X0dd, Fem, f1, f2, p)
-    idx = active_indices(conn)
-    n = idx.size
+    n = N_ACTIVE[conn]
+    idx = ACTIVE_TABLE[conn]  # the first n entries
     piv = np.empty(4, dtype=np.int64)
     for i in range(8):
         for j in range(8):
             J[i, j] = 0.0
-    if not regular(y, p) or not lu_factor_inplace(A, n, piv):
+    # a singular A (l1 = 0 or L2 = 0 exactly) has a zero pivot: NaN, as in rhs_analysis
+    if not lu_factor_inplace(A, n, piv):
         for i in range(8):
             for j in range(8):
                 J[i, j] = np.nan

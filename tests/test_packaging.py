@@ -17,7 +17,7 @@ def test_pip_install_target_has_data_and_entry_points(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     pkg = target / "pendulab"
     for rel in ("scenarios/fig09_bifurcation.toml", "scenarios/table1/case01.toml",
-                "backends/mujoco/rig.xml", "models/generated/equations.py",
+                "backends/mujoco/rig.xml", "models/generated/equations.py", "integrator/dopri.py",
                 "validation/baselines.toml"):
         assert (pkg / rel).is_file(), rel
     assert not (target / "models").exists()  # no generic top-level module names installed

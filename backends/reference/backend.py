@@ -31,8 +31,10 @@ OPTIONS = {
     "land_on_eval": Option(bool, False, None, "step exactly onto every output time"),
 }
 
+
 def trajectory_from_raw(scenario: Scenario, raw: RigRun, wall_time: float,
                         backend: str = "reference", engine_version: str = ""):
+    """The Trajectory of a run: states, the kernel's diagnostics (tensions, powers, energy)."""
     from pendulab.trajectory import make_trajectory
 
     n = raw.t.size
