@@ -10,11 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from pendulab.backends.reference.backend import (
-    integrate_scenario,
-    integrate_stick_slip,
-    trajectory_from_raw,
-)
+from pendulab.backends.reference.backend import integrate_stick_slip, trajectory_from_raw
+from pendulab.integrator.rig import integrate_rig
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.friction import CoulombViscous, LuGre, StickSlip
@@ -62,14 +59,14 @@ def test_energy_lost_equals_work_dissipated(model):
     if model == "stick_slip":
         # the power has kinks at the switches: put output samples on them, integrate between
         raw = integrate_stick_slip(sc, t, y0)
-        breaks = raw.event_t[raw.event_k >= K.EV_PULLEY1]
+        breaks = raw.events.t[raw.events.kind >= K.EV_PULLEY1]
         assert breaks.size >= 5  # the run really switches
         t = np.unique(np.concatenate([t, breaks]))
         raw = integrate_stick_slip(sc, t, y0)
         ds = trajectory_from_raw(sc, raw, 0.0)
         assert np.any(raw.modes & SS.STICK)  # and really sticks
     elif model == "lugre":
-        raw = integrate_scenario(sc, t, y0, land_on_eval=True)
+        raw = integrate_rig(sc, t, y0, land_on_eval=True)
         ds = trajectory_from_raw(sc, raw, 0.0)
     else:
         ds = pendulab.simulate(sc)
@@ -144,16 +141,16 @@ def test_energy_balance_with_the_slider_driving(model, cable_speed):
     breaks = np.zeros(0)
     if model == "stick_slip":
         raw = integrate_stick_slip(sc, t, y0)
-        breaks = raw.event_t[raw.event_k >= K.EV_PULLEY1]
+        breaks = raw.events.t[raw.events.kind >= K.EV_PULLEY1]
         assert breaks.size >= 5
         # the tensions jump at a switch while the slider moves: sample both sides
         t = np.unique(np.concatenate([t, breaks, breaks + JUMP_GAP]))
         raw = integrate_stick_slip(sc, t, y0)
-        again = raw.event_t[raw.event_k >= K.EV_PULLEY1]
+        again = raw.events.t[raw.events.kind >= K.EV_PULLEY1]
         np.testing.assert_allclose(again, breaks, rtol=0, atol=1e-12)
         breaks = again
     else:
-        raw = integrate_scenario(sc, t, y0)
+        raw = integrate_rig(sc, t, y0)
     ds = trajectory_from_raw(sc, raw, 0.0)
     assert ds.attrs["status"] == "completed"
     t = ds["time"].values
@@ -225,7 +222,7 @@ def test_stick_slip_fig08_60s_without_step_collapse(fig08_mu002):
     assert sc.simulation.t_end == 60.0
     assert raw.status == "completed"
     assert raw.n_rhs < 60_000  # measured ~18k; the plain sgn needs millions for 1.5 s
-    assert np.sum(raw.event_k >= K.EV_PULLEY1) > 100
+    assert np.sum(raw.events.kind >= K.EV_PULLEY1) > 100
 
 
 def test_plain_sgn_collapses_the_step_size_where_stick_exists():
@@ -343,7 +340,7 @@ def test_stick_needs_exactly_the_static_capacity():
     raw = integrate_stick_slip(sc, t, initial_vector(sc, None))
     ss = StickSlip.from_scenario(sc)
     checked = 0
-    for te, k, ye in zip(raw.event_t, raw.event_k, raw.event_y):
+    for te, k, ye in zip(raw.events.t, raw.events.kind, raw.events.y):
         if k != K.EV_PULLEY2:
             continue
         m = int(raw.modes[min(np.searchsorted(raw.t, te), raw.t.size - 1) - 1])
