@@ -60,6 +60,8 @@ from pendulab.models.linalg import (
     solve_sym4,
 )
 from pendulab.models.rig_terms import (
+    ACTIVE_TABLE,
+    N_ACTIVE,
     active_indices,
     cable_speeds,
     excitation,

@@ -48,4 +48,4 @@ def get_backend(name: str):
     eps = _entry_points(BACKEND_GROUP)
     if name not in eps:
         raise ScenarioError(f"backend '{name}': unknown (registered: {', '.join(backend_names())})")
-    return eps[name].load()()
+    return _instance(eps[name])

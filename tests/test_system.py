@@ -31,7 +31,7 @@ def _quiet():
 
 
 def test_reference_orbit_diagram_equals_the_recorded_numbers():
-    ctx = OrbitContext(scenario="fig09_bifurcation:quick")
+    ctx = OrbitContext(scenario=load_scenario("fig09_bifurcation:quick"))
     previous = None
     for i, omega in enumerate(RECORDED["omegas"]):
         fresh = orbit_point({"excitation.omega": float(omega)}, None, ctx)

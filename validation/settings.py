@@ -60,11 +60,11 @@ def _label(options: dict[str, Any], keys, units: dict[str, str]) -> str:
 
 
 def _units(backend: str, options: dict[str, Any]) -> dict[str, str]:
-    from pendulab.validation.convergence import engine_package
+    from pendulab.registry import get_backend
 
     try:
-        decl = getattr(engine_package(backend), "OPTIONS", None) or {}
-    except Exception:  # a backend that does not load declares nothing
+        decl = dict(getattr(get_backend(backend), "OPTIONS", None) or {})
+    except ImportError:  # a backend whose engine does not import declares nothing
         decl = {}
     out = {}
     for k, v in options.items():
