@@ -10,21 +10,11 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 from pendulab.validation.convergence import accurate_options
 
 import pendulab
 from pendulab.registry import backend_names
-
-
-def position_error(ds, ref) -> float:
-    n = min(ds.sizes["time"], ref.sizes["time"])
-    worst = 0.0
-    for b in ("M", "1", "2"):
-        dx = ds[f"x{b}"].values[:n] - ref[f"x{b}"].values[:n]
-        dy = ds[f"y{b}"].values[:n] - ref[f"y{b}"].values[:n]
-        worst = max(worst, float(np.max(np.hypot(dx, dy))))
-    return worst
+from pendulab.trajectory import position_error
 
 
 def main() -> int:
