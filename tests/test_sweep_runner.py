@@ -282,7 +282,8 @@ def test_failed_point_keeps_finished_points_and_resume_completes(tmp_path: Path)
     r = ref["r"].values
     # r > r[12] fails at the 4th point of chain 1; chain 0 must still run to its end.
     bad = {"fail_above": float(r[12])}
-    with pytest.raises(SweepError, match="point 13 failed") as info:
+    failed = r"point 13 \(r=.*\) failed, RuntimeError: toy failure.*--resume"
+    with pytest.raises(SweepError, match=failed) as info:
         run_sweep(
             logistic_point,
             toy_chains(),

@@ -9,20 +9,27 @@ method (``spawn`` where there is none): ``fork`` is unsafe here because the pare
 held; CPython 3.12 warns about exactly this and 3.14 switched its default to ``forkserver``.
 The context is sent once per worker through the pool initializer. ``"serial"`` runs in-process
 (debugging, tests). ``"dask://HOST:PORT"`` connects a :class:`distributed.Client`; an existing
-``Client`` (e.g. on a ``LocalCluster``) may be passed instead. The context is scattered to the
-dask workers once; the workers must be able to import the point function's module (same
-environment), but need no access to the store.
+``Client`` (e.g. on a ``LocalCluster``) may be passed instead; ``?timeout=S`` bounds the
+connection (default 5 s), ``?worker_timeout=S`` the wait while the cluster has no worker
+(default 60 s). Each dask task carries the context, so a lost worker's points run again
+elsewhere (see :class:`DaskExecutor`); the workers must be able to import the point function's
+module (same environment), but need no access to the store.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
+import math
 import multiprocessing
 import multiprocessing.connection
 import os
 import pickle
 import threading
+import time
+import urllib.parse
 from collections.abc import Callable, Collection
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -35,13 +42,16 @@ if TYPE_CHECKING:
     import distributed
 
 __all__ = [
+    "DaskAddress",
     "DaskExecutor",
     "Executor",
+    "LostTask",
     "PointFn",
     "ProcessExecutor",
     "SerialExecutor",
     "executor_kind",
     "make_executor",
+    "parse_dask_address",
     "usable_cpus",
 ]
 
@@ -54,6 +64,12 @@ class Executor(Protocol):
     def submit(self, params: dict[str, ParamValue], state: np.ndarray | None) -> Any: ...
 
     def wait_any(self, pending: Collection[Any]) -> set[Any]: ...
+
+    def outcome(self, fut: Any) -> Any:
+        """A done task's result, or the exception it ended with (returned, not raised: a
+        broken pool hands one exception object to every future, and raising it each time
+        would pile up its traceback); :class:`LostTask` when the point must run again."""
+        ...
 
     def shutdown(self, cancel: bool) -> None: ...
 
@@ -75,8 +91,16 @@ class SerialExecutor:
     def wait_any(self, pending: Collection[Any]) -> set[Any]:
         return set(pending)
 
+    def outcome(self, fut: cf.Future) -> Any:
+        return _local_outcome(fut)
+
     def shutdown(self, cancel: bool) -> None:
         pass
+
+
+def _local_outcome(fut: cf.Future) -> Any:
+    exc = fut.exception()
+    return exc if exc is not None else fut.result()
 
 
 _WORKER_FN: tuple[PointFn, Any] | None = None
@@ -122,7 +146,7 @@ class ProcessExecutor:
         except Exception as exc:
             raise SweepError(
                 "the local executor needs a picklable, module-level point_fn and context "
-                f"({exc}); use executor='serial' for closures"
+                f"({exc}); use --executor serial (executor='serial') for closures"
             ) from exc
         self._pool = cf.ProcessPoolExecutor(
             max_workers=n_workers,
@@ -137,6 +161,9 @@ class ProcessExecutor:
     def wait_any(self, pending: Collection[Any]) -> set[Any]:
         return set(cf.wait(pending, return_when=cf.FIRST_COMPLETED).done)
 
+    def outcome(self, fut: cf.Future) -> Any:
+        return _local_outcome(fut)
+
     def shutdown(self, cancel: bool) -> None:
         # On an error or Ctrl-C do not wait for running points: their results would be dropped.
         self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
@@ -148,36 +175,194 @@ def _call_point(
     return point_fn(params, state, context)
 
 
+DEFAULT_CONNECT_TIMEOUT_S = 5.0  # reaching a scheduler on a LAN takes milliseconds
+DEFAULT_NO_WORKER_TIMEOUT_S = 60.0  # a nanny restarts a killed worker within seconds
+_POLL_S = 1.0  # how often a wait checks that the cluster is still there
+
+
+@dataclass(frozen=True)
+class DaskAddress:
+    """A parsed ``dask://HOST:PORT[?timeout=S&worker_timeout=S]`` executor name.
+
+    ``timeout``: seconds to reach the scheduler (also the reconnect grace after losing it);
+    ``worker_timeout``: seconds the sweep waits while the cluster has no worker at all.
+    """
+
+    scheduler: str  # tcp://HOST:PORT
+    connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S
+    no_worker_timeout_s: float = DEFAULT_NO_WORKER_TIMEOUT_S
+
+    @property
+    def name(self) -> str:
+        return "dask://" + self.scheduler.removeprefix("tcp://")
+
+
+def _positive_seconds(name: str, key: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 3600):
+        raise SweepError(f"--executor {name!r}: {key}={text!r} must be seconds in (0, 3600]")
+    return value
+
+
+def parse_dask_address(name: str) -> DaskAddress:
+    """The scheduler address and timeouts of ``dask://HOST:PORT[?timeout=S&worker_timeout=S]``;
+    :class:`SweepError` naming the bad part otherwise."""
+    split = urllib.parse.urlsplit(name)
+    if split.scheme != "dask" or split.path or split.fragment:
+        raise SweepError(f"--executor {name!r}: expected dask://HOST:PORT")
+    try:
+        host, port = split.hostname, split.port
+    except ValueError as exc:  # a port that is no integer in 0..65535
+        raise SweepError(f"--executor {name!r}: {exc}") from None
+    if not host or not port:
+        raise SweepError(f"--executor {name!r}: expected dask://HOST:PORT with a port")
+    timeouts = {"timeout": DEFAULT_CONNECT_TIMEOUT_S, "worker_timeout": DEFAULT_NO_WORKER_TIMEOUT_S}
+    for key, text in urllib.parse.parse_qsl(split.query, keep_blank_values=True):
+        if key not in timeouts:
+            raise SweepError(
+                f"--executor {name!r}: unknown option {key!r} (known: timeout, worker_timeout)"
+            )
+        timeouts[key] = _positive_seconds(name, key, text)
+    netloc = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+    return DaskAddress(f"tcp://{netloc}", timeouts["timeout"], timeouts["worker_timeout"])
+
+
+class LostTask(Exception):
+    """A point's task was lost with its worker (not a failure of the point): run it again."""
+
+
+def _connect(address: DaskAddress) -> distributed.Client:
+    import distributed
+
+    try:
+        return distributed.Client(
+            address.scheduler, timeout=address.connect_timeout_s, set_as_default=False
+        )
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SweepError(
+            f"cannot reach the dask scheduler at {address.name} within "
+            f"{address.connect_timeout_s:g} s ({type(exc).__name__}); check that it runs "
+            "and the address, or raise the limit with ?timeout=SECONDS"
+        ) from None
+
+
 class DaskExecutor:
-    """Tasks on a dask cluster; ``owned``: this executor opened the client and closes it."""
+    """Tasks on a dask cluster; ``owned``: this executor opened the client and closes it.
+
+    **Surviving a lost worker.** Every task carries the point function and the context as plain
+    arguments, so its whole input lives in the scheduler's task spec: whichever workers die,
+    the scheduler can run the task again elsewhere. (A scattered context has no spec; once the
+    workers holding it are gone the scheduler forgets it and cancels every task that needs it.)
+    A context is a scenario of a few kB, so resending it with each task costs next to nothing.
+    The scheduler itself reruns tasks whose worker died (up to its ``allowed-failures``, then
+    :class:`distributed.KilledWorker`); a task that still comes back killed, cancelled or lost
+    while the scheduler is up is resubmitted by the driver (:class:`LostTask`).
+
+    **A lost scheduler or an empty cluster** ends the sweep with :class:`SweepError` within
+    bounded time (``connect_timeout_s``, ``no_worker_timeout_s``); the points already written
+    stay in the store for ``--resume``.
+    """
 
     def __init__(
-        self, client: distributed.Client, owned: bool, point_fn: PointFn, context: Any
+        self,
+        client: distributed.Client,
+        owned: bool,
+        point_fn: PointFn,
+        context: Any,
+        name: str | None = None,
+        no_worker_timeout_s: float = DEFAULT_NO_WORKER_TIMEOUT_S,
     ) -> None:
-        self._client, self._owned, self._fn = client, owned, point_fn
-        # Wrapped in a list because scatter splits a dict/list context into one future per item.
-        self._context = client.scatter([context], broadcast=True, hash=False)[0]
+        self._client, self._owned, self._fn, self._context = client, owned, point_fn, context
+        self._name = name or f"dask://{client.scheduler.address.removeprefix('tcp://')}"
+        self._no_worker_timeout_s = no_worker_timeout_s
+        self._no_workers_since: float | None = None
         self._futures: set[Any] = set()
 
+    def _lost_scheduler(self) -> SweepError:
+        return SweepError(
+            f"lost the connection to the dask scheduler at {self._name}; the finished points "
+            "are stored: rerun with --resume to continue (on this or any executor)"
+        )
+
     def submit(self, params: dict[str, ParamValue], state: np.ndarray | None) -> Any:
-        # pure=False: no need to hash the arguments for a key, each point is submitted once
-        fut = self._client.submit(_call_point, self._fn, params, state, self._context, pure=False)
+        if self._client.status != "running":
+            raise self._lost_scheduler()
+        # pure=False: every submission is a new task, so a resubmitted point never reuses the
+        # key of its lost predecessor
+        fut = self._client.submit(
+            _call_point, self._fn, params, state, self._context, pure=False
+        )
         self._futures.add(fut)
         return fut
+
+    def _check_cluster(self) -> None:
+        if self._client.status != "running":
+            raise self._lost_scheduler()
+        try:
+            n_workers = len(self._client.nthreads())
+        except (OSError, TimeoutError) as exc:
+            raise self._lost_scheduler() from exc
+        now = time.monotonic()
+        if n_workers:
+            self._no_workers_since = None
+            return
+        if self._no_workers_since is None:
+            self._no_workers_since = now
+        elif now - self._no_workers_since > self._no_worker_timeout_s:
+            raise SweepError(
+                f"the dask cluster at {self._name} has had no worker for "
+                f"{self._no_worker_timeout_s:g} s; the finished points are stored: start "
+                "workers and rerun with --resume (or raise the limit with ?worker_timeout=S)"
+            )
 
     def wait_any(self, pending: Collection[Any]) -> set[Any]:
         import distributed
 
-        done = set(distributed.wait(list(pending), return_when="FIRST_COMPLETED").done)
-        self._futures -= done
-        return done
+        while True:
+            try:
+                done = distributed.wait(
+                    list(pending), timeout=_POLL_S, return_when="FIRST_COMPLETED"
+                ).done
+            except TimeoutError:
+                self._check_cluster()
+                continue
+            self._futures -= done
+            return set(done)
+
+    def outcome(self, fut: Any) -> Any:
+        from distributed import KilledWorker
+        from distributed.client import FutureCancelledError
+
+        status = fut.status
+        if status == "error":
+            exc = fut.exception()
+            if isinstance(exc, KilledWorker):
+                return LostTask(f"its workers died ({exc})")
+            return exc
+        try:
+            return fut.result()
+        except FutureCancelledError as exc:
+            if exc.reason == "scheduler-connection-lost" or self._client.status != "running":
+                raise self._lost_scheduler() from None
+            return LostTask(f"cancelled by the scheduler ({exc.reason})")
+        except Exception as exc:  # the task ran; fetching its result failed with its worker
+            if self._client.status != "running":
+                raise self._lost_scheduler() from None
+            return LostTask(f"its result was lost ({type(exc).__name__}: {exc})")
 
     def shutdown(self, cancel: bool) -> None:
-        if cancel and self._futures:
-            self._client.cancel(list(self._futures))
-        self._client.cancel([self._context])
+        running = self._client.status == "running"
+        # Nothing to tell a scheduler that is gone; each call would wait for its timeout.
+        if cancel and self._futures and running:
+            with contextlib.suppress(Exception):
+                self._client.cancel(list(self._futures))
+        self._futures.clear()
         if self._owned:
-            self._client.close()
+            with contextlib.suppress(Exception):
+                self._client.close(timeout=DEFAULT_CONNECT_TIMEOUT_S if running else _POLL_S)
 
 
 def usable_cpus() -> int:
@@ -189,17 +374,16 @@ def usable_cpus() -> int:
 
 
 def executor_kind(name: str) -> str:
-    """``"serial"``, ``"local"`` or ``"dask"`` for an executor name (``"dask://HOST:PORT"``);
-    :class:`SweepError` for anything else, so a command can refuse it before any work."""
+    """``"serial"``, ``"local"`` or ``"dask"`` for an executor name
+    (``"dask://HOST:PORT[?timeout=S&worker_timeout=S]"``); :class:`SweepError` for anything
+    else, so a command can refuse it before any work."""
     if name in ("serial", "local"):
         return name
     if name.startswith("dask://"):
-        if not name.removeprefix("dask://"):
-            raise SweepError("dask executor needs an address: dask://HOST:PORT")
+        parse_dask_address(name)
         return "dask"
     raise SweepError(
-        f"unknown executor {name!r}; use 'local', 'serial', 'dask://HOST:PORT' "
-        "or a distributed.Client"
+        f"--executor {name!r} is unknown; use local, serial or dask://HOST:PORT"
     )
 
 
@@ -220,10 +404,10 @@ def make_executor(
             # More workers than runnable chains would only sit idle.
             n = min(n_workers or usable_cpus(), n_chains)
             return ProcessExecutor(point_fn, context, max(n, 1))
-        import distributed
-
-        client = distributed.Client("tcp://" + executor.removeprefix("dask://"))
-        return DaskExecutor(client, True, point_fn, context)
+        address = parse_dask_address(executor)
+        return DaskExecutor(
+            _connect(address), True, point_fn, context, address.name, address.no_worker_timeout_s
+        )
     try:
         import distributed
     except ImportError:  # pragma: no cover

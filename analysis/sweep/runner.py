@@ -19,7 +19,9 @@ the point's arrays), negligible against points that integrate hundreds of forcin
 ``attrs`` and return normally. An exception ends only its own chain (the next point would need
 its final state); the other chains run to their end, and then :class:`SweepError` is raised
 with the exception as its cause. Everything finished is stored, so a fixed rerun with
-``resume=True`` picks up where each chain stopped.
+``resume=True`` (``--resume``) picks up where each chain stopped. A lost dask worker is no
+failure: its points run again (:class:`.executors.DaskExecutor`). A start that fails before
+its first point is stored leaves no store behind that would block the corrected command.
 """
 
 from __future__ import annotations
@@ -37,8 +39,9 @@ from tqdm import tqdm
 from .chains import Point, canonical_chains
 from .collect import collect
 from .errors import SweepError
-from .executors import Executor, PointFn, make_executor
+from .executors import Executor, LostTask, PointFn, make_executor
 from .store import (
+    MANIFEST_NAME,
     PointStore,
     StoredPoint,
     checked_result,
@@ -69,6 +72,13 @@ class SweepResult:
         return collect(self.store)
 
 
+MAX_RESUBMITS = 3  # a point whose worker dies more often than this is taken to kill it
+
+
+def _describe(point: Point) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in sorted(point.params.items()))
+
+
 def _drive(
     executor: Executor,
     store: PointStore,
@@ -77,29 +87,34 @@ def _drive(
     bar: tqdm,
     computed: list[int],
 ) -> None:
-    pending: dict[Any, tuple[int, int]] = {}
+    pending: dict[Any, tuple[int, int, np.ndarray | None]] = {}
+    resubmits: dict[int, int] = {}
 
     def submit(cid: int, pos: int, state: np.ndarray | None) -> None:
-        pending[executor.submit(dict(chains[cid][pos].params), state)] = (cid, pos)
+        pending[executor.submit(dict(chains[cid][pos].params), state)] = (cid, pos, state)
 
     for cid, pos, state in tasks:
         submit(cid, pos, state)
-    failures: list[tuple[int, BaseException]] = []
+    failures: list[tuple[Point, BaseException]] = []
     while pending:
         done = executor.wait_any(list(pending))
         for fut in sorted(done, key=lambda f: chains[pending[f][0]][pending[f][1]].index):
-            cid, pos = pending.pop(fut)
+            cid, pos, state = pending.pop(fut)
             point = chains[cid][pos]
-            # .exception() rather than .result(): a broken pool hands one exception object to
-            # every future, and re-raising it each time would pile up its traceback.
-            exc = fut.exception()
-            if exc is None:
+            outcome = executor.outcome(fut)
+            if isinstance(outcome, LostTask):
+                # The point itself did not fail: its worker went away; run it again elsewhere.
+                resubmits[point.index] = resubmits.get(point.index, 0) + 1
+                if resubmits[point.index] <= MAX_RESUBMITS:
+                    submit(cid, pos, state)
+                    continue
+            if not isinstance(outcome, BaseException):
                 try:
-                    result = checked_result(fut.result())
+                    result = checked_result(outcome)
                 except (TypeError, ValueError) as bad:
-                    exc = bad
-            if exc is not None:
-                failures.append((point.index, exc))
+                    outcome = bad
+            if isinstance(outcome, BaseException):
+                failures.append((point, outcome))
                 continue
             store.write_point(StoredPoint(point.index, cid, pos, dict(point.params), result))
             computed.append(point.index)
@@ -109,10 +124,16 @@ def _drive(
             if pos + 1 < len(chains[cid]):
                 submit(cid, pos + 1, result.final_state)
     if failures:
-        index, exc = failures[0]
+        point, exc = failures[0]
+        if isinstance(exc, LostTask):
+            why = f"its worker was lost {MAX_RESUBMITS + 1} times: {exc}"
+        else:
+            why = f"{type(exc).__name__}: {exc}"
         raise SweepError(
-            f"point {index} failed ({len(failures)} failure(s)): {exc!r}; the finished points "
-            "are stored, rerun with resume=True to continue"
+            f"point {point.index} ({_describe(point)}) failed, {why}"
+            + (f" ({len(failures)} points failed)" if len(failures) > 1 else "")
+            + f"; the {len(computed)} points finished by this run are stored: fix the cause "
+            "and rerun with --resume to continue"
         ) from exc
 
 
@@ -137,13 +158,15 @@ def run_sweep(
     ``context`` is one picklable object shared by all points (e.g. the scenario).
 
     ``executor``: ``"local"`` (process pool, ``n_workers`` default: usable CPUs, capped at the
-    number of chains), ``"serial"``, ``"dask://HOST:PORT"`` or a ``distributed.Client``
-    (``n_workers`` is then the cluster's business). ``context_hash`` identifies ``context`` in the
-    manifest (default :func:`.store.hash_context`). ``resume=True`` continues the sweep in
-    ``store`` (or starts it if the store is empty) and raises :class:`SweepError` if its manifest
-    differs from this request; without it an existing sweep in ``store`` is an error unless
-    ``overwrite=True`` discards it. The progress bar (labelled ``desc``) counts points already
-    finished as done.
+    number of chains), ``"serial"``, ``"dask://HOST:PORT[?timeout=S&worker_timeout=S]"`` or a
+    ``distributed.Client`` (``n_workers`` is then the cluster's business). ``context_hash``
+    identifies ``context`` in the manifest (default :func:`.store.hash_context`).
+    ``resume=True`` continues the sweep in ``store`` (or starts it if no point is stored yet)
+    and raises :class:`SweepError` if its manifest differs from this request; without it a store
+    holding points is an error unless ``overwrite=True`` discards it (a store without points is
+    simply reused). If the call fails before any point is stored, the store (and the directories
+    it created) are removed. The progress bar (labelled ``desc``) counts points already finished
+    as done.
     """
     t0 = time.perf_counter()
     canon = canonical_chains(chains)
@@ -151,43 +174,72 @@ def run_sweep(
         context_hash = hash_context(context)
     definition = sweep_definition(canon, context_hash)
     st = PointStore(store)
+    created = st.missing_dirs()
     n_points = sum(len(c) for c in canon)
     computed: list[int] = []
     with st.lock():
-        manifest = st.read_manifest()
-        if resume and manifest is not None:
+        try:
+            n_done = _start(st, canon, definition, resume=resume, overwrite=overwrite)
+            tasks = resume_plan(st, canon, st.finished())
+            with tqdm(
+                total=n_points, initial=n_done, unit="pt", desc=desc, disable=not progress
+            ) as bar:
+                if tasks:
+                    pool = make_executor(executor, point_fn, context, n_workers, len(tasks))
+                    ok = False
+                    try:
+                        _drive(pool, st, canon, tasks, bar, computed)
+                        ok = True
+                    finally:
+                        pool.shutdown(cancel=not ok)
+        except BaseException:
+            # A start that failed before its first point (unreachable scheduler, Ctrl-C) must
+            # not leave a store that makes the corrected command ask for --resume.
+            st.remove_if_empty(created)
+            raise
+    return SweepResult(st.root, n_points, n_done, computed, time.perf_counter() - t0)
+
+
+def _start(
+    st: PointStore,
+    chains: list[list[Point]],
+    definition: dict[str, Any],
+    *,
+    resume: bool,
+    overwrite: bool,
+) -> int:
+    """Make ``st`` ready for ``definition`` (under its lock); the number of points done."""
+    finished = st.finished()
+    if finished:
+        if resume:
+            manifest = st.read_manifest()
+            if manifest is None:
+                raise SweepError(
+                    f"cannot --resume {st.root}: it holds points but no {MANIFEST_NAME}; "
+                    f"delete {st.root} to start over"
+                )
             if manifest != definition:
                 raise SweepError(
-                    f"cannot resume {st.root}: the stored sweep differs from this request "
-                    f"({describe_mismatch(manifest, definition)})"
+                    f"cannot --resume {st.root}: the stored sweep differs from this command "
+                    f"({describe_mismatch(manifest, definition)}); repeat the stored sweep's "
+                    f"options, or delete {st.root} to start over"
                 )
-        elif st.exists():
-            if resume:
-                raise SweepError(f"cannot resume {st.root}: points are stored but no manifest")
-            if not overwrite:
+            stray = finished - {p.index for c in chains for p in c}
+            if stray:
                 raise SweepError(
-                    f"{st.root} already holds a sweep; pass resume=True to continue it or "
-                    "overwrite=True to discard it"
+                    f"cannot --resume {st.root}: it holds points {sorted(stray)[:5]} that are "
+                    f"not in this sweep; delete {st.root} to start over"
                 )
+        elif not overwrite:
+            raise SweepError(
+                f"{st.root} already holds a sweep ({len(finished)} points stored): rerun with "
+                f"--resume to continue it, or delete {st.root} to start over"
+            )
+        else:
             st.clear()
-        st.prepare()
-        if manifest is None or not resume:
-            st.write_manifest(definition)
-        finished = st.finished()
-        stray = finished - {p.index for c in canon for p in c}
-        if stray:
-            raise SweepError(f"{st.root} holds points {sorted(stray)[:5]} not in this sweep")
-        tasks = resume_plan(st, canon, finished)
-        n_done = len(finished)
-        with tqdm(
-            total=n_points, initial=n_done, unit="pt", desc=desc, disable=not progress
-        ) as bar:
-            if tasks:
-                pool = make_executor(executor, point_fn, context, n_workers, len(tasks))
-                ok = False
-                try:
-                    _drive(pool, st, canon, tasks, bar, computed)
-                    ok = True
-                finally:
-                    pool.shutdown(cancel=not ok)
-    return SweepResult(st.root, n_points, n_done, computed, time.perf_counter() - t0)
+            finished = set()
+    # Without stored points a manifest (left by a start that failed) has nothing to protect.
+    st.prepare()
+    if not finished:
+        st.write_manifest(definition)
+    return len(finished)

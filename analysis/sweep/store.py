@@ -25,6 +25,7 @@ import os
 import pickle
 import re
 import tempfile
+import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,6 +65,7 @@ _TMP_SUFFIX = ".tmp"
 _META_KEY = "__meta__"
 _STATE_KEY = "__final_state__"
 _DATA_PREFIX = "data."
+_MANIFEST_KEYS = frozenset({"format", "param_names", "context_hash", "chains"})
 
 
 @dataclass
@@ -236,11 +238,30 @@ class PointStore:
                 out.add(int(m.group(1)))
         return out
 
+    def missing_dirs(self) -> list[Path]:
+        """The store's directory and those of its parents that do not exist, deepest first."""
+        out, d = [], self.root.absolute()
+        while not d.exists():
+            out.append(d)
+            d = d.parent
+        return out
+
     def read_manifest(self) -> dict[str, Any] | None:
+        """The manifest; ``None`` if there is none, :class:`SweepError` if it is unreadable."""
         try:
-            return json.loads(self.manifest_path.read_text())
+            manifest = json.loads(self.manifest_path.read_text())
         except FileNotFoundError:
             return None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise SweepError(
+                f"cannot read {self.manifest_path} ({exc}); delete {self.root} to start over"
+            ) from None
+        if not isinstance(manifest, dict) or not _MANIFEST_KEYS <= set(manifest):
+            raise SweepError(
+                f"{self.manifest_path} is not a sweep manifest (keys {sorted(_MANIFEST_KEYS)} "
+                f"expected); delete {self.root} to start over"
+            )
+        return manifest
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
         text = json.dumps(manifest, indent=1).encode()
@@ -252,6 +273,25 @@ class PointStore:
         for entry in os.scandir(self.points_dir):
             if entry.name.startswith(".") and entry.name.endswith(_TMP_SUFFIX):
                 os.unlink(entry.path)
+
+    def remove_if_empty(self, created: list[Path]) -> None:
+        """Undo a start that stored no point: remove the manifest, ``points/`` and the lock,
+        then each directory in ``created`` (deepest first) while it is empty, so the next
+        command finds the place as it was before. Keeps everything if a point is stored."""
+        if self.finished():
+            return
+        self.prepare()  # removes leftover temporary files
+        with contextlib.suppress(FileNotFoundError):
+            self.manifest_path.unlink()
+        with contextlib.suppress(OSError):
+            self.points_dir.rmdir()  # only if empty: foreign files stay
+        with contextlib.suppress(FileNotFoundError):
+            (self.root / LOCK_NAME).unlink()
+        for d in created:
+            try:
+                d.rmdir()
+            except OSError:  # not empty (someone else's files) or already gone
+                break
 
     def clear(self) -> None:
         if self.points_dir.is_dir():
@@ -272,7 +312,10 @@ class PointStore:
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError as exc:
-                raise SweepError(f"another sweep is running on {self.root}") from exc
+                raise SweepError(
+                    f"another sweep is running on {self.root}; wait for it to finish or stop "
+                    "it, then rerun with --resume"
+                ) from exc
             try:
                 yield
             finally:
@@ -304,19 +347,22 @@ class PointStore:
                     k[len(_DATA_PREFIX) :]: npz[k] for k in npz.files if k.startswith(_DATA_PREFIX)
                 }
                 state = npz[_STATE_KEY] if _STATE_KEY in npz.files else None
-        except (OSError, ValueError, KeyError) as exc:
+            if meta.get("index") != index:
+                raise ValueError(f"it holds point {meta.get('index')}")
+            result = PointResult(
+                data=data,
+                attrs=dict(meta["attrs"]),
+                final_state=state,
+                dims={k: tuple(v) for k, v in meta["dims"].items()},
+            )
+            return StoredPoint(index, meta["chain"], meta["step"], dict(meta["params"]), result)
+        except (OSError, EOFError, ValueError, KeyError, TypeError, AttributeError,
+                zipfile.BadZipFile) as exc:
+            # Not written by this store (they are atomic): damaged or edited by hand.
             raise SweepError(
-                f"cannot read point file {path}: {exc}; delete it to recompute"
-            ) from exc
-        if meta.get("index") != index:
-            raise SweepError(f"{path} holds point {meta.get('index')}, not {index}")
-        result = PointResult(
-            data=data,
-            attrs=meta["attrs"],
-            final_state=state,
-            dims={k: tuple(v) for k, v in meta["dims"].items()},
-        )
-        return StoredPoint(index, meta["chain"], meta["step"], meta["params"], result)
+                f"cannot read point file {path} ({type(exc).__name__}: {exc}); delete it and "
+                "rerun with --resume to recompute it"
+            ) from None
 
 
 def load_point(store: str | os.PathLike[str], index: int) -> StoredPoint:
@@ -335,8 +381,9 @@ def resume_plan(
         if not all(done[: last + 1]):
             gap = chain[done.index(False)].index
             raise SweepError(
-                f"chain {cid}: point {gap} is missing although a later point is stored; "
-                "the store was edited by hand"
+                f"{store.root}: point {gap} of chain {cid} is missing although a later "
+                "point is stored (files deleted by hand?); delete the later points of the "
+                "chain and rerun with --resume, or delete the folder to start over"
             )
         if last == len(chain) - 1:
             continue
