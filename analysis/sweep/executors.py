@@ -323,9 +323,11 @@ class DaskExecutor:
 
         while True:
             try:
-                done = distributed.wait(
-                    list(pending), timeout=_POLL_S, return_when="FIRST_COMPLETED"
-                ).done
+                # as_current: the client is not the process-wide default (set_as_default=False)
+                with self._client.as_current():
+                    done = distributed.wait(
+                        list(pending), timeout=_POLL_S, return_when="FIRST_COMPLETED"
+                    ).done
             except TimeoutError:
                 self._check_cluster()
                 continue
