@@ -28,10 +28,10 @@ from pendulab.cli import main
 
 pytest.importorskip("distributed")
 
-# Two continuation chains (up, down) of three points, ~1 s each: long enough that a kill
+# Two continuation chains (up, down) of three points, ~0.5 s each: long enough that a kill
 # lands while both workers compute, short enough for CI.
-SWEEP = ["fig09_bifurcation:quick", "--values", "8.1:8.7:3", "--set", "sweep.periods=6000",
-         "--set", "sweep.record_from=5980"]
+SWEEP = ["fig09_bifurcation:quick", "--values", "8.1:8.7:3", "--set", "sweep.periods=4000",
+         "--set", "sweep.record_from=3980"]
 N_POINTS = 6
 START_TIMEOUT_S = 60.0
 
@@ -56,7 +56,17 @@ class Cluster:
 
     scheduler: subprocess.Popen
     address: str  # dask://127.0.0.1:PORT
-    workers: list[subprocess.Popen] = field(default_factory=list)
+    workers: dict[str, subprocess.Popen] = field(default_factory=dict)  # by worker address
+
+    def busy_worker(self) -> subprocess.Popen:
+        """A worker computing a point right now."""
+        import distributed
+
+        with distributed.Client(self.address.replace("dask://", "tcp://"), timeout=10,
+                                set_as_default=False) as client:
+            busy = [addr for addr, keys in client.processing().items() if keys]
+        assert busy, "no worker is computing"
+        return self.workers[busy[0]]
 
 
 def _wait_for(cond: Callable[[], bool], what: str, timeout_s: float = START_TIMEOUT_S) -> None:
@@ -101,8 +111,9 @@ def cluster(tmp_path: Path) -> Iterator[Cluster]:
         with distributed.Client(tcp, timeout=30, set_as_default=False) as client:
             client.wait_for_workers(2, timeout=START_TIMEOUT_S)
             # without nanny the worker runs in the process we started: that is what we kill
-            assert set(client.run(os.getpid).values()) == {w.pid for w in workers}
-        yield Cluster(scheduler, "dask://" + tcp.removeprefix("tcp://"), workers)
+            by_pid = {w.pid: w for w in workers}
+            by_address = {addr: by_pid[pid] for addr, pid in client.run(os.getpid).items()}
+        yield Cluster(scheduler, "dask://" + tcp.removeprefix("tcp://"), by_address)
     finally:
         for proc in reversed(procs):
             _stop(proc)
@@ -159,10 +170,10 @@ def test_a_worker_killed_mid_sweep_changes_nothing(tmp_path, cluster, reference)
     out = tmp_path / "dask"
     proc = _run_until_points(_cli(out, cluster.address), out, 1)
     try:
-        # both chains still have points to run, so both workers are computing one
-        assert len(_stored(out)) <= 2
-        cluster.workers[0].send_signal(signal.SIGKILL)
-        cluster.workers[0].wait(timeout=30)
+        victim = cluster.busy_worker()
+        assert len(_stored(out)) < N_POINTS
+        victim.send_signal(signal.SIGKILL)
+        victim.wait(timeout=30)
         _, stderr = proc.communicate(timeout=150)
     finally:
         _stop(proc)
@@ -187,8 +198,7 @@ def test_an_unreachable_scheduler_is_one_error_line_and_blocks_nothing(tmp_path,
     assert elapsed < 30  # the 2 s connect limit, not distributed's 30 s default
     assert not out.exists()  # the failed start left nothing behind
     # the corrected command, as typed the first time, is not told to --resume
-    r = subprocess.run(_cli(out, "serial"), capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr[-3000:]
+    assert main(_sweep_args(out, "serial")) == 0
     _assert_same_result(out, reference)
 
 
@@ -200,19 +210,20 @@ def test_a_scheduler_killed_mid_sweep_is_one_error_line_and_resumable(tmp_path, 
     try:
         cluster.scheduler.send_signal(signal.SIGKILL)
         cluster.scheduler.wait(timeout=30)
+        killed = time.monotonic()
         _, stderr = proc.communicate(timeout=60)
+        after_kill_s = time.monotonic() - killed
     finally:
         _stop(proc)
     assert proc.returncode == 2, stderr[-3000:]
+    assert after_kill_s < 20, after_kill_s  # noticed at once, not after a long timeout
     lines = _error_lines(stderr)
     assert len(lines) == 1, stderr[-3000:]
     assert lines[0].startswith("error: lost the connection to the dask scheduler")
     assert "--resume" in lines[0]
     kept = _stored(out)
     assert 1 <= len(kept) < N_POINTS
-    r = subprocess.run(_cli(out, "serial", "--resume"), capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 0, r.stderr[-3000:]
+    assert main(_sweep_args(out, "serial", "--resume")) == 0
     with xr.open_dataset(out / "orbit_diagram.nc") as ds:
         assert ds.attrs["points_computed"] == N_POINTS - len(kept)  # none recomputed
     _assert_same_result(out, reference)

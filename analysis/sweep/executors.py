@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import logging
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -249,6 +250,23 @@ def _connect(address: DaskAddress) -> distributed.Client:
         ) from None
 
 
+def _silence_distributed_logs() -> dict[str, int]:
+    """Mute distributed's loggers (e.g. its reconnect traceback after a lost scheduler); the
+    :class:`SweepError` says what happened in one line. Returns the levels to restore."""
+    names = ["distributed"] + [
+        n for n in logging.root.manager.loggerDict if n.startswith("distributed.")
+    ]
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL + 1)
+    return saved
+
+
+def _restore_logs(saved: dict[str, int]) -> None:
+    for n, level in saved.items():
+        logging.getLogger(n).setLevel(level)
+
+
 class DaskExecutor:
     """Tasks on a dask cluster; ``owned``: this executor opened the client and closes it.
 
@@ -280,6 +298,8 @@ class DaskExecutor:
         self._no_worker_timeout_s = no_worker_timeout_s
         self._no_workers_since: float | None = None
         self._futures: set[Any] = set()
+        # Only a client we opened (the CLI's) is quieted; a caller's client keeps its logging.
+        self._saved_log_levels = _silence_distributed_logs() if owned else {}
 
     def _lost_scheduler(self) -> SweepError:
         return SweepError(
@@ -331,7 +351,14 @@ class DaskExecutor:
             except TimeoutError:
                 self._check_cluster()
                 continue
-            self._futures -= done
+            except cf.CancelledError:
+                # wait raises for cancelled futures instead of returning them as done; they
+                # are, and outcome() tells a lost worker from a lost scheduler
+                done = {f for f in pending if f.done()}
+                if not done:
+                    self._check_cluster()
+                    continue
+            self._futures -= set(done)
             return set(done)
 
     def outcome(self, fut: Any) -> Any:
@@ -365,6 +392,7 @@ class DaskExecutor:
         if self._owned:
             with contextlib.suppress(Exception):
                 self._client.close(timeout=DEFAULT_CONNECT_TIMEOUT_S if running else _POLL_S)
+        _restore_logs(self._saved_log_levels)
 
 
 def usable_cpus() -> int:
