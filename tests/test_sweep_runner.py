@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -32,7 +34,16 @@ from pendulab.analysis.sweep import (
     run_sweep,
     split_chain,
 )
+from pendulab.analysis.sweep import runner as runner_module
 from pendulab.analysis.sweep.chains import canonical_chains
+from pendulab.analysis.sweep.executors import (
+    DEFAULT_CONNECT_TIMEOUT_S,
+    LostTask,
+    SerialExecutor,
+    executor_kind,
+    parse_dask_address,
+)
+from pendulab.analysis.sweep.runner import MAX_RESUBMITS
 from pendulab.analysis.sweep.store import PointStore, sweep_definition
 
 HASH = "toy-logistic-v1"  # explicit context hash: sleep/log settings do not change results
@@ -422,3 +433,134 @@ def test_split_chain_is_a_contiguous_near_even_partition(values: list[int], k: i
 def test_split_chain_rejects_zero_chunks() -> None:
     with pytest.raises(ValueError):
         split_chain([1, 2], 0)
+
+
+class LosingExecutor(SerialExecutor):
+    """Serial, but the first ``losses`` runs of the points in ``lose`` come back lost, as when
+    their dask worker dies."""
+
+    def __init__(self, point_fn: Any, context: Any, lose: set[float], losses: int) -> None:
+        super().__init__(point_fn, context)
+        self.lose, self.losses = lose, losses
+        self.runs: Counter[float] = Counter()
+        self._params: dict[int, float] = {}
+
+    def submit(self, params: dict[str, Any], state: np.ndarray | None) -> Any:
+        fut = super().submit(params, state)
+        self._params[id(fut)] = float(params["r"])
+        return fut
+
+    def outcome(self, fut: Any) -> Any:
+        r = self._params.pop(id(fut))
+        self.runs[r] += 1
+        if r in self.lose and self.runs[r] <= self.losses:
+            return LostTask("worker gone")
+        return super().outcome(fut)
+
+
+def _run_losing(tmp_path: Path, monkeypatch: Any, lose: set[float], losses: int) -> Any:
+    holder: dict[str, LosingExecutor] = {}
+
+    def make(executor: Any, point_fn: Any, context: Any, n_workers: Any, n_chains: int) -> Any:
+        holder["ex"] = LosingExecutor(point_fn, context, lose, losses)
+        return holder["ex"]
+
+    monkeypatch.setattr(runner_module, "make_executor", make)
+    run_sweep(logistic_point, toy_chains(), tmp_path / "s", context={}, context_hash=HASH,
+              executor="serial", progress=False)
+    return holder["ex"]
+
+
+def test_lost_points_run_again_and_the_result_is_unchanged(tmp_path: Path,
+                                                          monkeypatch: Any) -> None:
+    ref = reference(tmp_path)
+    r = ref["r"].values
+    lose = {float(r[3]), float(r[15])}
+    ex = _run_losing(tmp_path, monkeypatch, lose, losses=MAX_RESUBMITS)
+    assert all(ex.runs[v] == MAX_RESUBMITS + 1 for v in lose)
+    assert_bitwise_equal(collect(tmp_path / "s"), ref)
+
+
+def test_a_point_lost_too_often_fails_its_chain_only(tmp_path: Path, monkeypatch: Any) -> None:
+    r = np.linspace(2.9, 3.95, N_POINTS)
+    with pytest.raises(SweepError, match=r"point 3 \(r=.*\) failed, its worker was lost 4 times"
+                                         r".*--resume"):
+        _run_losing(tmp_path, monkeypatch, {float(r[3])}, losses=MAX_RESUBMITS + 1)
+    stored = sorted(int(n[:6]) for n in point_files(tmp_path / "s"))
+    assert stored == [0, 1, 2, *range(10, 20)]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_an_unreachable_dask_scheduler_fails_fast_and_leaves_no_store(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    (tmp_path / "keep").mkdir()
+    (tmp_path / "keep" / "mine.txt").write_text("not the sweep's")
+    for store in (tmp_path / "new" / "deeper" / "s", tmp_path / "keep"):
+        t0 = time.monotonic()
+        with pytest.raises(SweepError, match=r"cannot reach the dask scheduler .* within 0.5 s"):
+            run_sweep(logistic_point, toy_chains(), store, context={}, progress=False,
+                      executor=f"dask://127.0.0.1:{_free_port()}?timeout=0.5")
+        assert time.monotonic() - t0 < 15
+    assert not (tmp_path / "new").exists()  # every directory the failed start created is gone
+    assert sorted(p.name for p in (tmp_path / "keep").iterdir()) == ["mine.txt"]
+
+
+def test_a_store_without_points_is_reused(tmp_path: Path) -> None:
+    store = tmp_path / "s"
+    st_ = PointStore(store)
+    st_.prepare()
+    st_.write_manifest(sweep_definition(canonical_chains(fresh_chains("r", [3.3])), "old"))
+    # neither a different manifest nor a missing --resume blocks it: there is nothing to lose
+    res = run_sweep(logistic_point, toy_chains(), store, context={}, context_hash=HASH,
+                    executor="serial", progress=False)
+    assert res.n_points == N_POINTS and len(res.computed) == N_POINTS
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("dask://", "expected dask://HOST:PORT"),
+        ("dask://host", "with a port"),
+        ("dask://host:port", "Port could not be cast"),
+        ("dask://host:99999", "out of range"),
+        ("dask://host:1?timeout=nan", "timeout='nan' must be seconds"),
+        ("dask://host:1?timeout=-1", "timeout='-1' must be seconds"),
+        ("dask://host:1?worker_timeout=", "worker_timeout='' must be seconds"),
+        ("dask://host:1?retries=3", "unknown option 'retries'"),
+        ("dask://host:1/path", "expected dask://HOST:PORT"),
+        ("spark://host:1", "is unknown"),
+    ],
+)
+def test_bad_executor_names_are_refused_with_the_part_that_is_wrong(name: str,
+                                                                    message: str) -> None:
+    with pytest.raises(SweepError, match=re.escape(message)):
+        executor_kind(name)
+
+
+def test_executor_name_options() -> None:
+    a = parse_dask_address("dask://10.0.0.5:8786?timeout=2.5&worker_timeout=30")
+    assert (a.scheduler, a.connect_timeout_s, a.no_worker_timeout_s) == (
+        "tcp://10.0.0.5:8786", 2.5, 30.0)
+    assert parse_dask_address("dask://[::1]:8786").scheduler == "tcp://[::1]:8786"
+    assert parse_dask_address("dask://h:1").connect_timeout_s == DEFAULT_CONNECT_TIMEOUT_S
+
+
+def test_damaged_store_files_are_named_errors(tmp_path: Path) -> None:
+    store = tmp_path / "s"
+    kw: dict[str, Any] = {"context": {}, "context_hash": HASH, "executor": "serial",
+                          "progress": False}
+    run_sweep(logistic_point, toy_chains(), store, **kw)
+    (store / "points" / "000004.npz").write_bytes(b"not a zip")
+    with pytest.raises(SweepError, match=r"cannot read point file .*000004.npz.*--resume"):
+        collect(store)
+    (store / "sweep.json").write_text("[1, 2")
+    with pytest.raises(SweepError, match=r"cannot read .*sweep.json.*delete"):
+        run_sweep(logistic_point, toy_chains(), store, resume=True, **kw)
+    (store / "sweep.json").write_text("[]")
+    with pytest.raises(SweepError, match=r"is not a sweep manifest"):
+        collect(store)
