@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -62,14 +63,87 @@ def test_sweep_killed_then_resumed_equals_an_uninterrupted_run(tmp_path):
         np.testing.assert_array_equal(again[var].values, full[var].values)
 
 
+QUICK = ["--no-progress", "sweep", "fig09_bifurcation:quick", "--values", "8.2,8.3", "--set",
+         "sweep.periods=20", "--set", "sweep.record_from=10"]
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    return lines[0]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_failed_sweep_start_does_not_block_the_corrected_command(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    out = tmp_path / "s"
+    bad = f"dask://127.0.0.1:{_free_port()}?timeout=0.5"
+    assert main([*QUICK, "--executor", bad, "-o", str(out)]) == 2
+    err = _one_error_line(capsys)
+    assert "cannot reach the dask scheduler" in err and "0.5 s" in err
+    assert not out.exists()
+    # the corrected command, without --resume, and with other values than the failed one
+    assert main([*QUICK, "--values", "8.4", "--executor", "serial", "-o", str(out)]) == 0
+    with xr.open_dataset(out / "orbit_diagram.nc") as ds:
+        assert ds.sizes["point"] == 2
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--values", ","], "the sweep has no values"),
+        (["--values", "8.2:8.3:0"], "the sweep has no values"),
+        (["--param2", "excitation.f0", "--values2", ","], "the sweep has no values"),
+        (["--executor", "dask://127.0.0.1:notaport"], "--executor 'dask://127.0.0.1:notaport'"),
+        (["--executor", "dask://127.0.0.1:1?timeout=0"], "timeout='0' must be seconds"),
+        (["--executor", "dask://127.0.0.1:1?wait=1"], "unknown option 'wait'"),
+        (["--executor", "dask"], "--executor 'dask' is unknown"),
+    ],
+)
+def test_bad_sweep_requests_are_one_clear_error_line(tmp_path, capsys, extra, needle):
+    out = tmp_path / "s"
+    assert main([*QUICK, "--executor", "serial", *extra, "-o", str(out)]) == 2
+    err = _one_error_line(capsys)
+    assert needle in err and "list index" not in err
+    assert not (out / "store" / "sweep.json").exists()
+
+
+def test_damaged_stores_are_named_with_what_to_type(tmp_path, capsys):
+    out = tmp_path / "s"
+    args = [*QUICK, "--executor", "serial", "-o", str(out)]
+    assert main(args) == 0
+    capsys.readouterr()
+    (out / "store" / "points" / "000001.npz").write_bytes(b"")
+    assert main([*args, "--resume"]) == 2
+    err = _one_error_line(capsys)
+    assert "cannot read point file" in err and "--resume" in err
+    (out / "store" / "points" / "000001.npz").unlink()
+    (out / "store" / "sweep.json").write_text("{")
+    assert main([*args, "--resume"]) == 2
+    err = _one_error_line(capsys)
+    assert "sweep.json" in err and "delete" in err
+    (out / "store" / "sweep.json").unlink()
+    assert main([*args, "--resume"]) == 2
+    assert "holds points but no sweep.json" in _one_error_line(capsys)
+
+
 def test_sweep_without_resume_refuses_an_existing_store(tmp_path, capsys):
     out = tmp_path / "s"
     args = ["--no-progress", "sweep", "fig09_bifurcation:quick", "--values", "8.2",
             "--set", "sweep.periods=20", "--set", "sweep.record_from=10", "--executor",
             "serial", "-o", str(out)]
     assert main(args) == 0
+    capsys.readouterr()
     assert main(args) == 2
-    assert "resume" in capsys.readouterr().err
+    err = _one_error_line(capsys)
+    assert "already holds a sweep" in err and "--resume" in err
+    assert "resume=True" not in err and "overwrite" not in err  # no Python-only option names
     assert main([*args[:-2], "--values", "bad", "-o", str(out)]) == 2
 
 
