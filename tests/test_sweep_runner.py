@@ -564,3 +564,19 @@ def test_damaged_store_files_are_named_errors(tmp_path: Path) -> None:
     (store / "sweep.json").write_text("[]")
     with pytest.raises(SweepError, match=r"is not a sweep manifest"):
         collect(store)
+
+
+def test_a_cluster_without_workers_ends_the_sweep_after_its_worker_timeout(
+    tmp_path: Path,
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=logging.ERROR) as cluster:
+        address = "dask://" + cluster.scheduler_address.removeprefix("tcp://")
+        t0 = time.monotonic()
+        with pytest.raises(SweepError, match=r"has had no worker for 1 s.*--resume"):
+            run_sweep(logistic_point, toy_chains(), tmp_path / "s", context={},
+                      executor=f"{address}?worker_timeout=1", progress=False)
+        assert time.monotonic() - t0 < 20
+    assert not (tmp_path / "s").exists()
