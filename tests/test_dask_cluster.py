@@ -28,11 +28,11 @@ from pendulab.cli import main
 
 pytest.importorskip("distributed")
 
-# Two continuation chains (up, down) of three points, ~0.5 s each: long enough that a kill
+# Two continuation chains (up, down) of five points, ~0.5 s each: long enough that a kill
 # lands while both workers compute, short enough for CI.
-SWEEP = ["fig09_bifurcation:quick", "--values", "8.1:8.7:3", "--set", "sweep.periods=4000",
+SWEEP = ["fig09_bifurcation:quick", "--values", "8.1:8.7:5", "--set", "sweep.periods=4000",
          "--set", "sweep.record_from=3980"]
-N_POINTS = 6
+N_POINTS = 10
 START_TIMEOUT_S = 60.0
 
 
@@ -50,25 +50,6 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait(timeout=30)
 
 
-@dataclass
-class Cluster:
-    """A scheduler and its workers, each a process this test started."""
-
-    scheduler: subprocess.Popen
-    address: str  # dask://127.0.0.1:PORT
-    workers: dict[str, subprocess.Popen] = field(default_factory=dict)  # by worker address
-
-    def busy_worker(self) -> subprocess.Popen:
-        """A worker computing a point right now."""
-        import distributed
-
-        with distributed.Client(self.address.replace("dask://", "tcp://"), timeout=10,
-                                set_as_default=False) as client:
-            busy = [addr for addr, keys in client.processing().items() if keys]
-        assert busy, "no worker is computing"
-        return self.workers[busy[0]]
-
-
 def _wait_for(cond: Callable[[], bool], what: str, timeout_s: float = START_TIMEOUT_S) -> None:
     deadline = time.monotonic() + timeout_s
     while not cond():
@@ -77,45 +58,83 @@ def _wait_for(cond: Callable[[], bool], what: str, timeout_s: float = START_TIME
         time.sleep(0.05)
 
 
-@pytest.fixture
-def cluster(tmp_path: Path) -> Iterator[Cluster]:
-    """A scheduler and two single-threaded workers without nanny (a killed one stays dead)."""
-    import distributed
+@dataclass
+class Cluster:
+    """A scheduler and its workers, each a process this test started (and stops)."""
 
-    procs: list[subprocess.Popen] = []
-    sched_file = tmp_path / "scheduler.json"
-    logs = tmp_path / "cluster-logs"
-    logs.mkdir()
+    scheduler_file: Path
+    logs: Path
+    procs: list[subprocess.Popen] = field(default_factory=list)
+    workers: dict[str, subprocess.Popen] = field(default_factory=dict)  # by worker address
 
-    def start(name: str, cmd: list[str]) -> subprocess.Popen:
-        with open(logs / f"{name}.log", "wb") as log:
+    def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        with open(self.logs / f"{name}.log", "wb") as log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL)
-        procs.append(proc)
+        self.procs.append(proc)
         return proc
 
+    @property
+    def scheduler(self) -> subprocess.Popen:
+        return self.procs[0]
+
+    @property
+    def address(self) -> str:
+        """dask://127.0.0.1:PORT"""
+        tcp = json.loads(self.scheduler_file.read_text())["address"]
+        return "dask://" + tcp.removeprefix("tcp://")
+
+    def _client(self):
+        import distributed
+
+        return distributed.Client(scheduler_file=str(self.scheduler_file), timeout=30,
+                                  set_as_default=False)
+
+    def add_workers(self, n: int) -> None:
+        """Start ``n`` single-threaded workers without nanny (a killed one stays dead) and
+        wait until the scheduler knows them."""
+        new = [self.start(f"worker{len(self.procs)}", [
+            sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
+            str(self.scheduler_file), "--nthreads", "1", "--nworkers", "1", "--no-nanny",
+            "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60s"])
+            for _ in range(n)]
+        by_pid = {w.pid: w for w in new}
+        with self._client() as client:
+            def registered() -> bool:
+                pids = client.run(os.getpid)
+                return set(by_pid) <= set(pids.values())
+            _wait_for(registered, f"{n} new workers")
+            # without nanny the worker runs in the process we started: that is what we kill
+            for addr, pid in client.run(os.getpid).items():
+                if pid in by_pid:
+                    self.workers[addr] = by_pid[pid]
+
+    def busy_worker(self) -> subprocess.Popen:
+        """A worker computing a point right now."""
+        with self._client() as client:
+            busy = [addr for addr, keys in client.processing().items() if keys]
+        assert busy, "no worker is computing"
+        return self.workers[busy[0]]
+
+
+@pytest.fixture
+def cluster(tmp_path: Path) -> Iterator[Cluster]:
+    """A scheduler and two workers on loopback."""
+    logs = tmp_path / "cluster-logs"
+    logs.mkdir()
+    c = Cluster(tmp_path / "scheduler.json", logs)
     try:
         # --idle-timeout / --death-timeout: should this test process die, they go too.
-        scheduler = start("scheduler", [
+        c.start("scheduler", [
             sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-            "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file),
+            "--port", "0", "--no-dashboard", "--scheduler-file", str(c.scheduler_file),
             "--idle-timeout", "300s"])
-        _wait_for(lambda: sched_file.is_file() and sched_file.stat().st_size > 0,
+        _wait_for(lambda: c.scheduler_file.is_file() and c.scheduler_file.stat().st_size > 0,
                   "scheduler file")
-        tcp = json.loads(sched_file.read_text())["address"]
-        workers = [start(f"worker{i}", [
-            sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
-            str(sched_file), "--nthreads", "1", "--nworkers", "1", "--no-nanny",
-            "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60s"])
-            for i in range(2)]
-        with distributed.Client(tcp, timeout=30, set_as_default=False) as client:
-            client.wait_for_workers(2, timeout=START_TIMEOUT_S)
-            # without nanny the worker runs in the process we started: that is what we kill
-            by_pid = {w.pid: w for w in workers}
-            by_address = {addr: by_pid[pid] for addr, pid in client.run(os.getpid).items()}
-        yield Cluster(scheduler, "dask://" + tcp.removeprefix("tcp://"), by_address)
+        c.add_workers(2)
+        yield c
     finally:
-        for proc in reversed(procs):
+        for proc in reversed(c.procs):
             _stop(proc)
 
 
@@ -165,15 +184,24 @@ def _error_lines(stderr: str) -> list[str]:
     return [line for line in stderr.splitlines() if line.strip()]
 
 
+def _kill(proc: subprocess.Popen) -> None:
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+
+
 @pytest.mark.timeout(180)
-def test_a_worker_killed_mid_sweep_changes_nothing(tmp_path, cluster, reference):
+def test_killed_workers_change_nothing(tmp_path, cluster, reference):
     out = tmp_path / "dask"
     proc = _run_until_points(_cli(out, cluster.address), out, 1)
     try:
-        victim = cluster.busy_worker()
-        assert len(_stored(out)) < N_POINTS
-        victim.send_signal(signal.SIGKILL)
-        victim.wait(timeout=30)
+        first, second = list(cluster.workers.values())
+        busy = cluster.busy_worker()
+        _kill(busy)  # the other worker carries on
+        # A replacement joins (as a nanny's restart would) and the other original goes too:
+        # every process that held anything of the sweep at its start is gone.
+        cluster.add_workers(1)
+        assert proc.poll() is None and len(_stored(out)) < N_POINTS
+        _kill(second if busy is first else first)
         _, stderr = proc.communicate(timeout=150)
     finally:
         _stop(proc)
