@@ -1,10 +1,11 @@
 """`pendulab sweep --executor dask://...` against a real cluster: a scheduler and two workers,
 each a separate process on loopback, as a user starts them.
 
-A worker SIGKILLed mid-sweep costs nothing but time (its points run again on the other
-worker, and the result is the uninterrupted local one, bit for bit); an unreachable address
-or a scheduler killed mid-sweep is one ``error:`` line, exit 2, and a store that ``--resume``
-completes.
+A worker SIGKILLed mid-sweep costs nothing but time: its points run again on the other
+worker, and after the other original worker dies too, on a replacement (on main this failed
+with ``FuturesCancelledError``: the scattered context died with the workers that held it).
+The result is the uninterrupted local one, bit for bit. An unreachable address or a scheduler
+killed mid-sweep is one ``error:`` line, exit 2, and a store that ``--resume`` completes.
 """
 
 from __future__ import annotations
