@@ -93,13 +93,13 @@ def sweep_cli(args) -> int:
     values = _values(args.values, sc.sweep.values, "--values")
     param2 = args.param2 or sc.sweep.parameter2 or None
     values2 = _values(args.values2, sc.sweep.values2, "--values2") if param2 else None
+    if not values or (param2 and not values2):
+        raise _user_error("the sweep has no values (--values / --values2)")
     for key in filter(None, (param, param2)):
         try:
             sc.replace(**{key: values[0] if key == param else values2[0]})
         except ScenarioError as exc:
             raise _user_error(f"--param {key!r}: {exc}") from None
-    if not values or (param2 and not values2):
-        raise _user_error("the sweep has no values (--values / --values2)")
     system = _system(sc, args.backend)
     for key, vals in ((param, values), (param2, values2 or [])):
         for v in vals if key else ():
