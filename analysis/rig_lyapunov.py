@@ -287,17 +287,20 @@ def checked_spectrum(
             out[name] = rig_spectrum(wide, rtol=rtol, atol=atol, **kwargs)
         else:
             raise ValueError(f"unknown convergence check {name!r} (tolerance, regularization)")
+    return compare_spectra(base, out, flag_sigma)
+
+
+def compare_spectra(base, checks: dict, flag_sigma: float) -> CheckedSpectrum:
+    """A :class:`CheckedSpectrum` from a base run and its reruns: an exponent is flagged when
+    it moved by more than ``flag_sigma`` combined block-spread errors (or a run has none)."""
     k = base.exponents.size
     delta = np.zeros(k)
-    flagged = np.zeros(k, dtype=bool)
-    if base.spectrum is None:
-        flagged = np.ones(max(k, 1), dtype=bool)
-    for res in out.values():
+    flagged = np.zeros(k, dtype=bool) if base.spectrum is not None else np.ones(max(k, 1), bool)
+    for res in checks.values():
         if res.spectrum is None or base.spectrum is None:
             flagged[:] = True
             continue
         d = np.abs(res.exponents - base.exponents)
         delta = np.maximum(delta, d)
-        tol = flag_sigma * np.hypot(base.error, res.error)
-        flagged |= d > tol
-    return CheckedSpectrum(base, out, delta, flagged, flag_sigma)
+        flagged |= d > flag_sigma * np.hypot(base.error, res.error)
+    return CheckedSpectrum(base, checks, delta, flagged, flag_sigma)

@@ -384,7 +384,7 @@ class EngineSystem(RigSystem):
         """QR on the stroboscopic map (re-orthonormalised every period T) with
         finite-difference tangents; ``t_total`` and ``transient`` are rounded to whole
         periods. Check "fd_step": the rerun with a ``wider`` times larger difference step."""
-        from .rig_lyapunov import CheckedSpectrum
+        from .rig_lyapunov import compare_spectra
 
         for name in checks:
             if name not in self.convergence_checks:
@@ -393,7 +393,7 @@ class EngineSystem(RigSystem):
         base = self._qr_spectrum(t_total, n_exponents, transient, fd_scale)
         out = {"fd_step": self._qr_spectrum(t_total, n_exponents, transient,
                                             fd_scale * wider)} if "fd_step" in checks else {}
-        return _compare(CheckedSpectrum, base, out, flag_sigma)
+        return compare_spectra(base, out, flag_sigma)
 
     def _qr_spectrum(self, t_total: float, n_exponents: int | None, transient: float | None,
                      fd_scale: float):
@@ -436,23 +436,6 @@ ENGINE_EXPONENT_CONVENTION = (
     "QR (Benettin/Shimada-Nagashima) on the stroboscopic map, re-orthonormalised every forcing "
     "period, forward-difference tangents"
 )
-
-
-def _compare(cls, base, checks: dict, flag_sigma: float):
-    """A CheckedSpectrum from a base run and its reruns (as :func:`.rig_lyapunov.
-    checked_spectrum` builds it): flag an exponent that moved by more than ``flag_sigma``
-    combined block-spread errors."""
-    k = base.exponents.size
-    delta = np.zeros(k)
-    flagged = np.zeros(k, dtype=bool) if base.spectrum is not None else np.ones(max(k, 1), bool)
-    for res in checks.values():
-        if res.spectrum is None or base.spectrum is None:
-            flagged[:] = True
-            continue
-        d = np.abs(res.exponents - base.exponents)
-        delta = np.maximum(delta, d)
-        flagged |= d > flag_sigma * np.hypot(base.error, res.error)
-    return cls(base, checks, delta, flagged, flag_sigma)
 
 
 def system_for(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pendulab.models import kernel as K
 
-from .rig import EventLog, RigEquations, RigRun, status_name
+from .results import EventLog, RigEquations, RigRun, status_name
 
 SCIPY_METHODS = {"scipy": "RK45", "scipy_dop853": "DOP853", "scipy_lsoda": "LSODA"}
 

@@ -18,6 +18,7 @@ from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
 
 from pendulab import load_scenario
+from pendulab.errors import ScenarioError
 
 FIG9 = "fig09_bifurcation"
 
@@ -110,7 +111,7 @@ def test_analysis_path_and_tangents_refuse_slack_and_lugre():
         sc = load_scenario(FIG9, over)
         assert not analysis_path(sc)
         assert rig_equations(sc, analysis=True).p[P.ANALYSIS_PATH] == 0.0  # general path
-        with pytest.raises(ValueError, match="variational equations"):
+        with pytest.raises(ScenarioError, match="variational equations"):
             rig_equations(sc, tangents=1)
 
 

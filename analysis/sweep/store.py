@@ -24,7 +24,6 @@ import json
 import os
 import pickle
 import re
-import tempfile
 import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -32,6 +31,8 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+
+from pendulab.output import atomic_path
 
 from .chains import ParamValue, Point, json_value
 from .errors import SweepError
@@ -183,33 +184,10 @@ def describe_mismatch(old: dict[str, Any], new: dict[str, Any]) -> str:
 # --------------------------------------------------------------------------- files
 
 
-def _fsync_dir(path: Path) -> None:
-    # Makes the rename itself durable; some platforms cannot open a directory, then we skip.
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # pragma: no cover
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover
-        pass
-    finally:
-        os.close(fd)
-
-
 def _atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=_TMP_SUFFIX, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
+    # durable: a stored point must survive a power cut, not only a killed process
+    with atomic_path(path, suffix=_TMP_SUFFIX, durable=True) as tmp, open(tmp, "wb") as fh:
+        write(fh)
 
 
 class PointStore:
