@@ -264,3 +264,28 @@ def test_continuation_cli_user_errors_exit_2(tmp_path, flag, value):
             str(tmp_path / "c")] + [x for kv in args.items() for x in kv]
     assert main(argv) == 2
     assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.slow
+def test_fig09_loss_of_stability_separates_a_point_from_a_closed_curve():
+    from pendulab.analysis.continuation.rig import continue_rig
+    from pendulab.analysis.stroboscopic import stroboscopic_map
+
+    from pendulab.scenario import load_scenario
+
+    sc = load_scenario("fig09_bifurcation")
+    run = continue_rig(sc, "excitation.omega", 8.19, 8.21)
+    first = next(b for b in run.branch.bifurcations if b.kind == "neimark_sacker")
+    spreads, offsets = [], []
+    for omega in (first.p - 1e-3, first.p + 1e-3):
+        j = int(np.argmin(np.abs(run.branch.p - omega)))
+        orbit = stroboscopic_map(sc.replace(**{"excitation.omega": omega}), periods=8000,
+                                 record_from=6000, y0=run.branch.y[j] + 1e-4, rtol=1e-9,
+                                 atol=1e-9)
+        assert orbit.completed
+        l1 = orbit.y[:, 0]
+        spreads.append(l1.max() - l1.min())
+        offsets.append(abs(l1.mean() - run.branch.y[j, 0]))
+    # before: the brute-force points sit on the continued orbit; after: a closed curve
+    assert spreads[0] < 1e-3 and offsets[0] < 1e-4
+    assert spreads[1] > 1e-2
