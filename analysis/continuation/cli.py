@@ -75,9 +75,7 @@ def continuation_cli(args) -> int:
     b = run.branch
     outdir = Path(args.output)
     with staged_output(outdir) as stage:
-        units = "rad/s" if args.param.endswith("omega") else "SI"
-        ds = branch_dataset(run, scenario_name=sc.full_name, scenario_hash=sc.hash,
-                            param_units=units)
+        ds = branch_dataset(run, scenario_name=sc.full_name, scenario_hash=sc.hash)
         ds.to_netcdf(stage / "branch.nc", engine="h5netcdf")
         write_bifurcations(run, stage / "bifurcations.json")
         branch_plot(b, stage / "continuation.png", param=args.param, diagram=diagram,

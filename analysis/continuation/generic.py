@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -35,7 +36,7 @@ def continue_orbits(f: Callable[[float, np.ndarray, float], np.ndarray], y0, p_s
     """
     cfg = settings or ContinuationSettings()
     if step_control:
-        cfg = ContinuationSettings(**{**cfg.__dict__, **step_control})
+        cfg = dataclasses.replace(cfg, **step_control)
     one_period = OdePeriodMap(f, period, jac=jac, t0=t0, method=method, rtol=rtol, atol=atol)
     period_map = one_period if period_multiple == 1 else IteratedMap(one_period,
                                                                      period_multiple)

@@ -14,10 +14,20 @@ from pendulab.trajectory import COORDINATES, RATES
 
 from .rig import RigContinuation
 
-__all__ = ["branch_dataset", "write_bifurcations"]
+__all__ = ["branch_dataset", "write_bifurcations", "parameter_units"]
 
-def branch_dataset(run: RigContinuation, *, scenario_name: str, scenario_hash: str,
-                   param_units: str) -> xr.Dataset:
+# units of the keys one usually continues in; the others are SI as docs/scenarios.md lists them
+_KEY_UNITS = {"excitation.omega": "rad/s", "excitation.f0": "m", "excitation.theta": "rad",
+              "rig.k": "N/m", "rig.c": "N s/m", "rig.M": "kg", "rig.m1": "kg", "rig.m2": "kg",
+              "rig.s": "m", "rig.Ln": "m", "rig.l20": "m", "friction.eps": "m/s"}
+
+
+def parameter_units(key: str) -> str:
+    """The units of a scenario key (SI)."""
+    return _KEY_UNITS.get(key, "SI (docs/scenarios.md)")
+
+def branch_dataset(run: RigContinuation, *, scenario_name: str,
+                   scenario_hash: str) -> xr.Dataset:
     """The branch as a Dataset: the parameter, the state at phase 0, the multipliers (real and
     imaginary parts) and stability of every orbit, with long_name and units."""
     b = run.branch
@@ -25,7 +35,7 @@ def branch_dataset(run: RigContinuation, *, scenario_name: str, scenario_hash: s
     units = [("m" if c.startswith("l") else "rad") for c in COORDINATES] + [
         ("m/s" if c.startswith("l") else "rad/s") for c in COORDINATES]
     data = {"param": (("point",), b.p, {"long_name": f"continuation parameter {run.key}",
-                                         "units": param_units})}
+                                         "units": parameter_units(run.key)})}
     for j, (name, unit) in enumerate(zip(names, units, strict=True)):
         data[name] = (("point",), b.y[:, j], {"long_name": f"{name} of the orbit at phase 0 "
                                               "(t = 0 mod k T)", "units": unit})
