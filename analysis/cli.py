@@ -133,7 +133,6 @@ def sweep_cli(args) -> int:
             orbit_diagram_plot(ds, stage / "orbit_diagram.png", param=param,
                                title=f"{sc.full_name}: {sc.sweep.periods} periods, recorded "
                                      f"from {sc.sweep.record_from}")
-    print(out / "orbit_diagram.nc")
     return 0
 
 
@@ -203,7 +202,6 @@ def poincare_cli(args) -> int:
                        title=f"{sc.full_name} ({args.backend}): omega = "
                              f"{sc.excitation.omega:g} rad/s, t = {t_rec:.2f} ... "
                              f"{t_end:.2f} s, period {period}")
-    print(Path(args.output) / "poincare.nc")
     return 0
 
 

@@ -8,13 +8,20 @@ output behind (outputs are staged, see :mod:`pendulab.output`).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as dist_version
 from pathlib import Path
 
 from pendulab.errors import ScenarioError, UserError
-from pendulab.scenario import load_scenario, parse_overrides
+from pendulab.scenario import did_you_mean, load_scenario, parse_overrides
 
 EXIT_USER_ERROR = 2
+#: the engines whose versions ``--version`` reports (distribution names)
+ENGINE_DISTRIBUTIONS = ("mujoco", "exudyn", "pymunk")
+#: the cameras of the MuJoCo rig (backends/mujoco/rig.xml)
+CAMERAS = ("front", "wide")
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -25,10 +32,61 @@ class ArgumentParser(argparse.ArgumentParser):
         raise UserError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
+def version_lines() -> list[str]:
+    """``pendulab X.Y.Z`` and one ``<engine> <version>`` line per engine distribution."""
+    import pendulab
+
+    lines = [f"pendulab {pendulab.__version__}"]
+    for dist in ENGINE_DISTRIBUTIONS:
+        try:
+            lines.append(f"{dist} {dist_version(dist)}")
+        except PackageNotFoundError:
+            lines.append(f"{dist} (not installed)")
+    return lines
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the versions are read only when asked (argparse's own version action
+    would need them when the parser is built)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="print pendulab's and the engines' versions and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print("\n".join(version_lines()))
+        parser.exit()
+
+
+def backend_names_arg(text: str) -> str:
+    """``--backend``: one registered name or a comma list of them (``all`` where a command
+    takes every engine); an unknown name is a user error with the closest names."""
+    from pendulab.registry import backend_names
+
+    known = backend_names()
+    names = [n.strip() for n in text.split(",")]
+    for name in names:
+        if name != "all" and name not in known:
+            raise UserError(f"backend '{name}': unknown (registered: {', '.join(known)})"
+                            + did_you_mean(name, known))
+    return ",".join(names)
+
+
+def one_backend_arg(text: str) -> str:
+    """``--backend`` of a command that runs one engine: one registered name."""
+    names = backend_names_arg(text)
+    if "," in names or names == "all":
+        raise UserError(f"--backend '{text}': this command runs one backend (give one name)")
+    return names
+
+
 def _sweep_execution_args(p: argparse.ArgumentParser, resume: str) -> None:
     """--executor, --workers and --resume: the same for every command that runs a sweep."""
-    p.add_argument("--executor", default="local", help="local | serial | dask://HOST:PORT")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--executor", default="local", metavar="{local,serial,dask://HOST:PORT}",
+                   help="where the sweep's points run: worker processes here (local), one "
+                        "after another (serial) or a Dask scheduler (default local)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local worker processes (default: the usable CPUs)")
     p.add_argument("--resume", action="store_true", help=resume)
 
 
@@ -36,10 +94,37 @@ def _scenario(args) -> object:
     return load_scenario(args.scenario, parse_overrides(args.set))
 
 
-def _progress(enabled: bool) -> None:
-    from pendulab import progress
+def _progress(args) -> None:
+    # PENDULAB_PROGRESS=0 hides the bars too; the flag only ever switches them off
+    if getattr(args, "no_progress", False):
+        from pendulab import progress
 
-    progress.set_enabled(enabled)
+        progress.set_enabled(False)
+
+
+def print_written(paths) -> None:
+    """One ``wrote: PATH`` line per file a command wrote."""
+    for path in paths:
+        print(f"wrote: {path}")
+
+
+def _files_under(path: Path) -> dict[Path, int]:
+    if path.is_file():
+        return {path: path.stat().st_mtime_ns}
+    if not path.is_dir():
+        return {}
+    return {p: p.stat().st_mtime_ns for p in path.rglob("*") if p.is_file()}
+
+
+def _print_changed(path: Path, before: dict[Path, int], limit: int = 12) -> None:
+    """``wrote:`` lines for the files under ``path`` that are new or changed since
+    ``before``; a long list (a sweep's point store) is cut to its first files and a count."""
+    # the folder's own files first, then those of its sub-folders (a store's many points)
+    changed = sorted((p for p, t in _files_under(path).items() if before.get(p) != t),
+                     key=lambda p: (len(p.parts), p))
+    print_written(changed[:limit])
+    if len(changed) > limit:
+        print(f"wrote: ... and {len(changed) - limit} more files under {path}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -50,28 +135,42 @@ def cmd_run(args) -> int:
     from pendulab.studies import run_study
 
     sc = _scenario(args)
+    backends = args.backend.split(",")
+    if "all" in backends:
+        from pendulab.registry import backend_names
+
+        backends = backend_names()
     outdir = Path(args.output or Path("out") / sc.name)
-    with staged_output(outdir) as stage:
-        paths = run_study(sc, args.backend, stage, csv=args.csv)
-    for p in paths:
-        print(outdir / Path(p).relative_to(stage))
+    # several backends: one folder each, so that no run overwrites another's files
+    targets = {b: outdir / b if len(backends) > 1 else outdir for b in backends}
+    for backend, target in targets.items():
+        with staged_output(target) as stage:
+            paths = run_study(sc, backend, stage, csv=args.csv)
+        print_written(target / Path(p).relative_to(stage) for p in paths)
     return 0
 
 
 def cmd_list(args) -> int:
-    from pendulab.registry import backend_names
-    from pendulab.scenario import list_scenarios
+    import tomllib
+
+    from pendulab.registry import backend_names, get_backend
+    from pendulab.scenario import list_scenarios, resolve_path, variant_description
 
     print("scenarios:")
     for name in list_scenarios():
         try:
             sc = load_scenario(name)
-            print(f"  {name:36s} [{', '.join(sc.tags)}] {sc.description}")
         except ScenarioError as exc:
             print(f"  {name:36s} (invalid: {exc})")
+            continue
+        description = sc.description
+        if sc.variant:
+            path, _ = resolve_path(name)
+            data = tomllib.loads(path.read_text())
+            data.setdefault("name", sc.name)
+            description = variant_description(data, sc.variant)
+        print(f"  {name:36s} [{', '.join(sc.tags)}] {description}")
     print("backends:")
-    from pendulab.registry import get_backend
-
     for name in backend_names():
         try:
             b = get_backend(name)
@@ -82,13 +181,49 @@ def cmd_list(args) -> int:
 
 
 def cmd_show(args) -> int:
-    import json
+    from pendulab.scenario_toml import scenario_toml
 
-    sc = _scenario(args)
-    d = sc.to_dict()
-    d["hash"] = sc.hash
-    print(json.dumps(d, indent=2, default=str))
+    text = scenario_toml(_scenario(args))
+    if args.output:
+        out = Path(args.output)
+        out.write_text(text)
+        print_written([out])
+    else:
+        sys.stdout.write(text)
     return 0
+
+
+def cmd_new(args) -> int:
+    from pendulab.scenario_toml import scenario_template
+
+    base = args.base
+    out = Path(args.output or f"{args.name}.toml")
+    if out.exists() and not args.force:
+        raise UserError(f"--output '{out}': exists (pass --force to overwrite it)")
+    base_sc = load_scenario(base)
+    if Path(base).exists():
+        # a local base is named relative to the new file, as ``base =`` resolves it
+        base = os.path.relpath(Path(base).resolve(), out.resolve().parent)
+    text = scenario_template(args.name, base, base_sc)
+    out.write_text(text)
+    load_scenario(out)  # a template that does not load is a bug: fail here, not later
+    print_written([out])
+    return 0
+
+
+def _reporting_writes(run):
+    """``run(args)`` followed by a ``wrote:`` line for each file it wrote under
+    ``args.output`` (commands whose modules write a folder without listing it)."""
+
+    def command(args) -> int:
+        out = Path(args.output)
+        before = _files_under(out)
+        code = run(args)
+        _print_changed(out, before)
+        return code
+
+    command.__doc__ = run.__doc__
+    return command
 
 
 def cmd_demo(args) -> int:
@@ -103,7 +238,7 @@ def cmd_export_mjcf(args) -> int:
     sc = _scenario(args)
     out = Path(args.output)
     export_mjcf(sc, out)
-    print(out)
+    print_written([out])
     return 0
 
 
@@ -114,7 +249,7 @@ def cmd_render(args) -> int:
 
         out = render_pymunk(_scenario(args), args.output, fps=args.fps,
                             size=parse_size(args.size), seconds=args.seconds)
-        print(out.get("video", args.output))
+        print_written([out.get("video", args.output)])
         return 0
     from pendulab.backends.mujoco.render import render_cli
 
@@ -154,102 +289,167 @@ def cmd_track(args) -> int:
 # ---------------------------------------------------------------------------------------------
 
 
-def _add_scenario(p: argparse.ArgumentParser, backend: bool = True) -> None:
-    p.add_argument("scenario", help="scenario file or bundled name (name:variant allowed)")
+def _add_scenario(p: argparse.ArgumentParser, backend: str = "one") -> None:
+    """The scenario argument, ``--set`` and (``backend`` = "one" or "list") ``--backend``."""
+    p.add_argument("scenario", help="a scenario file or a bundled name, NAME:VARIANT allowed "
+                                    "(pendulab list names them)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a scenario key (repeatable), e.g. excitation.omega=8.1")
-    if backend:
-        p.add_argument("--backend", default="reference", help="backend name (pendulab list)")
+                   help="override a scenario key (repeatable; the value is TOML), e.g. "
+                        "excitation.omega=8.1 or friction.mu=[0.01,0.01]")
+    if backend == "one":
+        p.add_argument("--backend", default="reference", type=one_backend_arg, metavar="NAME",
+                       help="the backend to run on (pendulab list names them; default "
+                            "reference)")
+    elif backend == "list":
+        p.add_argument("--backend", default="reference", type=backend_names_arg,
+                       metavar="NAME[,NAME...]",
+                       help="one backend, a comma list or 'all' (several: one sub-folder of "
+                            "OUTPUT each; default reference)")
+
+
+def _output(p: argparse.ArgumentParser, what: str, required: bool = True, **kw) -> None:
+    p.add_argument("-o", "--output", required=required, metavar=kw.pop("metavar", "PATH"),
+                   help=what, **kw)
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = ArgumentParser(prog="pendulab", description=__doc__.splitlines()[0])
-    ap.add_argument("--no-progress", action="store_true", help="hide progress bars")
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap.add_argument("--version", action=_VersionAction)
+    ap.add_argument("--no-progress", action="store_true",
+                    help="hide progress bars (also: environment PENDULAB_PROGRESS=0); "
+                         "accepted before or after the command")
+    # the global flags again on every command, so that they may follow it; SUPPRESS keeps a
+    # flag given before the command from being reset by the command's default
+    common = ArgumentParser(add_help=False)
+    common.add_argument("--no-progress", action="store_true", default=argparse.SUPPRESS,
+                        help="hide progress bars (also: environment PENDULAB_PROGRESS=0)")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                            parser_class=ArgumentParser)
 
-    p = sub.add_parser("run", help="run a scenario: trajectory.nc and plots")
-    _add_scenario(p)
-    p.add_argument("-o", "--output", help="output folder (default out/<scenario>)")
-    p.add_argument("--csv", action="store_true", help="also write trajectory.csv")
-    p.set_defaults(func=cmd_run)
+    def command(name: str, help: str, func) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help, description=help, parents=[common])
+        p.set_defaults(func=func)
+        return p
 
-    p = sub.add_parser("list", help="list scenarios and backends")
-    p.set_defaults(func=cmd_list)
+    p = command("run", "run a scenario: trajectory.nc and plots (or its figure study)", cmd_run)
+    _add_scenario(p, backend="list")
+    _output(p, "output folder (default out/<scenario name>)", required=False)
+    p.add_argument("--csv", action="store_true",
+                   help="also write trajectory.csv (time and state, SI units)")
 
-    p = sub.add_parser("show", help="print a scenario's resolved parameters")
-    _add_scenario(p, backend=False)
-    p.set_defaults(func=cmd_show)
+    command("list", "list the bundled scenarios (with their variants) and the backends",
+            cmd_list)
 
-    p = sub.add_parser("demo", help="the main job: default scenario on every backend, "
-                                    "plots, report and video in out/")
-    p.add_argument("-o", "--output", default="out")
+    p = command("show", "print a scenario's resolved parameters as TOML that 'pendulab run' "
+                        "reads back", cmd_show)
+    _add_scenario(p, backend="none")
+    _output(p, "write the TOML to this file instead of standard output", required=False,
+            metavar="FILE.toml")
+
+    p = command("new", "write a commented scenario file that starts from another scenario",
+                cmd_new)
+    p.add_argument("name", help="the new scenario's name (the file is NAME.toml)")
+    p.add_argument("--from", dest="base", default="fig09_bifurcation", metavar="SCENARIO",
+                   help="the scenario it starts from: a bundled name or a file (default "
+                        "fig09_bifurcation)")
+    _output(p, "where to write it (default ./NAME.toml)", required=False, metavar="FILE.toml")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+
+    p = command("demo", "the main job: default scenario on every backend, plots, report and "
+                        "video in out/", _reporting_writes(cmd_demo))
+    _output(p, "output folder (default out)", required=False, default="out", metavar="DIR")
     p.add_argument("--quick", action="store_true", help="shorter runs (for tests)")
-    p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("export-mjcf", help="write the scenario's MuJoCo model")
-    _add_scenario(p, backend=False)
-    p.add_argument("-o", "--output", required=True)
-    p.set_defaults(func=cmd_export_mjcf)
+    p = command("export-mjcf", "write the scenario's MuJoCo model (MJCF XML)", cmd_export_mjcf)
+    _add_scenario(p, backend="none")
+    _output(p, "the model file to write (.xml)", metavar="FILE.xml")
 
-    p = sub.add_parser("render", help="render a video of a scenario (MuJoCo off-screen; "
-                                      "--backend pymunk draws pymunk's scene with matplotlib)")
+    p = command("render", "render a video of a scenario (MuJoCo off-screen; --backend pymunk "
+                          "draws pymunk's scene with matplotlib)", cmd_render)
     _add_scenario(p)
-    p.add_argument("-o", "--output", required=True, help="video file (.mp4)")
-    p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--size", default="640x480")
-    p.add_argument("--seconds", type=float, default=None)
-    p.add_argument("--camera", default=None)
+    _output(p, "video file (.mp4)", metavar="FILE.mp4")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--size", default="640x480", metavar="WxH",
+                   help="frame size in pixels, e.g. 640x480 (default)")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="length of the video in s of simulated time (default: the scenario's)")
+    p.add_argument("--camera", default=None, choices=CAMERAS,
+                   help="MuJoCo camera: front (the rig face-on, default) or wide")
     p.add_argument("--markers", action="store_true", help="draw the paper's coloured markers")
-    p.set_defaults(func=cmd_render)
 
-    p = sub.add_parser("validate", help="compare engines with the reference")
-    p.add_argument("scenarios", nargs="*", help="scenarios (default: the quick set)")
-    p.add_argument("--backends", default="all")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE")
-    p.add_argument("--check", action="store_true", help="exit 1 when a metric regressed")
-    p.add_argument("--update-baselines", action="store_true")
-    p.add_argument("--report", default=None, help="write an HTML report here")
-    p.add_argument("--baselines", default=None, help="baselines file (default: checked-in)")
+    p = command("validate", "compare engines with the reference (a table; --check against "
+                            "the baselines)", cmd_validate)
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                   help="scenarios to compare on (default: the quick set)")
+    p.add_argument("--backend", dest="backends", default="all", type=backend_names_arg,
+                   metavar="NAME[,NAME...]",
+                   help="engines to compare: one, a comma list or 'all' (default all)")
+    # the old spelling, kept so that scripts written for it still work
+    p.add_argument("--backends", dest="backends", type=backend_names_arg,
+                   default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario key on every scenario (repeatable)")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 when a metric regressed past its baseline")
+    p.add_argument("--update-baselines", action="store_true",
+                   help="rewrite the baselines file with the measured values")
+    _output(p, "write the HTML report here", required=False, dest="report",
+            metavar="FILE.html")
+    p.add_argument("--report", dest="report", default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)  # the old spelling
+    p.add_argument("--baselines", default=None, metavar="FILE.toml",
+                   help="baselines file (default: the checked-in one)")
     p.add_argument("--full", action="store_true", help="full (offline) studies")
     _sweep_execution_args(p, resume="continue the orbit diagrams' stores (recompute nothing "
                                     "finished)")
-    p.add_argument("--store", default=None,
+    p.add_argument("--store", default=None, metavar="DIR",
                    help="folder of the orbit diagrams' per-point stores (default "
                         "out/validate/orbit)")
-    p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("sweep", help="orbit diagram (and Lyapunov exponents) over a parameter")
+    p = command("sweep", "orbit diagram (and Lyapunov exponents) over a parameter",
+                _reporting_writes(cmd_sweep))
     _add_scenario(p)
-    p.add_argument("--param", default=None)
-    p.add_argument("--values", default=None, help="start:stop:num or a comma list")
-    p.add_argument("--param2", default=None)
-    p.add_argument("--values2", default=None)
-    p.add_argument("--lyapunov", action="store_true")
+    p.add_argument("--param", default=None, metavar="KEY",
+                   help="the scenario key to sweep (default: the scenario's sweep.parameter)")
+    p.add_argument("--values", default=None, metavar="START:STOP:NUM|V1,V2,...",
+                   help="the swept values (in the key's unit): start:stop:num or a comma list "
+                        "(default: the scenario's sweep.values)")
+    p.add_argument("--param2", default=None, metavar="KEY",
+                   help="a second key, swept on an outer grid (2-D sweep)")
+    p.add_argument("--values2", default=None, metavar="START:STOP:NUM|V1,V2,...",
+                   help="the second key's values, as --values")
+    p.add_argument("--lyapunov", action="store_true",
+                   help="also the largest Lyapunov exponents at every point (1/s)")
     _sweep_execution_args(p, resume="continue the sweep in OUTPUT/store")
-    p.add_argument("--fresh", action="store_true", help="fresh starts instead of continuation")
-    p.add_argument("-o", "--output", required=True)
-    p.set_defaults(func=cmd_sweep)
+    p.add_argument("--fresh", action="store_true",
+                   help="fresh starts at every point instead of continuation")
+    _output(p, "output folder", metavar="DIR")
 
-    p = sub.add_parser("poincare", help="Poincare / stroboscopic map and phase plane")
+    p = command("poincare", "Poincare / stroboscopic map and phase plane",
+                _reporting_writes(cmd_poincare))
     _add_scenario(p)
-    p.add_argument("--section", default="stroboscopic",
-                   help="'stroboscopic' or a hyperplane 'VAR=VALUE' e.g. phi1=0")
-    p.add_argument("-o", "--output", required=True)
-    p.set_defaults(func=cmd_poincare)
+    p.add_argument("--section", default="stroboscopic", metavar="stroboscopic|VAR=VALUE",
+                   help="'stroboscopic' (once per forcing period, default) or a hyperplane "
+                        "VAR=VALUE in the variable's unit, e.g. phi1=0")
+    _output(p, "output folder", metavar="DIR")
 
-    p = sub.add_parser("lyapunov", help="Lyapunov spectrum and Kaplan-Yorke dimension")
+    p = command("lyapunov", "Lyapunov spectrum (1/s) and Kaplan-Yorke dimension",
+                _reporting_writes(cmd_lyapunov))
     _add_scenario(p)
-    p.add_argument("--check-convergence", action="store_true")
-    p.add_argument("-o", "--output", required=True)
-    p.set_defaults(func=cmd_lyapunov)
+    p.add_argument("--check-convergence", action="store_true",
+                   help="rerun at other settings and flag exponents that move")
+    _output(p, "output folder", metavar="DIR")
 
-    p = sub.add_parser("track", help="track coloured markers in a video")
-    p.add_argument("video")
-    p.add_argument("--markers", default=None)
-    p.add_argument("--calibration", default=None)
-    p.add_argument("--l20", type=float, default=None)
-    p.add_argument("-o", "--output", required=True)
-    p.set_defaults(func=cmd_track)
+    p = command("track", "track coloured markers in a video", cmd_track)
+    p.add_argument("video", help="the video file (.mp4)")
+    p.add_argument("--markers", default=None, metavar="FILE.toml",
+                   help="marker colours (default: the paper's)")
+    p.add_argument("--calibration", default=None, metavar="FILE.toml",
+                   help="camera calibration (render writes VIDEO.calibration.toml); without "
+                        "it positions stay in pixels")
+    p.add_argument("--l20", type=float, default=None, metavar="METRES",
+                   help="rest length l20 of the m1-m2 link in m, to recover l2")
+    _output(p, "tracks file (.nc)", metavar="FILE.nc")
     return ap
 
 
@@ -259,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
     argument) is one ``error:`` line and exit code 2. Anything else is a bug: a traceback."""
     try:
         args = build_parser().parse_args(argv)
-        _progress(not args.no_progress)
+        _progress(args)
         return int(args.func(args) or 0)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -5,21 +5,24 @@ engine options. Every key has a default (the paper's Fig. 9 set; the file format
 ``docs/scenarios.md``), unknown keys are errors, and every user error is a
 :class:`ScenarioError` whose message names the key and the offending value.
 
-A scenario file may say ``base = "other.toml"`` (resolved next to it) to start from another
-file, and may hold ``[variants.<name>]`` tables of dotted overrides; ``name:variant`` selects
-one (``conservative:quick``), which also adds the tag ``<name>`` to the scenario's tags.
+A scenario file may say ``base = "other.toml"`` (resolved next to it) or ``base =
+"fig09_bifurcation"`` (a bundled name) to start from another file, and may hold
+``[variants.<name>]`` tables of dotted overrides (and an optional ``description`` of the
+variant); ``name:variant`` selects one (``conservative:quick``), which also adds the tag
+``<name>`` to the scenario's tags.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import json
 import math
 import tomllib
 import types
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,11 +33,13 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "check_section",
+    "did_you_mean",
     "field_choices",
     "load_scenario",
     "list_scenarios",
     "scenario_dir",
     "parse_overrides",
+    "variant_description",
 ]
 
 
@@ -91,6 +96,15 @@ def _err(key: str, value: Any, why: str) -> ScenarioError:
     if isinstance(value, tuple):
         value = list(value)
     return ScenarioError(f"scenario key {_quote(key)} = {value!r}: {why}")
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """``" (did you mean 'x'?)"`` for the closest of ``candidates`` to a mistyped ``word``,
+    or ``""`` when none is close."""
+    close = difflib.get_close_matches(word, list(candidates), n=3)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(f"'{c}'" for c in close) + "?)"
 
 
 def _join(prefix: str, name: str) -> str:
@@ -480,7 +494,8 @@ def _build_dc(cls: type, data: Any, prefix: str) -> Any:
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
-            raise _err(f"{prefix}.{key}" if prefix else key, data[key], "unknown key")
+            raise _err(f"{prefix}.{key}" if prefix else key, data[key],
+                       "unknown key" + did_you_mean(str(key), names))
     kwargs = {}
     for f in dataclasses.fields(cls):
         if f.name not in data:
@@ -547,7 +562,8 @@ def _check_key(key: str, value: Any) -> None:
         fields = {f.name for f in dataclasses.fields(cls)}
         if part not in fields:
             where = _quote(".".join(parts[:depth])) if depth else "a scenario"
-            raise _err(key, value, f"unknown key (no {_quote(part)} in {where})")
+            raise _err(key, value, f"unknown key (no {_quote(part)} in {where})"
+                       + did_you_mean(part, fields))
         if part in _FREE_TABLES:
             return
         tp = typing.get_type_hints(cls)[part]
@@ -612,12 +628,27 @@ def _read_toml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     base = data.get("base")
     if base is not None:
         if not isinstance(base, str):
-            raise _err("base", base, "expected a file name")
-        parent = _read_toml((path.parent / base).resolve(), seen + (path,))
+            raise _err("base", base, "expected a file name or a bundled scenario name")
+        parent = _read_toml(_base_path(path, base), seen + (path,))
         parent.pop("variants", None)
         parent.pop("tags", None) if "tags" in data else None
         data = _deep_merge(parent, data)
     return data
+
+
+def _bundled(name: str) -> Path:
+    return scenario_dir() / (name if name.endswith(".toml") else name + ".toml")
+
+
+def _base_path(path: Path, base: str) -> Path:
+    """``base`` of the file at ``path``: a file next to it, else a bundled scenario name."""
+    beside = (path.parent / base).resolve()
+    if beside.exists():
+        return beside
+    if _bundled(base).exists():
+        return _bundled(base).resolve()
+    raise _err("base", base, f"neither a file next to '{path}' nor a bundled scenario"
+               + did_you_mean(base, list_scenarios(with_variants=False)))
 
 
 def resolve_path(name_or_path: str | Path) -> tuple[Path, str]:
@@ -630,10 +661,11 @@ def resolve_path(name_or_path: str | Path) -> tuple[Path, str]:
         p = Path(text)
     if p.exists():
         return p, variant
-    bundled = scenario_dir() / (text if text.endswith(".toml") else text + ".toml")
+    bundled = _bundled(text)
     if bundled.exists():
         return bundled, variant
-    raise ScenarioError(f"scenario '{name_or_path}': not found (neither a file nor a bundled name)")
+    raise ScenarioError(f"scenario '{name_or_path}': not found (neither a file nor a bundled name)"
+                        + did_you_mean(str(name_or_path), list_scenarios()))
 
 
 def load_scenario(
@@ -656,11 +688,13 @@ def load_scenario(
     if variant:
         if variant not in variants:
             raise _err("variant", variant, "not defined in " + str(p)
-                       + (f" (defined: {', '.join(variants)})" if variants else ""))
+                       + (did_you_mean(variant, variants)
+                          or (f" (defined: {', '.join(variants)})" if variants else "")))
         table = variants[variant]
         if not isinstance(table, Mapping):
             raise _err(f"variants.{variant}", table, "expected a table")
-        for key, value in _flatten(table):
+        data["description"] = variant_description(data, variant)
+        for key, value in _flatten(_overrides_of(table)):
             _set_dotted(data, key, value)
         tags = data.get("tags", [])
         if isinstance(tags, list) and variant not in tags:
@@ -678,6 +712,22 @@ def _flatten(table: Mapping, prefix: str = ""):
             yield from _flatten(v, key)
         else:
             yield key, v
+
+
+def _overrides_of(variant_table: Mapping) -> dict:
+    # a variant's own "description" describes the variant; it is not an override of the base's
+    return {k: v for k, v in variant_table.items() if k != "description"}
+
+
+def variant_description(data: Mapping[str, Any], variant: str) -> str:
+    """What a variant is: its own ``description`` key if it has one, otherwise
+    ``"variant of BASE: <its overrides>"`` (``data`` is the scenario file's raw table)."""
+    table = data.get("variants", {}).get(variant, {})
+    own = table.get("description") if isinstance(table, Mapping) else None
+    if isinstance(own, str) and own:
+        return own
+    overrides = ", ".join(f"{k} = {json.dumps(v)}" for k, v in _flatten(_overrides_of(table)))
+    return f"variant of {data.get('name', '?')}: {overrides or 'no overrides'}"
 
 
 def list_scenarios(with_variants: bool = True) -> list[str]:

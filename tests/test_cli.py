@@ -84,13 +84,13 @@ def test_list_and_show(capsys):
         assert name in text
     assert run_cli("show", "fig09_bifurcation", "--set", "excitation.omega=8.5") == 0
     text = capsys.readouterr().out
-    assert '"omega": 8.5' in text and '"hash"' in text
+    assert "omega = 8.5" in text and "hash " in text
 
 
 def test_console_script_entry_point():
     r = subprocess.run([sys.executable, "-m", "pendulab.cli", "show", "sam_limit"],
                        capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and '"connection": "none"' in r.stdout
+    assert r.returncode == 0 and 'connection = "none"' in r.stdout
     r = subprocess.run([sys.executable, "-m", "pendulab.cli", "run", "x.toml"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr

@@ -105,10 +105,10 @@ def validate_cli(args) -> int:
     if getattr(args, "update_baselines", False):
         data = B.update(res.measured(), B.load_baselines(path) if path is None or
                         Path(path).exists() else {}, res.orbit_grid_sizes())
-        print(f"baselines written: {B.save_baselines(data, path)}")
+        print(f"wrote: {B.save_baselines(data, path)}")
     report = getattr(args, "report", None)
     if report:
         from pendulab.validation.report import write_report
 
-        print(f"report: {write_report(res, report, baselines=path)}")
+        print(f"wrote: {write_report(res, report, baselines=path)}")
     return code

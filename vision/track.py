@@ -293,5 +293,5 @@ def track_main(
     ds = track_video(video, markers, calibration, l20=l20, progress=progress)
     write_tracks(ds, output)
     print(summarize(ds))
-    print(f"wrote {output}")
+    print(f"wrote: {output}")
     return 0

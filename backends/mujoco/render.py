@@ -305,10 +305,10 @@ def render_cli(args) -> int:
     sc = load_scenario(args.scenario, parse_overrides(args.set))
     out = render_video(sc, args.output, fps=float(args.fps), size=parse_size(args.size),
                        seconds=args.seconds, camera=args.camera, markers=bool(args.markers))
-    print(out["video"])
+    print(f"wrote: {out['video']}")
     for key in ("calibration", "truth"):
         if key in out:
-            print(out[key])
+            print(f"wrote: {out[key]}")
     if out["status"] != "completed":
         print(f"warning: the run ended early ({out['status']})", file=sys.stderr)
     return 0
