@@ -180,13 +180,20 @@ def cmd_list(args) -> int:
     return 0
 
 
+def _write_text(path: Path, text: str) -> None:
+    try:
+        path.write_text(text)
+    except OSError as exc:
+        raise UserError(f"--output '{path}': cannot be written ({exc.strerror})") from None
+
+
 def cmd_show(args) -> int:
     from pendulab.scenario_toml import scenario_toml
 
     text = scenario_toml(_scenario(args))
     if args.output:
         out = Path(args.output)
-        out.write_text(text)
+        _write_text(out, text)
         print_written([out])
     else:
         sys.stdout.write(text)
@@ -204,9 +211,12 @@ def cmd_new(args) -> int:
     if Path(base).exists():
         # a local base is named relative to the new file, as ``base =`` resolves it
         base = os.path.relpath(Path(base).resolve(), out.resolve().parent)
-    text = scenario_template(args.name, base, base_sc)
-    out.write_text(text)
-    load_scenario(out)  # a template that does not load is a bug: fail here, not later
+    _write_text(out, scenario_template(args.name, base, base_sc))
+    try:
+        load_scenario(out)  # a template that does not load is a bug: fail here, not later
+    except BaseException:
+        out.unlink()
+        raise
     print_written([out])
     return 0
 

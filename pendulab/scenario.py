@@ -504,6 +504,10 @@ def _build_dc(cls: type, data: Any, prefix: str) -> Any:
         tp = hints[f.name]
         value = data[f.name]
         if dataclasses.is_dataclass(tp):
+            if isinstance(value, Mapping) and f.default_factory is not dataclasses.MISSING:
+                # a partial table completes the field's own default (sweep.values2 is 0:0:0),
+                # not the section class's
+                value = _deep_merge(to_dict(f.default_factory()), value)
             kwargs[f.name] = _build_dc(tp, value, key)
         elif f.name == "options":
             if not isinstance(value, Mapping):

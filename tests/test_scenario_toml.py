@@ -162,3 +162,10 @@ def test_a_variant_description_key_is_its_description_not_an_override(tmp_path):
     sc = load_scenario(f"{path}:slow")
     assert sc.description == "slower" and sc.excitation.omega == 7.0
     assert load_scenario(path).description == "the base"
+
+
+def test_a_partial_table_completes_the_fields_own_default(tmp_path):
+    path = tmp_path / "x.toml"
+    path.write_text('[sweep.values2]\nnum = 3\n')
+    values2 = load_scenario(path).sweep.values2
+    assert (values2.start, values2.stop, values2.num) == (0.0, 0.0, 3)
