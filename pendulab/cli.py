@@ -323,7 +323,9 @@ def _output(p: argparse.ArgumentParser, what: str, required: bool = True, **kw) 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = ArgumentParser(prog="pendulab", description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog="pendulab", description="Simulate, compare and study the double "
+                        "variable-length pendulum rig on the reference ODE and three engines "
+                        "('pendulab COMMAND --help' for a command's options).")
     ap.add_argument("--version", action=_VersionAction)
     ap.add_argument("--no-progress", action="store_true",
                     help="hide progress bars (also: environment PENDULAB_PROGRESS=0); "

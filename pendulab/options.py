@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from pendulab.scenario import Scenario, ScenarioError
+from pendulab.scenario import Scenario, ScenarioError, did_you_mean
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,8 @@ def resolve_options(scenario: Scenario, backend: str,
     for key, value in raw.items():
         if key not in schema:
             raise ScenarioError(f"scenario key 'backends.{backend}.{key}' = {value!r}: unknown "
-                                f"option (known: {', '.join(sorted(schema))})")
+                                f"option (known: {', '.join(sorted(schema))})"
+                                + did_you_mean(key, schema))
     for key, opt in schema.items():
         value = raw.get(key, opt.default)
         full = f"backends.{backend}.{key}"

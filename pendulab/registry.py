@@ -16,7 +16,7 @@ import sys
 from functools import cache
 from importlib.metadata import EntryPoint, entry_points
 
-from pendulab.scenario import ScenarioError
+from pendulab.scenario import ScenarioError, did_you_mean
 
 BACKEND_GROUP = "pendulab.backends"
 #: the bundled backends first, in this order; others after them by name
@@ -47,5 +47,6 @@ def get_backend(name: str):
     """An instance of the named backend (raises ScenarioError for an unknown name)."""
     eps = _entry_points(BACKEND_GROUP)
     if name not in eps:
-        raise ScenarioError(f"backend '{name}': unknown (registered: {', '.join(backend_names())})")
+        raise ScenarioError(f"backend '{name}': unknown (registered: {', '.join(backend_names())})"
+                            + did_you_mean(name, backend_names()))
     return _instance(eps[name])

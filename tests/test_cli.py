@@ -192,3 +192,15 @@ def test_hypothesis_bad_overrides_name_the_key(key, value):
     # quoted as the key at fault, or (a cross-field rule) named as the bound it sets
     assert f"'{name}'" in lines[0] or repr(name) in lines[0] or (
         "." in name and re.search(rf"(?<![\w.]){re.escape(name)}(?![\w.])", lines[0])), lines[0]
+
+
+def test_run_on_a_comma_list_of_backends_writes_one_folder_each(tmp_path, capsys):
+    out = tmp_path / "two"
+    assert run_cli("run", "engine_agreement:quick", "--backend", "reference,pymunk", "--set",
+                   "simulation.t_end=0.1", "-o", str(out)) == 0
+    printed = capsys.readouterr().out.splitlines()
+    for backend in ("reference", "pymunk"):
+        path = out / backend / "trajectory.nc"
+        assert read_trajectory(path).attrs["backend"] == backend
+        assert f"wrote: {path}" in printed
+    assert all(line.startswith("wrote: ") for line in printed)

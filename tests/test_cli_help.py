@@ -106,3 +106,15 @@ def test_one_backend_commands_refuse_a_list(capsys):
     assert main(["sweep", "fig09_bifurcation:quick", "--backend", "mujoco,exudyn",
                  "-o", "x"]) == 2
     assert "one backend" in capsys.readouterr().err
+
+
+def test_without_the_flag_the_environment_setting_stands(monkeypatch, capsys):
+    """PENDULAB_PROGRESS=0 (read at import) is not switched back on by a command."""
+    from pendulab import progress
+
+    monkeypatch.setitem(progress._ENABLED, 0, False)
+    assert main(["list"]) == 0
+    assert not progress.enabled()
+    monkeypatch.setitem(progress._ENABLED, 0, True)
+    assert main(["list", "--no-progress"]) == 0
+    assert not progress.enabled()

@@ -169,3 +169,13 @@ def test_a_partial_table_completes_the_fields_own_default(tmp_path):
     path.write_text('[sweep.values2]\nnum = 3\n')
     values2 = load_scenario(path).sweep.values2
     assert (values2.start, values2.stop, values2.num) == (0.0, 0.0, 3)
+
+
+def test_mistyped_engine_option_and_backend_say_did_you_mean():
+    import pendulab
+
+    sc = load_scenario("conservative:quick", {"backends.mujoco.timestpe": 1e-4})
+    with pytest.raises(ScenarioError, match="did you mean 'timestep'"):
+        pendulab.simulate(sc, backend="mujoco")
+    with pytest.raises(ScenarioError, match="did you mean 'pymunk'"):
+        pendulab.simulate("conservative:quick", backend="pymunc")
