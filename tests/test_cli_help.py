@@ -108,13 +108,27 @@ def test_one_backend_commands_refuse_a_list(capsys):
     assert "one backend" in capsys.readouterr().err
 
 
-def test_without_the_flag_the_environment_setting_stands(monkeypatch, capsys):
+def test_without_the_flag_the_environment_setting_stands(capsys):
     """PENDULAB_PROGRESS=0 (read at import) is not switched back on by a command."""
     from pendulab import progress
 
-    monkeypatch.setitem(progress._ENABLED, 0, False)
-    assert main(["list"]) == 0
-    assert not progress.enabled()
-    monkeypatch.setitem(progress._ENABLED, 0, True)
-    assert main(["list", "--no-progress"]) == 0
-    assert not progress.enabled()
+    was = progress.enabled()
+    try:
+        progress.set_enabled(False)
+        assert main(["list"]) == 0
+        assert not progress.enabled()
+        progress.set_enabled(True)
+        assert main(["list", "--no-progress"]) == 0
+        assert not progress.enabled()
+    finally:
+        progress.set_enabled(was)
+
+
+def test_camera_choices_are_the_cameras_of_the_mujoco_rig():
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+
+    import pendulab.backends.mujoco as mj
+
+    tree = ET.parse(Path(mj.__file__).parent / "rig.xml")
+    assert tuple(c.get("name") for c in tree.iter("camera")) == CAMERAS
