@@ -206,7 +206,7 @@ def cmd_new(args) -> int:
     base = args.base
     out = Path(args.output or f"{args.name}.toml")
     if out.exists() and not args.force:
-        raise UserError(f"--output '{out}': exists (pass --force to overwrite it)")
+        raise UserError(f"'{out}': exists (pass --force to overwrite it, or -o another path)")
     base_sc = load_scenario(base)
     if Path(base).exists():
         # a local base is named relative to the new file, as ``base =`` resolves it
