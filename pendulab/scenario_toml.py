@@ -37,10 +37,10 @@ def scenario_toml(scenario: Scenario) -> str:
 
 def _value(value: Any) -> str:
     """One TOML value as it appears after ``key =``, on one line (tomli_w breaks arrays over
-    lines; a commented-out key must stay on its line)."""
-    text = tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
-    one_line = " ".join(line.strip() for line in text.splitlines())
-    return one_line.replace("[ ", "[").replace(", ]", "]")
+    lines; a commented-out key must stay on its line). Tables do not occur here."""
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
 
 
 def _field_comments(cls: type) -> dict[str, str]:
