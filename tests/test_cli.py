@@ -84,13 +84,13 @@ def test_list_and_show(capsys):
         assert name in text
     assert run_cli("show", "fig09_bifurcation", "--set", "excitation.omega=8.5") == 0
     text = capsys.readouterr().out
-    assert '"omega": 8.5' in text and '"hash"' in text
+    assert "omega = 8.5" in text and "hash " in text
 
 
 def test_console_script_entry_point():
     r = subprocess.run([sys.executable, "-m", "pendulab.cli", "show", "sam_limit"],
                        capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and '"connection": "none"' in r.stdout
+    assert r.returncode == 0 and 'connection = "none"' in r.stdout
     r = subprocess.run([sys.executable, "-m", "pendulab.cli", "run", "x.toml"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
@@ -192,3 +192,15 @@ def test_hypothesis_bad_overrides_name_the_key(key, value):
     # quoted as the key at fault, or (a cross-field rule) named as the bound it sets
     assert f"'{name}'" in lines[0] or repr(name) in lines[0] or (
         "." in name and re.search(rf"(?<![\w.]){re.escape(name)}(?![\w.])", lines[0])), lines[0]
+
+
+def test_run_on_a_comma_list_of_backends_writes_one_folder_each(tmp_path, capsys):
+    out = tmp_path / "two"
+    assert run_cli("run", "engine_agreement:quick", "--backend", "reference,pymunk", "--set",
+                   "simulation.t_end=0.1", "-o", str(out)) == 0
+    printed = capsys.readouterr().out.splitlines()
+    for backend in ("reference", "pymunk"):
+        path = out / backend / "trajectory.nc"
+        assert read_trajectory(path).attrs["backend"] == backend
+        assert f"wrote: {path}" in printed
+    assert all(line.startswith("wrote: ") for line in printed)
