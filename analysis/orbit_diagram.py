@@ -45,7 +45,7 @@ if TYPE_CHECKING:
     from pendulab.scenario import Scenario
 
 __all__ = ["OrbitContext", "orbit_point", "orbit_chains", "parse_values", "period_features",
-           "BASIS_TRANSIENT"]
+           "periods_across_chains", "BASIS_TRANSIENT"]
 
 BASIS_TRANSIENT = 50.0
 """Longest tangent-basis transient (s) of a sweep point. Its orbit starts on the attractor
@@ -88,18 +88,40 @@ def period_features(y: np.ndarray) -> np.ndarray:
     """Bounded, continuous coordinates of 8-D samples for period detection:
     [l1, l2, sin phi1, cos phi1, sin phi2, cos phi2] (m and dimensionless).
 
-    The angles must be wrapped: m1 can whirl over the top (phi1 ~ 2456 rad after 8000 periods
-    at omega = 8.3), and raw unwrapped angles would both split one cluster into many and
-    inflate the RMS scale of the relative cluster-size test."""
+    The angles must be wrapped: a pendulum that swings over the top (m1 circled a point pulley
+    15-175 times in Fig. 9 below omega = 8.0 before the l1 bound was physical) has unbounded
+    angles, which would both split one phase's points apart and inflate the RMS size that
+    the recurrence threshold scales with."""
     return np.column_stack([y[:, 0], y[:, 1], np.sin(y[:, 2]), np.cos(y[:, 2]),
                             np.sin(y[:, 3]), np.cos(y[:, 3])])
 
 
-def _period_of(y: np.ndarray, max_period: int) -> int:
-    """Detected period (0: none) of the recorded samples, see :func:`period_features`."""
+def _period_of(y: np.ndarray, max_period: int, rtol: float | None = None,
+               atol: float | None = None) -> int:
+    """Detected period (0: none, -1: too few samples) of the recorded samples, see
+    :func:`period_features`; ``rtol`` / ``atol``: the run's integration tolerances, which set
+    the threshold's noise floor (:func:`.periods.recurrence_threshold`)."""
     if y.shape[0] < 4:
         return -1
-    return detect_period(period_features(y), max_period=max_period)
+    return detect_period(period_features(y), max_period=max_period, rtol=rtol, atol=atol)
+
+
+def periods_across_chains(values: Sequence[float], periods: Sequence[int]) -> dict[float, int]:
+    """The period of each parameter value that every chain through it detected (both
+    continuation directions, fresh starts ...), 0 where the chains disagree: a label that
+    depends on the chain is not a property of the attractor at that value. ``values[i]`` and
+    ``periods[i]``: one sweep point each."""
+    found: dict[float, set[int]] = {}
+    for v, p in zip(values, periods, strict=True):
+        found.setdefault(float(v), set()).add(int(p))
+    return {v: (ps.pop() if len(ps) == 1 else 0) for v, ps in found.items()}
+
+
+def _tolerances(sc: Scenario, ctx: OrbitContext) -> tuple[float | None, float | None]:
+    """(rtol, atol) of the reference integrator; an engine's error is its step's (None)."""
+    if ctx.backend != "reference":
+        return None, None
+    return sc.simulation.rtol, sc.simulation.atol
 
 
 def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
@@ -125,7 +147,7 @@ def orbit_point(params: dict[str, Any], initial_state: np.ndarray | None,
         "periods_done": int(res.periods_done),
         "t_final": float(res.t_final),
         "start": "fresh" if initial_state is None else "continued",
-        "period": _period_of(res.y, ctx.max_period) if completed else -1,
+        "period": _period_of(res.y, ctx.max_period, *_tolerances(sc, ctx)) if completed else -1,
         "n_rhs": int(res.n_rhs),
         "wall_s_orbit": time.perf_counter() - start,
     }

@@ -8,15 +8,19 @@ along the slow direction), far more than ``atol``. Hence two ways to set the tol
 - ``tol=<float>``: an absolute distance, in the units of the samples (m, rad, m/s ...). Scale it
   to the integration error, e.g. ``tol = C * (atol + rtol * max|x|)`` with ``C`` of order 1e3
   for weakly contracting orbits, or a few times the spread of a known period-1 run;
-- ``tol=None``: the robust option. The points are clustered (single linkage,
-  ``scipy.cluster.hierarchy``); a cut is accepted where the merge heights jump by at least
-  ``gap_ratio`` (clusters much tighter than their separation), and the number of clusters is the
-  period if the cluster labels repeat with exactly that period and every cluster is small: its
-  bounding-box diagonal at most ``rel_tol`` times the RMS size of the points (about the origin;
-  for states near the origin pass ``tol`` instead). Single linkage follows a slow drift inside
-  a cluster, so the spread itself does not need to be known. A lone cluster (period 1) has no
-  gap to measure and is accepted on the size criterion alone. Without a size criterion a
-  banded chaotic attractor, whose bands are visited in a fixed order, would pass as periodic.
+- ``tol=None``: the robust option. The smallest period ``p`` is accepted whose recurrence
+  distance (the largest bounding-box diagonal of the points of one phase, ``x_n, x_{n+p},
+  x_{n+2p}, ...``; it bounds every ``|x_{n+kp} - x_n|``) is at most the threshold
+  :func:`recurrence_threshold`: the larger of ``rel_tol`` times the attractor's size (the RMS
+  norm of the points) and ``noise_factor (atol + rtol max|x|)``, the spread integration error
+  can give (pass the run's ``rtol``, ``atol``). Smallest first: point spreads far below the
+  threshold (2e-5 m on the period-1 orbit of Fig. 9, where a search for the finest clustering
+  once read period 1, 2 or 3 depending on the chain) cannot split one point into several.
+  Phases closer together than the threshold are not resolved: such a period-doubled orbit
+  reads as the lower period. A slow drift (a torus with a rotation number near a rational, a
+  transient left in) fails because a whole phase must fit under the threshold, not only
+  successive returns; a banded chaotic attractor, whose bands are visited in a fixed order,
+  fails on its band widths.
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["SetDistance", "detect_period", "set_distance"]
+__all__ = ["SetDistance", "detect_period", "recurrence_distance", "recurrence_threshold",
+           "set_distance"]
 
 FloatArray = NDArray[np.float64]
 
@@ -53,44 +58,42 @@ def _period_direct(x: FloatArray, max_period: int, tol: float) -> int:
     return 0
 
 
-def _labels_have_period(labels: NDArray[np.int32], p: int) -> bool:
-    """True if the label sequence repeats with period p and one cycle visits p clusters."""
-    if labels.size < 2 * p:
-        return False
-    return bool(np.all(labels[p:] == labels[:-p])) and np.unique(labels[:p]).size == p
-
-
 def _diagonal(x: FloatArray) -> float:
     """Bounding-box diagonal of a point set, a cheap upper bound of its diameter."""
     return float(np.linalg.norm(np.ptp(x, axis=0)))
 
 
-def _period_clustered(x: FloatArray, max_period: int, gap_ratio: float, rel_tol: float) -> int:
-    n = x.shape[0]
-    scale = float(np.sqrt(np.mean(np.sum(x * x, axis=1))))
-    limit = rel_tol * scale
-    if n >= 2:
-        # imported where used: scipy.cluster takes ~0.6 s to import, this module is numpy only
-        from scipy.cluster.hierarchy import fcluster, linkage
+def recurrence_distance(x: FloatArray, p: int) -> float:
+    """Largest bounding-box diagonal over the p phases ``x[j::p]`` of a sequence (units of x)."""
+    return max(_diagonal(x[j::p]) for j in range(p))
 
-        z = linkage(x, method="single")
-        heights = z[:, 2]  # non-decreasing for single linkage
-        tiny = 1e-12 * max(scale, 1e-300)
-        # Finest clustering first: a period-4 orbit can also be cut into 2 groups whose labels
-        # alternate, and that coarse cut must not win.
-        for c in range(min(max_period, n // 2), 1, -1):
-            below, above = heights[n - c - 1], heights[n - c]
-            if above < gap_ratio * max(below, tiny):
-                continue
-            labels = fcluster(z, t=c, criterion="maxclust")
-            # Tight clusters as well as a repeating sequence: a banded chaotic attractor also
-            # visits separated bands in a fixed order, but its bands are wide.
-            if _labels_have_period(labels, c) and all(
-                _diagonal(x[labels == label]) <= limit for label in np.unique(labels)
-            ):
-                return c
-    if n >= 2 and _diagonal(x) <= limit:
-        return 1
+
+def recurrence_threshold(samples: ArrayLike, *, rel_tol: float = 1e-2,
+                         rtol: float | None = None, atol: float | None = None,
+                         noise_factor: float = 1e3) -> float:
+    """Largest recurrence distance the robust mode accepts (units of the samples).
+
+    ``rel_tol`` times the attractor's size (RMS norm of the points about the origin), raised to
+    ``noise_factor (atol + rtol max|x|)`` where the integration tolerances are given: weak
+    contraction lets the error of a period-1 orbit walk about 1e3 times the local error.
+    """
+    x = _as_points(samples)
+    size = float(np.sqrt(np.mean(np.sum(x * x, axis=1)))) if x.size else 0.0
+    limit = rel_tol * size
+    if rtol is not None or atol is not None:
+        amax = float(np.max(np.abs(x))) if x.size else 0.0
+        limit = max(limit, noise_factor * ((atol or 0.0) + (rtol or 0.0) * amax))
+    return limit
+
+
+def _period_recurrent(x: FloatArray, max_period: int, limit: float) -> int:
+    n = x.shape[0]
+    for p in range(1, max_period + 1):
+        # at least two full cycles, so that a period is seen to repeat at all
+        if n < 2 * p:
+            break
+        if recurrence_distance(x, p) <= limit:
+            return p
     return 0
 
 
@@ -99,8 +102,10 @@ def detect_period(
     max_period: int = 64,
     tol: float | None = None,
     *,
-    gap_ratio: float = 10.0,
     rel_tol: float = 1e-2,
+    rtol: float | None = None,
+    atol: float | None = None,
+    noise_factor: float = 1e3,
 ) -> int:
     """Period of a stroboscopic sequence, 0 if none up to ``max_period`` (quasi-periodic/chaos).
 
@@ -110,18 +115,21 @@ def detect_period(
             distance, so rescale coordinates first if their sizes differ wildly).
         max_period: largest period looked for. A period ``p`` needs ``N >= 2 p`` samples.
         tol: absolute tolerance: the smallest ``p`` with ``|x_{n+p} - x_n| <= tol`` for every
-            recorded ``n`` is returned. ``None`` selects the robust clustering criterion (see
-            the module docstring).
-        gap_ratio: robust mode: how many times the separation between clusters must exceed
-            the largest single-linkage merge inside them.
-        rel_tol: robust mode: largest bounding-box diagonal of a cluster (the whole set for
-            period 1), relative to the RMS norm of the points.
+            recorded ``n`` is returned. ``None`` selects the robust recurrence criterion (see
+            the module docstring and :func:`recurrence_threshold`).
+        rel_tol: robust mode: the threshold relative to the RMS norm of the points.
+        rtol, atol: robust mode: the integration tolerances of the run (relative, and in the
+            units of the samples), which raise the threshold to ``noise_factor`` times the
+            local error bound; None: the size criterion alone.
+        noise_factor: robust mode: how far integration error can walk, in local error bounds.
     """
     if max_period < 1:
         raise ValueError(f"max_period must be >= 1, got {max_period}")
     x = _as_points(samples)
     if tol is None:
-        return _period_clustered(x, max_period, gap_ratio, rel_tol)
+        limit = recurrence_threshold(x, rel_tol=rel_tol, rtol=rtol, atol=atol,
+                                     noise_factor=noise_factor)
+        return _period_recurrent(x, max_period, limit)
     if tol < 0.0:
         raise ValueError(f"tol must be >= 0, got {tol}")
     return _period_direct(x, max_period, float(tol))

@@ -11,7 +11,8 @@ equations with M = 0 and no cable force describe m1 and m2). The exact stick-sli
 ``STICK1`` / ``STICK2`` (the bearing of O1 / O2 sticks: v1 = 0, i.e. M at
 rest, / v2 = l1' = 0) and ``NEG1`` / ``NEG2`` (slip direction at O1 / O2 negative: f_i = -mu_i;
 clear: +mu_i). When both pulleys see the same speed (``p[SS_LINKED]``) they stick together
-(``STICK1 | STICK2``) and slip together. Events: 0 l1 at its lower bound,
+(``STICK1 | STICK2``) and slip together. Events: 0 l1 at its lower bound
+``p[P.L1_MIN]`` (m1 touches the moving pulley),
 1 l1 at its upper bound Ln - s - X0 (or M at its pulley while slack), 2 the cable goes slack
 (T0 falls through 0) / re-tensions (its path length reaches Ln), 3 an optional Poincare
 hyperplane, 4 / 5 the stick-slip switch of O1 / O2 (slipping: s_i v_i falls through 0; sticking:
@@ -208,7 +209,7 @@ def _jac(conn, y, X0d, X0dd, Fem, f1, f2, p):
 def regular(y, p):
     """False where the mass matrix is singular (det A ~ l1^2 L2^2: l1 = 0 or L2 = 0), where
     LAPACK would raise. RK stages may probe l1 < 0 just past the bound; the equations stay
-    regular there, so the event at l1 = 0 is located normally."""
+    regular there, so the event at l1 = l1_min is located normally."""
     if y[0] == 0.0 or not np.isfinite(y[0]):
         return False
     if p[P.CONNECTION] == 0.0 and p[P.L20] + y[1] == 0.0:
@@ -315,7 +316,7 @@ def section_value(y, p):
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
     X0, X0d, X0dd = excitation(t, p)
-    g[0] = y[0]
+    g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
         g[1] = yM  # M reaches its pulley

@@ -39,6 +39,8 @@ SS_LINKED = 59
 # 1 (set by pendulab.integrator.rig for the analyses, never by pack): the smooth taut path of the
 # orbit diagrams, see models.kernel.rhs_analysis
 ANALYSIS_PATH = 60
+# l1's lower bound (m): the moving pulley's radius plus m1's radius (scenario Rig.l1_min)
+L1_MIN = 61
 TABLE = 64  # spline coefficients start here: 4 per interval
 
 CONNECTION_CODES = {"spring": 0, "cable": 1, "none": 2}
@@ -92,6 +94,7 @@ def pack(scenario, section=None) -> Packed:
     head[MU1], head[MU2] = f.mu
     head[EPS] = f.eps
     head[LINK_STIFFNESS] = r.link_cable_stiffness
+    head[L1_MIN] = r.l1_min
     from pendulab.models.actuators.excitation import excitation_from_scenario
 
     kind, prm = excitation_from_scenario(scenario).kernel_params()

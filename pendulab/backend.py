@@ -207,8 +207,10 @@ class EngineRun:
 
 def l1_bound(l1: float, yM: float, X0: float, slack: bool, rig) -> str | None:
     """The reference model's bound status of one sample, or None inside the bounds:
-    m1 at its pulley (l1 <= 0), M at its pulley (yM <= 0) or, taut, l1 >= Ln - s - X0."""
-    if l1 <= 0.0:
+    m1 against the moving pulley (l1 <= rig.l1_min, the pulley's radius plus m1's: the
+    reference kernel's event EV_L1_LOWER), M at its pulley (yM <= 0) or, taut,
+    l1 >= Ln - s - X0."""
+    if l1 <= rig.l1_min:
         return "l1_lower_bound"
     if yM <= 0.0 or (not slack and l1 >= rig.Ln - rig.s - X0):
         return "l1_upper_bound"

@@ -157,6 +157,16 @@ class Rig:
     cable: str = one_of("bilateral", ("bilateral", "unilateral"))
     # stiffness (N/m) of the tension-only m1-m2 rope used when connection = "cable"
     link_cable_stiffness: float = positive(1.0e5)
+    # m1 hangs below the moving pulley and stops against it at l1 = pulley_radius + m1_radius
+    # (m). The paper neglects the pulley's diameter and gives neither size; 15 mm (a 30 mm
+    # pulley) and 20 mm (m1 as a 40 mm body) are this project's stated choice (docs/physics.md)
+    pulley_radius: float = non_negative(0.015)
+    m1_radius: float = non_negative(0.020)
+
+    @property
+    def l1_min(self) -> float:
+        """l1's lower bound (m): m1's centre one pulley radius plus one m1 radius below O2."""
+        return self.pulley_radius + self.m1_radius
 
     def _check(self, prefix: str) -> None:
         if self.connection == "spring" and self.k <= 0:
@@ -397,9 +407,10 @@ class Scenario(_PicklesAsContent):
         rig, initial = self.rig, self.initial
         x0 = float(excitation_from_scenario(self).position(self.simulation.t_start))
         upper = rig.Ln - rig.s - x0
-        if not (0.0 < initial.l1 < upper):
+        if not (rig.l1_min < initial.l1 < upper):
             raise _err("initial.l1", initial.l1,
-                       f"must lie in (0, rig.Ln - rig.s - X0(0)) = (0, {upper:.6g}) m")
+                       "must lie in (rig.pulley_radius + rig.m1_radius, rig.Ln - rig.s - X0(0))"
+                       f" = ({rig.l1_min:.6g}, {upper:.6g}) m")
         if rig.connection == "spring" and rig.l20 + initial.l2 <= 0:
             raise _err("initial.l2", initial.l2,
                        f"rig.l20 + initial.l2 must be > 0 (rig.l20 = {rig.l20})")
