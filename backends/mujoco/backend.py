@@ -268,9 +268,11 @@ class MujocoBackend(EngineBackend):
                     break
                 w = read_world(run)
                 T = cable_tension(run.model, run.data)
-                # stop stepping at a bound: the model ends there (the template says which)
-                if l1_bound(math.hypot(w["x1"] - w["X0"], w["y1"]), w["yM"], w["X0"],
-                            not T > 0.0, r):
+                # stop stepping at a bound: the model ends there, with the bound's status
+                why = l1_bound(math.hypot(w["x1"] - w["X0"], w["y1"]), w["yM"], w["X0"],
+                               not T > 0.0, r)
+                if why:
+                    status = why
                     break
                 rows.append(w)
                 tension.append(T)
