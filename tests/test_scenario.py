@@ -200,7 +200,8 @@ def test_hypothesis_cli_overrides(key, value):
 def test_rules_are_checked_once_per_field():
     """Each rule fires for its own key, also where the key is only an override away."""
     cases = {
-        "rig.Ln": (0.5, "'initial.l1' = 0.49: must lie in (rig.pulley_radius + rig.m1_radius, rig.Ln - rig.s - X0(0))"),
+        "rig.Ln": (0.5, "'initial.l1' = 0.49: must lie in (rig.pulley_radius + rig.m1_radius, "
+                        "rig.Ln - rig.s - X0(0))"),
         "rig.k": (0.0, "'rig.k' = 0.0: must be > 0 for connection = 'spring'"),
         "coils.duty": (1.0, "'coils.duty' = 1.0: must lie in (0, 1)"),
         "lyapunov.n_exponents": (9, "'lyapunov.n_exponents' = 9: must be in 1..8"),

@@ -31,7 +31,11 @@ def _quiet():
 
 
 def test_reference_orbit_diagram_equals_the_recorded_numbers():
-    ctx = OrbitContext(scenario=load_scenario("fig09_bifurcation:quick"))
+    # The recorded run at omega = 8.0 took m1 to l1 = 4.7 mm, inside the physical bound
+    # (rig.pulley_radius + rig.m1_radius = 0.035 m: it now ends there, tests/test_l1_bound.py);
+    # the point pulley these numbers were recorded with keeps them a bit-for-bit check.
+    point_pulley = {"rig.pulley_radius": 0.0, "rig.m1_radius": 0.0}
+    ctx = OrbitContext(scenario=load_scenario("fig09_bifurcation:quick", point_pulley))
     previous = None
     for i, omega in enumerate(RECORDED["omegas"]):
         fresh = orbit_point({"excitation.omega": float(omega)}, None, ctx)
