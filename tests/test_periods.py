@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from pendulab.analysis.periods import detect_period, set_distance
+from pendulab.analysis.periods import (
+    detect_period,
+    recurrence_distance,
+    recurrence_threshold,
+    set_distance,
+)
 from pendulab.analysis.poincare import (
     Hyperplane,
     phase_plane_plot,
@@ -50,13 +55,34 @@ def test_noisy_periodic_sequences(p: int, tol: float | None) -> None:
 
 
 def test_one_dimensional_period_doubled() -> None:
-    # A period-4 orbit near a period-doubling: two pairs of nearby points. The coarse 2-cluster
-    # cut also alternates, so the finest valid clustering must win.
+    # A period-4 orbit near a period-doubling: two pairs of nearby points, 0.02-0.03 apart
+    # (above the robust threshold), so period 2 does not recur and 4 does.
     cycle = np.array([1.0, 0.5, 1.03, 0.52])
     x = cycle[np.arange(300) % 4] + 1e-4 * np.random.default_rng(2).standard_normal(300)
     assert detect_period(x) == 4
     assert detect_period(x, tol=1e-3) == 4
     assert detect_period(x, tol=0.1) == 2
+
+
+def test_a_split_far_below_the_threshold_is_one_point() -> None:
+    # Fig. 9's period-1 orbit at omega = 8.02: the returns alternate by 2e-5 with a tiny
+    # period-3 wobble. A finest-clustering search read 2 or 3 here; the smallest period whose
+    # recurrence distance is under the threshold is 1.
+    n = np.arange(600)
+    x = np.array([0.48, 0.1, 0.5, -0.5]) + 2e-5 * np.column_stack(
+        [n % 2, (n % 3) / 3.0, np.zeros(600), np.zeros(600)])
+    assert detect_period(x) == 1
+    assert recurrence_distance(x, 1) < 1e-4 < recurrence_threshold(x)
+
+
+def test_threshold_follows_the_integration_tolerance() -> None:
+    x = drifting_period_one(spread=0.05)  # a wide error walk: too wide for the size criterion
+    assert detect_period(x) == 0
+    # ... but within what a loose integration (rtol = atol = 1e-4) can walk
+    assert recurrence_threshold(x, rtol=1e-4, atol=1e-4) == pytest.approx(
+        1e3 * (1e-4 + 1e-4 * np.max(np.abs(x))))
+    assert detect_period(x, rtol=1e-4, atol=1e-4) == 1
+    assert detect_period(x, rtol=1e-9, atol=1e-9) == 0
 
 
 def test_drifting_period_one_needs_a_scaled_tolerance() -> None:
