@@ -12,6 +12,8 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"
+	# numba's cache, filled once here: the tests and the first run load the kernels (~1 s)
+	$(BIN)/python -m pendulab.warmup
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -165,6 +166,7 @@ def poincare_cli(args) -> int:
     import xarray as xr
 
     from pendulab.output import staged_output
+    from pendulab.progress import bar
 
     from .orbit_diagram import period_features
     from .periods import detect_period
@@ -175,11 +177,16 @@ def poincare_cli(args) -> int:
     system = _system(sc, args.backend)
     T = system.period
     t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
-    orbit = system.section(section, t_end=t_end, t_record=t_rec,
-                           dt_output=min(sc.simulation.dt_output, T / 50))
+    # the section's orbit, then (stroboscopic) the sampled orbit: one bar over both runs
+    with bar(2 * t_end if section is None else t_end, f"poincare {sc.full_name}") as pb:
+        orbit = system.section(section, t_end=t_end, t_record=t_rec,
+                               dt_output=min(sc.simulation.dt_output, T / 50))
+        pb.update(t_end)
+        if section is None:
+            system.reinit()
+            strob = system.orbit(sc.sweep.periods, sc.sweep.record_from)
+            pb.update(t_end)
     if section is None:
-        system.reinit()
-        strob = system.orbit(sc.sweep.periods, sc.sweep.record_from)
         t_pts, pts, status = strob.t, strob.y, strob.status
         label = "stroboscopic"
     else:
@@ -216,6 +223,7 @@ def lyapunov_cli(args) -> int:
     import xarray as xr
 
     from pendulab.output import staged_output
+    from pendulab.progress import bar
 
     from .plots import lyapunov_plot
 
@@ -223,7 +231,10 @@ def lyapunov_cli(args) -> int:
     system = _system(sc, args.backend)
     window = (sc.sweep.periods - sc.sweep.record_from) * system.period
     checks = system.convergence_checks if args.check_convergence else ()
-    chk = system.spectrum(checks=checks, t_total=window)
+    # one bar over the averaged windows of the base run and its convergence reruns
+    with bar(window * (1 + len(checks)), f"lyapunov {sc.full_name}") as pb:
+        chk = system.spectrum(checks=checks, t_total=window)
+        pb.update(window * (1 + len(checks)))
     b = chk.base
     if b.spectrum is None:
         raise _user_error(f"the orbit ended before the window was averaged: {b.status}")
@@ -244,6 +255,8 @@ def lyapunov_cli(args) -> int:
              "t_start": b.t_start, "t_total": b.t_total, "dt": b.spectrum.dt,
              "checks": ",".join(checks) or "none", "converged": int(chk.converged),
              "wall_s": b.wall_s}
+    unsettled = unconverged_exponents(b.exponents, b.error)
+    attrs["unconverged_exponents"] = ",".join(str(i + 1) for i in unsettled) or "none"
     ds = xr.Dataset(data, coords={"time": b.spectrum.times + b.t_start,
                                   "exponent": np.arange(1, k + 1)}, attrs=attrs)
     with staged_output(Path(args.output)) as stage:
@@ -256,10 +269,21 @@ def lyapunov_cli(args) -> int:
             "exponents": b.exponents.tolist(), "error": b.error.tolist(),
             "flagged": flagged.tolist(), "kaplan_yorke": kd, "sum": b.spectrum.sum,
             "trace_average": b.trace_average, "convention": b.convention,
+            "unconverged_exponents": [int(i + 1) for i in unsettled],
             **{f"exponents_{n}": r.exponents.tolist() for n, r in chk.checks.items()}},
             indent=1))
     for i in range(k):
         print(f"lambda_{i + 1} = {b.exponents[i]:+.5f} +- {b.error[i]:.5f} 1/s"
               + ("  FLAGGED (not converged)" if flagged[i] else ""))
     print(f"D_KY = {kd:.3f}; sum = {b.spectrum.sum:+.6f}, <tr J> = {b.trace_average:+.6f} 1/s")
+    if unsettled.size:
+        names = ", ".join(f"lambda_{i + 1}" for i in unsettled)
+        print(f"warning: {names}: the error exceeds the value; the averaging window "
+              f"({window:g} s) is too short for converged exponents, and D_KY = {kd:.3f} is "
+              "not reliable (lengthen sweep.periods - sweep.record_from)", file=sys.stderr)
     return 0
+
+
+def unconverged_exponents(exponents: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """Indices of the exponents (1/s) whose error estimate (1/s) exceeds their magnitude."""
+    return np.flatnonzero(np.asarray(error) > np.abs(np.asarray(exponents)))

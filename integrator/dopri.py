@@ -688,6 +688,9 @@ def kernel() -> Any:
     """
     global _KERNEL
     if _KERNEL is None:
+        from .compile_notice import announce_compile
+
+        announce_compile(_integrate_impl)
         _KERNEL = njit(KERNEL_SIGNATURE, cache=True, error_model="numpy")(_integrate_impl)
     return _KERNEL
 

@@ -8,6 +8,11 @@ from tqdm.auto import tqdm
 
 _ENABLED = [os.environ.get("PENDULAB_PROGRESS", "1") != "0"]
 
+# n and total are simulated seconds (floats summed from chunk lengths) or counts: shown with
+# 4 significant digits, so 0.46 + 2.3 reads 2.76, not 2.7600000000000002
+BAR_FORMAT = ("{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} "
+              "[{elapsed}<{remaining}, {rate_fmt}{postfix}]")
+
 
 def set_enabled(flag: bool) -> None:
     _ENABLED[0] = bool(flag)
@@ -18,6 +23,7 @@ def enabled() -> bool:
 
 
 def bar(total: float, desc: str, unit: str = "s", **kw) -> tqdm:
-    """A tqdm bar that is silent when progress is disabled."""
+    """A tqdm bar over ``total`` (in ``unit``) that is silent when progress is disabled."""
+    kw.setdefault("bar_format", BAR_FORMAT)
     return tqdm(total=total, desc=desc, unit=unit, disable=not enabled(), leave=False,
                 dynamic_ncols=True, **kw)

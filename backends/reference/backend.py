@@ -154,12 +154,19 @@ class ReferenceBackend(Backend):
         opts = self.check(scenario)
         t = output_times(scenario, t_eval)
         y0 = initial_vector(scenario, initial_state)
+        integrate = (integrate_stick_slip if scenario.friction.model == "stick_slip"
+                     else integrate_chunked)
+        # wall_time is the integration's: a run that ends at its start time compiles (or loads
+        # from numba's cache) every kernel the real run calls, outside the timer
         start = _time.perf_counter()
-        if scenario.friction.model == "stick_slip":
-            raw = integrate_stick_slip(scenario, t, y0, **opts)
-        else:
-            raw = integrate_chunked(scenario, t, y0, **opts)
+        integrate(scenario, t[:1], y0, **opts)
+        compile_time = _time.perf_counter() - start
+        start = _time.perf_counter()
+        raw = integrate(scenario, t, y0, **opts)
         wall = _time.perf_counter() - start
         import numba
 
-        return trajectory_from_raw(scenario, raw, wall, engine_version=f"numba {numba.__version__}")
+        traj = trajectory_from_raw(scenario, raw, wall,
+                                   engine_version=f"numba {numba.__version__}")
+        traj.attrs["compile_time"] = compile_time
+        return traj

@@ -1,0 +1,49 @@
+"""Whether numba's cache holds the compiled kernel; the one-line notice when it does not.
+
+The integrator kernel (:func:`pendulab.integrator.dopri.kernel`) is the largest compiled function
+and every run loads it first; its cache index (a ``.nbi`` file next to the module, or under
+``NUMBA_CACHE_DIR``) exists once it has been compiled for the current source. Reading that index
+is one small pickle: cheap enough to ask on every first kernel load of a process.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+COMPILE_SECONDS = 60
+"""About how long (s) a cold compile of the kernels a run needs takes on a 2-core machine."""
+
+_ANNOUNCED = [False]
+
+
+def cache_is_cold(py_func: Any) -> bool:
+    """True when numba's cache holds no compiled version of ``py_func`` for its current source.
+
+    A missing index, or one written for another version of the source file, counts as cold.
+    Reading the cache uses numba's cache classes; should their internals change, the answer is
+    False (no notice) rather than an error.
+    """
+    try:
+        from numba.core.caching import FunctionCache
+
+        return not FunctionCache(py_func)._cache_file._load_index()
+    except Exception:
+        return False
+
+
+def suppress() -> None:
+    """No notice in this process (a caller that says so itself, as the warm-up does)."""
+    _ANNOUNCED[0] = True
+
+
+def announce_compile(py_func: Any) -> bool:
+    """Print one line on stderr (once per process) when ``py_func`` must be compiled from
+    scratch; returns whether it did."""
+    if _ANNOUNCED[0] or not cache_is_cold(py_func):
+        return False
+    _ANNOUNCED[0] = True
+    print(f"pendulab: compiling the numerical kernels (no numba cache yet; once, about "
+          f"{COMPILE_SECONDS} s; `make install` or `python -m pendulab.warmup` does it ahead)",
+          file=sys.stderr, flush=True)
+    return True
