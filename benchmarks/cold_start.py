@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -25,24 +26,33 @@ import xarray as xr
 IMPORTS = ("pendulab", "pendulab.analysis.periods", "pendulab.analysis.system")
 
 
+CPU = [0.0]
+"""CPU seconds (user + system) of the last subprocess: on a shared machine elapsed time
+includes waiting for a core, CPU time does not."""
+
+
 def _elapsed(cmd: list[str], env: dict[str, str], cwd: Path) -> float:
     """Wall-clock seconds of one subprocess (its stdout/stderr discarded; a failure raises)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
     elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU[0] = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
     return elapsed
 
 
-def first_run(scenario: str, cache_dir: Path, out: Path) -> tuple[float, float]:
-    """(elapsed s of ``pendulab run scenario`` in a fresh process, its stored wall_time s)."""
+def first_run(scenario: str, cache_dir: Path, out: Path) -> tuple[float, float, float]:
+    """(elapsed s of ``pendulab run scenario`` in a fresh process, its CPU s, its stored
+    wall_time s)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PENDULAB_PROGRESS="0")
     cmd = [sys.executable, "-m", "pendulab.cli", "run", scenario, "-o", str(out)]
     elapsed = _elapsed(cmd, env, out.parent)
     with xr.open_dataset(out / "trajectory.nc") as ds:
         wall = float(ds.attrs["wall_time"])
-    return elapsed, wall
+    return elapsed, CPU[0], wall
 
 
 def import_time(module: str, cache_dir: Path, repeat: int) -> float:
@@ -63,17 +73,20 @@ def main(argv: list[str] | None = None) -> int:
         root = Path(tmp)
         cache = root / "numba-cache"
         cache.mkdir()
-        cold, cold_wall = first_run(args.scenario, cache, root / "cold")
+        cold, cold_cpu, cold_wall = first_run(args.scenario, cache, root / "cold")
         n_files = sum(1 for _ in cache.rglob("*.nbc"))
         warm = [first_run(args.scenario, cache, root / f"warm{k}") for k in range(args.repeat)]
-        warm_elapsed, warm_wall = min(warm)
+        warm_elapsed, warm_cpu, warm_wall = min(warm)
         baseline = _elapsed([sys.executable, "-c", "pass"], dict(os.environ), root)
         print(f"first `pendulab run {args.scenario}` in a fresh process (s):")
-        print(f"  empty numba cache: {cold:7.2f} elapsed, wall_time {cold_wall:6.2f}, "
-              f"outside the integration {cold - cold_wall:7.2f} ({n_files} compiled files)")
-        print(f"  warm numba cache:  {warm_elapsed:7.2f} elapsed, wall_time {warm_wall:6.2f}, "
-              f"outside the integration {warm_elapsed - warm_wall:7.2f} (best of {args.repeat})")
-        print(f"  cold - warm (what compiling costs): {cold - warm_elapsed:7.2f}")
+        print(f"  empty numba cache: {cold:7.2f} elapsed, {cold_cpu:7.2f} CPU, wall_time "
+              f"{cold_wall:6.2f}, outside the integration {cold - cold_wall:7.2f} "
+              f"({n_files} compiled files)")
+        print(f"  warm numba cache:  {warm_elapsed:7.2f} elapsed, {warm_cpu:7.2f} CPU, wall_time "
+              f"{warm_wall:6.2f}, outside the integration {warm_elapsed - warm_wall:7.2f} "
+              f"(best of {args.repeat})")
+        print(f"  cold - warm (what compiling costs): {cold - warm_elapsed:7.2f} elapsed, "
+              f"{cold_cpu - warm_cpu:7.2f} CPU")
         print(f"imports with a warm cache (best of {args.repeat}; bare interpreter "
               f"{baseline:.2f} s):")
         for module in IMPORTS:

@@ -11,8 +11,11 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-COMPILE_SECONDS = 60
-"""About how long (s) a cold compile of the kernels a run needs takes on a 2-core machine."""
+RUN_COMPILE_SECONDS = 45
+"""About how long (s, CPU) a cold compile of what one reference run needs takes (2-core machine,
+``benchmarks/cold_start.py``)."""
+WARMUP_SECONDS = 70
+"""About how long (s, CPU) ``python -m pendulab.warmup`` takes on an empty cache."""
 
 _ANNOUNCED = [False]
 
@@ -44,6 +47,6 @@ def announce_compile(py_func: Any) -> bool:
         return False
     _ANNOUNCED[0] = True
     print(f"pendulab: compiling the numerical kernels (no numba cache yet; once, about "
-          f"{COMPILE_SECONDS} s; `make install` or `python -m pendulab.warmup` does it ahead)",
+          f"{RUN_COMPILE_SECONDS} s; `make install` or `python -m pendulab.warmup` does it ahead)",
           file=sys.stderr, flush=True)
     return True

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from pendulab.integrator.compile_notice import COMPILE_SECONDS, suppress
+from pendulab.integrator.compile_notice import WARMUP_SECONDS, suppress
 
 SCENARIO = "engine_agreement:quick"
 """A taut spring-linked rig with smooth friction: every compiled path below accepts it."""
@@ -42,7 +42,7 @@ def compile_kernels() -> float:
 
 
 def main() -> int:
-    print(f"compiling pendulab's numerical kernels (once, about {COMPILE_SECONDS} s) ...",
+    print(f"compiling pendulab's numerical kernels (once, about {WARMUP_SECONDS} s) ...",
           flush=True)
     suppress()
     seconds = compile_kernels()
