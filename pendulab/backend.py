@@ -22,17 +22,18 @@ import time as _time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import xarray as xr
 
 from pendulab.models import geometry
 from pendulab.models.geometry import WorldState
 from pendulab.options import Option, non_negative, positive, resolve_options
 from pendulab.progress import bar
 from pendulab.scenario import Scenario, ScenarioError
-from pendulab.trajectory import make_trajectory
+
+if TYPE_CHECKING:  # xarray (with pandas) costs seconds to import: only where a run writes one
+    import xarray as xr
 
 __all__ = ["CAPABILITIES", "ENGINE_CAPABILITIES", "Backend", "EngineBackend", "EngineRun",
            "Option", "Progress", "Requirement", "UnsupportedScenario", "initial_vector",
@@ -284,6 +285,8 @@ class EngineBackend(Backend):
         energy = geometry.mechanical_energy(w, r) + elastic
         cable_length = geometry.cable_length(w.yM, w.X0, state[:, 0], r.s)
         n = run.time.size
+        from pendulab.trajectory import make_trajectory
+
         return make_trajectory(
             scenario, run.time, state, X0=w.X0, tension=run.tension, friction=run.friction,
             F_em=run.F_em, energy=energy, status=status, backend=self.name,

@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import datetime as _dt
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from pendulab.models import geometry
 from pendulab.output import atomic_path
+
+if TYPE_CHECKING:  # xarray (with pandas) costs seconds to import: loaded where a dataset is made
+    import xarray as xr
 
 COORDINATES = ("l1", "l2", "phi1", "phi2")
 RATES = ("l1_dot", "l2_dot", "phi1_dot", "phi2_dot")
@@ -93,6 +95,8 @@ def make_trajectory(
     data["energy"] = np.asarray(energy, dtype=float)
     data["slack"] = (np.asarray(slack, dtype=bool) if slack is not None
                      else np.asarray(tension) < 0)
+    import xarray as xr
+
     ds = xr.Dataset({k: ("time", v) for k, v in data.items()}, coords={"time": time})
     for k, (v, unit) in (extra or {}).items():
         ds[k] = ("time", np.asarray(v))
@@ -153,6 +157,8 @@ def write_trajectory(ds: xr.Dataset, path: str | Path) -> Path:
 
 
 def read_trajectory(path: str | Path) -> xr.Dataset:
+    import xarray as xr
+
     ds = xr.load_dataset(path, engine="h5netcdf")
     for k in ds.data_vars:
         if ds[k].attrs.get("dtype") == "bool":

@@ -100,3 +100,16 @@ def test_short_lyapunov_run_warns_and_flags(tmp_path, capsys):
     assert unsettled, "two recorded periods should leave some exponent unsettled"
     assert flag == ",".join(unsettled)
     assert "warning: " in err and f"lambda_{unsettled[0]}" in err
+
+
+@pytest.mark.parametrize("module", ["pendulab", "pendulab.analysis.periods",
+                                    "pendulab.analysis.system"])
+def test_imports_leave_xarray_and_the_kernels_unloaded(module):
+    """Importing stays under a second: xarray (with pandas, seconds) and the compiled kernels
+    load where a run needs them."""
+    probe = (f"import sys, {module}; "
+             "print(sorted(m for m in ('xarray', 'pandas', 'pendulab.models.kernel') "
+             "if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]"
