@@ -279,7 +279,7 @@ def lyapunov_cli(args) -> int:
     if unsettled.size:
         names = ", ".join(f"lambda_{i + 1}" for i in unsettled)
         print(f"warning: {names}: the error exceeds the value; the averaging window "
-              f"({window:g} s) is too short for converged exponents, and D_KY = {kd:.3f} is "
+              f"({window:.1f} s) is too short for converged exponents, and D_KY = {kd:.3f} is "
               "not reliable (lengthen sweep.periods - sweep.record_from)", file=sys.stderr)
     return 0
 
