@@ -195,11 +195,23 @@ def build_parser() -> argparse.ArgumentParser:
                                       "--backend pymunk draws pymunk's scene with matplotlib)")
     _add_scenario(p)
     p.add_argument("-o", "--output", required=True, help="video file (.mp4)")
-    p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--size", default="640x480")
-    p.add_argument("--seconds", type=float, default=None)
-    p.add_argument("--camera", default=None)
-    p.add_argument("--markers", action="store_true", help="draw the paper's coloured markers")
+    p.add_argument("--fps", type=float, default=30.0,
+                   help="frames per second of the video (default 30)")
+    p.add_argument("--size", default="640x480",
+                   help="WIDTHxHEIGHT in px, both even (default 640x480)")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="length of the video in s of simulated time (default: the scenario's "
+                        "duration)")
+    p.add_argument("--camera", default=None,
+                   help="MuJoCo camera: front (default; the whole rig over the whole run, "
+                        "perpendicular to the rig plane, the one --markers calibrates), wide "
+                        "(the whole rig in a three-quarter view from above), pendulum "
+                        "(close-up of the slider and the pendulum); ignored by --backend "
+                        "pymunk, which always shows the whole rig")
+    p.add_argument("--markers", action="store_true",
+                   help="draw the paper's coloured markers (green slider, red m1, blue m2) "
+                        "and, with --camera front, write the calibration and the true marker "
+                        "pixels next to the video for pendulab track")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("validate", help="compare engines with the reference")

@@ -113,3 +113,38 @@ def test_render_cli(tmp_path):
     assert rc == 0 and out.exists() and (tmp_path / "v.calibration.toml").exists()
     assert main(["render", "engine_agreement:quick", "-o", str(out), "--size", "big"]) == 2
 
+
+
+@needs_gl
+def test_every_part_of_the_rig_stays_in_the_front_frame_for_the_whole_run(tmp_path):
+    from pendulab.vision.calibration import load_calibration
+
+    import pendulab
+
+    sc = pendulab.load_scenario("engine_agreement:quick")
+    size = (320, 240)
+    # one frame: the calibration of the camera the video uses, and the markers drawn in it
+    out = render_video(sc, tmp_path / "one.mp4", fps=10, size=size, seconds=0.1)
+    (_, w, h), frames = _video_props(out["video"])
+    assert (w, h, len(frames)) == (*size, 1)
+    cal = load_calibration(out["calibration"])
+    truth = np.genfromtxt(out["truth"], delimiter=",", names=True, skip_header=1)
+    u, v = int(round(float(truth["u_m1"]))), int(round(float(truth["v_m1"])))
+    b, g, r = (int(c) for c in frames[0][v, u])
+    assert r > 150 and g < 90 and b < 90, "the red m1 marker is drawn where the truth says"
+    # every part at every sample time of the run, projected with the same camera
+    ext = render.body_pixel_extents(sc, size)
+    assert set(ext) == {"M", "m1", "m2", "slider", "pulley_O1", "pulley_O2", "coil_upper",
+                        "coil_lower"}
+    for part, (u_min, u_max, v_min, v_max) in ext.items():
+        assert 0 <= u_min < u_max <= w - 1 and 0 <= v_min < v_max <= h - 1, (part, ext[part])
+    # the whole rig fills the frame's height: M hangs 3.5 m below the pulleys
+    assert ext["M"][3] - ext["pulley_O1"][2] > 0.7 * h
+    assert cal.width == w
+
+
+@needs_gl
+def test_part_extents_follow_the_run_not_only_its_start():
+    ext = render.body_pixel_extents("engine_agreement:quick", (320, 240), times=[0.0])
+    ext_run = render.body_pixel_extents("engine_agreement:quick", (320, 240))
+    assert ext_run["m2"][1] - ext_run["m2"][0] > ext["m2"][1] - ext["m2"][0]

@@ -285,6 +285,62 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     return out
 
 
+#: the rig's parts whose image a video must hold: geoms of rig.xml by the part they draw
+RIG_PARTS = {
+    "M": ("M_bob", "M_plunger"), "m1": ("m1_bob",), "m2": ("m2_bob",),
+    "slider": ("slider_carriage",), "pulley_O1": ("pulley_O1",), "pulley_O2": ("pulley_O2",),
+    "coil_upper": ("coil_upper",), "coil_lower": ("coil_lower",),
+}
+
+
+def body_pixel_extents(scenario: Scenario | str, size: tuple[int, int] = (640, 480),
+                       times=None) -> dict[str, tuple[float, float, float, float]]:
+    """Where each part of the rig (:data:`RIG_PARTS`) lies in the image of the camera
+    ``front`` over a run: (u_min, u_max, v_min, v_max) in px (u right, v down), the union over
+    the sample times ``times`` (s; default the scenario's output times) of each geom's
+    bounding circle (centre +- its bounding radius) projected with the camera's calibration.
+
+    The run is the one a video steps (the model built for ``size``, pendulab's forces on).
+    """
+    from pendulab import load_scenario
+    from pendulab.backend import output_times, resolve_options
+
+    from .backend import OPTIONS, prepare
+
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    width, height = (int(v) for v in size)
+    run = prepare(sc, resolve_options(sc, "mujoco", OPTIONS), t0=sc.simulation.t_start,
+                  offscreen=(width, height), aspect=width / height)
+    m, d = run.model, run.data
+    mujoco.mj_forward(m, d)
+    calib = camera_calibration(m, d, m.camera("front").id, width, height)
+    mpp = float(calib.metres_per_pixel)
+    geoms = {part: [m.geom(g).id for g in names
+                    if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) >= 0]
+             for part, names in RIG_PARTS.items()}
+    geoms = {k: v for k, v in geoms.items() if v}  # m2 is absent without a link
+    ext = {k: [math.inf, -math.inf, math.inf, -math.inf] for k in geoms}
+    ts = output_times(sc) if times is None else np.asarray(times, dtype=float)
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(run.forces)
+    try:
+        for t in ts:
+            run.advance(float(t))
+            if run.diverged():
+                raise RenderError(f"the run diverged at t = {t:.4g} s")
+            for part, ids in geoms.items():
+                for g in ids:
+                    x, _, z = d.geom_xpos[g]
+                    u, v = calib.project(np.array([x, -z]))
+                    r = float(m.geom_rbound[g]) / mpp
+                    e = ext[part]
+                    e[:] = [min(e[0], u - r), max(e[1], u + r), min(e[2], v - r),
+                            max(e[3], v + r)]
+    finally:
+        mujoco.set_mjcb_control(previous)
+    return {k: (float(a), float(b), float(c), float(e)) for k, (a, b, c, e) in ext.items()}
+
+
 def parse_size(text: str) -> tuple[int, int]:
     """'640x480' -> (640, 480); RenderError otherwise."""
     try:

@@ -12,6 +12,7 @@ Frames: world x = model X, world z = -model Y, rig in the plane y = 0 (see ``rig
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from pendulab.models.actuators.shared import ActuatorSet
 
 import pendulab
 from pendulab.backend import initial_vector, resolve_options
+from pendulab.rig_colors import PULLEY_RADIUS, rgb01, sphere_radius
 from pendulab.scenario import Scenario
 
 from .options import OPTIONS, spec_options
@@ -39,8 +41,11 @@ CRANK_ARMATURE = 1000.0
 SLIDER_ARMATURE = 1000.0
 #: activation margin of the cable limit (m); shifts the taut length by as much
 CABLE_MARGIN = 1e-9
-#: vertical field of view of the fixed camera (degrees)
+#: vertical field of view of the fixed cameras (degrees)
 CAMERA_FOVY = 45.0
+#: smallest drawn marker radius (px in the camera ``front``): large enough for sub-pixel
+#: tracking through H.264 at any framing (the rig is metres tall, the masses centimetres)
+MARKER_MIN_PX = 7.0
 
 
 @dataclass(frozen=True)
@@ -123,23 +128,41 @@ def _rod_hinge_rate(alpha: float, alpha_dot: float, beta: float, beta_dot: float
     return float(beta_dot - alpha_dot)
 
 
-def pendulum_extent(scenario: Scenario) -> tuple[float, float, float]:
-    """(x_min, x_max, y_max) (m) that m1 and m2 reach over the scenario's run, from a quick
-    reference simulation (cached), so a video frames the whole motion, not only the start;
-    the initial reach when the reference cannot run the scenario."""
+@dataclass(frozen=True)
+class RunExtent:
+    """Model-frame reach (m, Y down) of the moving bodies over a run: m1 and m2 in x
+    (``x_min``, ``x_max``) and depth (``y_max``), the counterweight's depth ``yM_max``."""
+
+    x_min: float
+    x_max: float
+    y_max: float
+    yM_max: float
+
+
+def _initial_extent(scenario: Scenario) -> RunExtent:
+    r, i = scenario.rig, scenario.initial
+    reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
+    yM = initial_configuration(scenario).yM
+    return RunExtent(-reach, reach, reach, yM)
+
+
+def run_extent(scenario: Scenario) -> RunExtent:
+    """The reach of m1, m2 and M over the scenario's run, from a quick reference simulation
+    (cached), so a video frames the whole motion, not only the start; at least the initial
+    reach, and only that when the reference cannot run the scenario."""
     key = scenario.hash
     if key not in _EXTENTS:
-        r, i = scenario.rig, scenario.initial
-        reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
-        ext = (-reach, reach, reach)
+        ext = _initial_extent(scenario)
         try:
             sc = scenario.replace(**{"simulation.dt_output": 0.01, "simulation.rtol": 1e-6,
                                      "simulation.atol": 1e-6})
             ds = pendulab.simulate(sc, backend="reference")
             xs = np.concatenate([ds["x1"].values, ds["x2"].values])
             ys = np.concatenate([ds["y1"].values, ds["y2"].values])
-            ext = (min(ext[0], float(xs.min())), max(ext[1], float(xs.max())),
-                   max(ext[2], float(ys.max())))
+            ext = RunExtent(min(ext.x_min, float(np.nanmin(xs))),
+                            max(ext.x_max, float(np.nanmax(xs))),
+                            max(ext.y_max, float(np.nanmax(ys))),
+                            max(ext.yM_max, float(np.nanmax(ds["yM"].values))))
         except Exception:  # framing is cosmetic: never let it break a model build
             pass
         _EXTENTS.clear()
@@ -147,24 +170,132 @@ def pendulum_extent(scenario: Scenario) -> tuple[float, float, float]:
     return _EXTENTS[key]
 
 
-_EXTENTS: dict[str, tuple[float, float, float]] = {}
+_EXTENTS: dict[str, RunExtent] = {}
+
+
+@dataclass(frozen=True)
+class RigSizes:
+    """Drawn sizes (m) of the rig's parts: sphere radii of the masses (steel,
+    :data:`pendulab.rig_colors.MASS_DENSITY`), the stand (posts at ``left`` / ``right``,
+    down to ``depth``), the counterweight's sphere below its plunger (``M_drop``)."""
+
+    r_m1: float
+    r_m2: float
+    r_M: float
+    M_drop: float
+    left: float
+    right: float
+    depth: float
+
+
+def rig_sizes(scenario: Scenario, ext: RunExtent) -> RigSizes:
+    """The drawn sizes of the rig for the motion ``ext``: the stand encloses the coils, the
+    counterweight's lowest point and the pendulum's deepest one."""
+    r, co = scenario.rig, scenario.coils
+    r_m1, r_m2, r_M = (sphere_radius(v) for v in (r.m1, r.m2, r.M))
+    drop = co.magnet.length / 2 + r_M
+    coil_bottom = co.center + co.distance / 2 + co.coil.length / 2
+    depth = max(1.0, ext.yM_max + drop + r_M + 0.1, coil_bottom + 0.1, ext.y_max + r_m2 + 0.15)
+    left = -r.s - 0.3
+    right = max(0.5, abs(scenario.excitation.f0) + 0.4, ext.x_max + r_m2 + 0.1)
+    return RigSizes(r_m1, r_m2, r_M, drop, left, right, depth)
+
+
+def _fit(box: tuple[float, float, float, float], aspect: float) -> CameraView:
+    """A perpendicular camera that frames the model-frame box (x_lo, x_hi, y_lo, y_hi) (m)."""
+    x_lo, x_hi, y_lo, y_hi = box
+    half_h = 0.5 * max(y_hi - y_lo, (x_hi - x_lo) / aspect)
+    dist = half_h / math.tan(math.radians(CAMERA_FOVY) / 2)
+    return CameraView(((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), dist, CAMERA_FOVY)
+
+
+def rig_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
+             ext: RunExtent | None = None) -> CameraView:
+    """The camera ``front``: the whole rig (stand, rail, pulleys, coils, M, m1, m2) over the
+    motion ``ext`` (default: the initial reach), with a 4 % margin."""
+    ext = _initial_extent(scenario) if ext is None else ext
+    sz = rig_sizes(scenario, ext)
+    pad = 0.04 * (sz.depth + 0.1)
+    return _fit((sz.left - 0.02 - pad, sz.right + 0.02 + pad, -0.1 - pad, sz.depth + 0.04 + pad),
+                aspect)
 
 
 def camera_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
                 whole_run: bool = False) -> CameraView:
-    """A camera that frames O1, the slider's stroke and the pendulum's reach (m): at the
-    start, or (``whole_run``, for videos) over the whole run."""
+    """The camera ``pendulum``: O1, the slider's stroke and the pendulum's reach (m), at the
+    start or (``whole_run``, for videos) over the whole run."""
     r = scenario.rig
-    i = scenario.initial
-    reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
     stroke = abs(scenario.excitation.f0)
-    x_min, x_max, y_max = pendulum_extent(scenario) if whole_run else (-reach, reach, reach)
-    x_lo = min(-r.s, x_min) - 0.15
-    x_hi = max(stroke, 0.0, x_max) + 0.15
-    y_lo, y_hi = -0.15, y_max + 0.15
-    half_h = 0.5 * max(y_hi - y_lo, (x_hi - x_lo) / aspect)
-    dist = half_h / math.tan(math.radians(CAMERA_FOVY) / 2)
-    return CameraView(((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), dist, CAMERA_FOVY)
+    ext = run_extent(scenario) if whole_run else _initial_extent(scenario)
+    return _fit((min(-r.s, ext.x_min) - 0.15, max(stroke, 0.0, ext.x_max) + 0.15, -0.15,
+                 ext.y_max + 0.15), aspect)
+
+
+def _three_quarter_camera(spec: mujoco.MjSpec, view: CameraView, yaw_deg: float = 28.0,
+                          pitch_deg: float = 12.0) -> None:
+    """Place the camera ``wide``: looks at the centre of ``view`` from the front left and
+    above (yaw, pitch in degrees), far enough to keep the frame of ``view`` in the image."""
+    ya, pa = math.radians(yaw_deg), math.radians(pitch_deg)
+    forward = np.array([math.sin(ya) * math.cos(pa), math.cos(ya) * math.cos(pa),
+                        -math.sin(pa)])
+    right = np.array([math.cos(ya), -math.sin(ya), 0.0])
+    up = np.cross(-forward, right)
+    target = np.array(to_world(*view.look_at))
+    cam = spec.camera("wide")
+    cam.pos = (target - 1.2 * view.distance * forward).tolist()
+    cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    cam.alt.xyaxes = [*right.tolist(), *up.tolist()]
+    cam.fovy = view.fovy_deg
+
+
+def _dress(spec: mujoco.MjSpec, scenario: Scenario, ext: RunExtent, view: CameraView,
+           height_px: int | None) -> None:
+    """Visual-only parts: colours from :mod:`pendulab.rig_colors`, the masses as steel
+    spheres, the stand and backdrop around the motion ``ext``, markers and lines that stay
+    visible at the pixel scale of the camera ``front`` (``height_px`` rows; None: no video).
+    No geom here has mass or collides (the bodies carry explicit inertials), so the dynamics
+    are unchanged."""
+    for name, part in (("steel", "steel"), ("frame", "frame"), ("copper", "copper"),
+                       ("marker_slider", "slider"), ("marker_m1", "m1"), ("marker_m2", "m2"),
+                       ("marker_M", "M")):
+        spec.material(name).rgba = list(rgb01(part))
+    sz = rig_sizes(scenario, ext)
+    r = scenario.rig
+    mpp = (2 * view.distance * math.tan(math.radians(view.fovy_deg) / 2) / height_px
+           if height_px else 0.0)
+    # markers: the paper's coloured balls on the masses, never smaller than MARKER_MIN_PX so
+    # the tracker finds them at any framing
+    marker_min = MARKER_MIN_PX * mpp
+    for body, radius in (("m1", sz.r_m1), ("m2", sz.r_m2)):
+        if spec.body(body) is None:
+            continue
+        spec.geom(f"{body}_bob").size = [radius, 0.0, 0.0]
+        spec.geom(f"{body}_marker").size = [max(1.08 * radius, marker_min), 0.0, 0.0]
+    spec.geom("slider_marker").size = [max(0.02, marker_min), 0.0, 0.0]
+    spec.geom("M_bob").size = [sz.r_M, 0.0, 0.0]
+    spec.geom("M_bob").pos = [0.0, 0.0, -sz.M_drop]
+    spec.geom("M_marker").size = [1.08 * sz.r_M, 0.0, 0.0]
+    spec.geom("M_marker").pos = [0.0, 0.0, -sz.M_drop]
+    spec.geom("M_hanger").fromto = [0.0, 0.0, 0.0, 0.0, 0.0, -sz.M_drop]
+    for name in ("pulley_O1", "pulley_O2"):
+        spec.geom(name).size = [PULLEY_RADIUS, 0.008, 0.0]
+    spec.geom("M_guide").fromto = [-r.s, 0.04, -PULLEY_RADIUS, -r.s, 0.04, -sz.depth]
+    spec.geom("frame_beam").pos = [(sz.left + sz.right) / 2, 0.1, 0.06]
+    spec.geom("frame_beam").size = [(sz.right - sz.left) / 2, 0.02, 0.02]
+    for name, x in (("frame_post_left", sz.left), ("frame_post_right", sz.right)):
+        g = spec.geom(name)
+        g.pos = [x, 0.1, 0.08 - sz.depth / 2]
+        g.size = [0.02, 0.02, sz.depth / 2]
+    spec.geom("floor_slab").pos = [(sz.left + sz.right) / 2, 0.1, -sz.depth - 0.02]
+    spec.geom("floor_slab").size = [(sz.right - sz.left) / 2 + 0.08, 0.12, 0.02]
+    spec.geom("backdrop").pos = [(sz.left + sz.right) / 2, 0.3, -sz.depth / 2]
+    spec.geom("backdrop").size = [3.0 * (sz.right - sz.left) + 2.0, 0.005,
+                                  1.5 * sz.depth + 1.0]
+    line = max(0.002, 0.6 * mpp)  # tendon radius: at least 1.2 px wide
+    for name in ("cable", "link"):
+        t = spec.tendon(name)
+        if t is not None:
+            t.width = line
 
 
 def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = "RK4",
@@ -194,16 +325,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     spec.site("O1").pos = to_world(-r.s, 0.0)
     spec.geom("pulley_O1").pos = to_world(-r.s, 0.0, 0.03)
     spec.geom("pulley_O1_axle").fromto = [-r.s, 0.03, 0.0, -r.s, 0.1, 0.06]
-    left = -r.s - 0.3
-    right = max(0.5, abs(ex.f0) + 0.4)
-    depth_y = max(1.0, ic.yM + 0.2, r.l20 + ic.r1[1] + 0.3)
-    spec.geom("frame_beam").pos = [(left + right) / 2, 0.1, 0.06]
-    spec.geom("frame_beam").size = [(right - left) / 2, 0.02, 0.02]
-    for name, x in (("frame_post_left", left), ("frame_post_right", right)):
-        g = spec.geom(name)
-        g.pos = [x, 0.1, 0.08 - depth_y / 2]
-        g.size = [0.02, 0.02, depth_y / 2]
-    spec.geom("slider_rail").size = [max(0.35, abs(ex.f0) + 0.2), 0.012, 0.008]
+    spec.geom("slider_rail").size = [rail_half_length(scenario), 0.012, 0.008]
     co = scenario.coils
     for name, sign in (("coil_upper", -1.0), ("coil_lower", 1.0)):
         g = spec.geom(name)
@@ -264,13 +386,17 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
         spec.delete(spec.body("crank"))
         spec.joint("slider_x").armature = SLIDER_ARMATURE
 
-    view = camera_view(scenario, aspect, whole_run=offscreen is not None)
+    video = offscreen is not None
+    ext = run_extent(scenario) if video else _initial_extent(scenario)
+    view = rig_view(scenario, aspect, ext)
     cam = spec.camera("front")
     cam.pos = list(view.world_pos)
     cam.fovy = view.fovy_deg
-    wide = spec.camera("wide")
-    wide.pos = [view.look_at[0], -2.0 * view.distance, -max(view.look_at[1], ic.yM / 2)]
-    wide.fovy = view.fovy_deg
+    close = camera_view(scenario, aspect, whole_run=video)
+    spec.camera("pendulum").pos = list(close.world_pos)
+    spec.camera("pendulum").fovy = close.fovy_deg
+    _three_quarter_camera(spec, view)
+    _dress(spec, scenario, ext, view, int(offscreen[1]) if video else None)
 
     if offscreen is not None:
         spec.visual.global_.offwidth = max(int(offscreen[0]), 64)
@@ -383,13 +509,116 @@ def full_precision_xml(spec: mujoco.MjSpec) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
-    """Write the scenario's parameterised rig as a stand-alone MJCF file (atomically)."""
-    from pendulab.output import write_text_atomic
+#: stiffness (N/m) and damping (N s/m) of the exported slider servo: with the 1000 kg
+#: armature of the slider joint a critically damped 100 rad/s loop (10 ms), fast against the
+#: forcing (omega ~ 8 rad/s)
+SERVO_KP = 1.0e7
+SERVO_KV = 2.0e5
+#: the same loop for the exported crank servo (N m/rad, N m s/rad; 1000 kg m^2 armature)
+CRANK_KP = 1.0e7
+CRANK_KV = 2.0e5
 
+
+def rail_half_length(scenario: Scenario) -> float:
+    """Half length (m) of the slider rail as drawn: the stroke f0 plus 0.2 m, at least 0.35."""
+    return max(0.35, abs(scenario.excitation.f0) + 0.2)
+
+
+def _export_header(scenario: Scenario) -> str:
+    ex, fr, co = scenario.excitation, scenario.friction, scenario.coils
+    if ex.kind == "crank":
+        drive = ("the actuator 'crank_servo' is a position servo on the crank angle; pendulab "
+                 "sets its control each step to the servo angle alpha(t) of the crank drive "
+                 f"(excitation.crank.mode = {ex.crank.mode!r}).")
+    else:
+        drive = ("the actuator 'slider_servo' is a position servo on the slider (kp "
+                 f"{SERVO_KP:g} N/m, kv {SERVO_KV:g} N s/m); MuJoCo cannot evaluate a sine, so "
+                 "pendulab sets its control each step to X0(t) = f0 sin(omega t + theta), "
+                 f"f0 = {ex.f0:g} m, omega = {ex.omega:g} rad/s, theta = {ex.theta:g} rad "
+                 "(pendulab itself drives the slider by a computed force, not by this servo).")
+    friction = ("none" if fr.model == "none" else
+                f"{fr.model}, mu = {list(fr.mu)}, d = {list(fr.d)} N s/m, as a torque-free "
+                "force on the cable ends, computed from the cable tension each step")
+    solenoid = (f"enabled: the coil pair at {co.center:g} m below O1, {co.current:g} A, acts "
+                "on M as a force computed from M's position each step" if co.enabled
+                else "disabled in this scenario")
+    return "\n".join([
+        f"pendulab scenario {scenario.full_name} (hash {scenario.hash}).",
+        "Model frame Y down = world -z; the rig lies in the plane y = 0. Keyframe 'initial' "
+        "holds the start state (positions, velocities, control).",
+        "Stand-alone in MuJoCo (python -m mujoco.viewer --mjcf=FILE): the slider is held by its "
+        "servo (control 0 = rail centre) and its slide joint is limited to the rail; nothing "
+        "moves it but the pendulum.",
+        "What pendulab adds each step (absent here):",
+        "  forcing law: " + drive,
+        "  pulley friction: " + friction + ".",
+        "  solenoid force: " + solenoid + ".",
+    ])
+
+
+def export_spec(scenario: Scenario) -> mujoco.MjSpec:
+    """The scenario's rig as exported: the spec pendulab steps, plus what a stand-alone model
+    needs (pendulab's backend never steps these): the slide joint limited to the rail, a
+    position servo on the slider (or, with the crank drive, on the crank), and the keyframe's
+    control at the start value of the forcing."""
     opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, **spec_options(opts))
-    xml = full_precision_xml(spec)
-    header = (f"<!-- pendulab scenario {scenario.full_name} (hash {scenario.hash}); "
-              f"model frame Y down = world -z; keyframe 'initial' holds the start state -->\n")
-    return write_text_atomic(path, header + xml)
+    ex = scenario.excitation
+    half = rail_half_length(scenario)
+    slider = spec.joint("slider_x")
+    ic = initial_configuration(scenario)
+    # qpos of the slider = its model X: the body sits at X0(t0), which is then the reference
+    slider.ref = float(ic.X0)
+    slider.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    slider.range = [-half, half]
+    act = spec.add_actuator()
+    if ex.kind == "crank":
+        act.name = "crank_servo"
+        act.target = "crank_angle"
+        act.set_to_position(kp=CRANK_KP, kv=CRANK_KV)
+        start = float(ic.alpha)
+    else:
+        act.name = "slider_servo"
+        act.target = "slider_x"
+        act.set_to_position(kp=SERVO_KP, kv=SERVO_KV)
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-half, half]
+        start = float(ic.X0)
+    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    key = spec.key("initial")
+    model = compile_spec(spec)
+    qpos = np.array(key.qpos, dtype=float)
+    qpos[model.jnt_qposadr[model.joint("slider_x").id]] = ic.X0
+    key.qpos = qpos.tolist()
+    key.ctrl = [start]
+    return spec
+
+
+def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
+    """Write the scenario's rig as a stand-alone MJCF file (atomically): the model pendulab
+    steps plus a servo and rail limits (:func:`export_spec`), under a header comment that
+    says what pendulab adds when it runs the model (forcing law, pulley friction, solenoid)."""
+    import xml.etree.ElementTree as ET
+
+    from pendulab.output import write_text_atomic
+
+    spec = export_spec(scenario)
+    root = ET.fromstring(full_precision_xml(spec))
+    for el in root.iter("key"):
+        k = spec.key(el.get("name", ""))
+        if k is not None:
+            el.set("qpos", _num(k.qpos))
+    actuator = root.find("actuator")
+    if actuator is not None:
+        actuator.insert(0, ET.Comment(
+            " control = X0(t) = f0 sin(omega t + theta) (m) for the slider servo, the servo "
+            "angle alpha(t) (rad) for the crank servo: pendulab sets it each step; left alone "
+            "it stays at the keyframe's value (0 holds the slider at the rail centre) "))
+    ET.indent(root, space="  ")
+    lines = []
+    for paragraph in _export_header(scenario).split("\n"):
+        indent = " " * (len(paragraph) - len(paragraph.lstrip()) + 2)
+        lines += textwrap.wrap(paragraph, 96, initial_indent=indent,
+                               subsequent_indent=indent + "  ")
+    header = "<!--\n" + "\n".join(lines).replace("--", "- -") + "\n-->\n"
+    return write_text_atomic(path, header + ET.tostring(root, encoding="unicode") + "\n")

@@ -24,14 +24,21 @@
 
   <visual>
     <global offwidth="1280" offheight="960" fovy="45"/>
-    <quality shadowsize="0"/>
-    <headlight ambient="0.45 0.45 0.45" diffuse="0.55 0.55 0.55" specular="0 0 0"/>
+    <quality shadowsize="0" offsamples="4"/>
+    <!-- a dim headlight fills the shadows; the directional "sun" models the bodies -->
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" specular="0.1 0.1 0.1"/>
+    <map znear="0.01" zfar="100"/>
   </visual>
 
   <asset>
-    <!-- flat grey background, RGB 110: neutral for the vision tracker's colour contrast -->
-    <texture name="background" type="skybox" builtin="flat" rgb1="0.431 0.431 0.431"
-             rgb2="0.431 0.431 0.431" width="16" height="16"/>
+    <!-- a cool grey gradient sky behind a light backdrop board: low saturation, so no marker's
+         HSV range is touched; rig.py sets every material colour from pendulab.rig_colors -->
+    <texture name="background" type="skybox" builtin="gradient" rgb1="0.36 0.38 0.42"
+             rgb2="0.12 0.13 0.15" width="64" height="64"/>
+    <texture name="backdrop_grid" type="2d" builtin="checker" rgb1="0.886 0.894 0.91"
+             rgb2="0.835 0.843 0.863" width="64" height="64"/>
+    <material name="backdrop" texture="backdrop_grid" texrepeat="4 4" texuniform="true" specular="0"
+              shininess="0" reflectance="0"/>
     <!-- emission 1: markers render in their own colour whatever the lighting (flat hue) -->
     <material name="marker_slider" rgba="0 0.784 0 1" emission="1" specular="0" shininess="0"/>
     <material name="marker_m1" rgba="0.863 0.118 0.118 1" emission="1" specular="0"
@@ -39,10 +46,10 @@
     <material name="marker_m2" rgba="0.118 0.235 0.902 1" emission="1" specular="0"
               shininess="0"/>
     <material name="marker_M" rgba="0.95 0.8 0.1 1" emission="1" specular="0" shininess="0"/>
-    <material name="steel" rgba="0.62 0.62 0.64 1" specular="0.2"/>
-    <material name="frame" rgba="0.3 0.3 0.32 1" specular="0.1"/>
-    <material name="copper" rgba="0.5 0.42 0.35 0.45" specular="0.1"/>
-    <material name="drive" rgba="0.2 0.2 0.22 1" specular="0.1"/>
+    <material name="steel" rgba="0.667 0.682 0.714 1" specular="0.8" shininess="0.8"/>
+    <material name="frame" rgba="0.251 0.267 0.298 1" specular="0.3" shininess="0.4"/>
+    <material name="copper" rgba="0.722 0.451 0.2 1" specular="0.6" shininess="0.6"/>
+    <material name="drive" rgba="0.2 0.2 0.22 1" specular="0.3" shininess="0.4"/>
   </asset>
 
   <default>
@@ -58,13 +65,22 @@
   </default>
 
   <worldbody>
-    <light name="key" pos="0 -3 2" dir="0 1 -0.6" diffuse="0.3 0.3 0.3" specular="0 0 0"
-           castshadow="false"/>
-    <!-- the fixed camera: perpendicular to the rig plane (pure pinhole, no perspective tilt);
-         rig.py places it to frame the scenario and writes the matching calibration -->
+    <light name="sun" directional="true" pos="0 -5 5" dir="0.35 0.8 -0.5"
+           diffuse="0.6 0.6 0.6" specular="0.4 0.4 0.4" castshadow="false"/>
+    <!-- cameras (rig.py frames them from the scenario):
+         front    perpendicular to the rig plane (pure pinhole, no perspective tilt): the whole
+                  rig over the whole run; its calibration is written with the markers
+         wide     three-quarter view of the whole rig from the front left, from above
+         pendulum perpendicular close-up of the slider's stroke and the pendulum's reach -->
     <camera name="front" pos="-0.25 -2.2 -0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
     <camera name="wide" pos="-0.5 -4.5 -1.5" xyaxes="1 0 0 0 0 1" fovy="45"/>
+    <camera name="pendulum" pos="0 -2 -0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
 
+    <!-- the backdrop board behind everything (rig.py sizes it to the frame) -->
+    <geom name="backdrop" type="box" pos="-0.4 0.3 -1.8" size="2 0.005 2"
+          material="backdrop"/>
+    <geom name="floor_slab" type="box" pos="-0.4 0.1 -3.9" size="1 0.12 0.02"
+          material="frame"/>
     <!-- the stand: top beam and two posts -->
     <geom name="frame_beam" type="box" pos="-0.4 0.1 0.06" size="0.9 0.02 0.02"
           material="frame"/>
@@ -88,6 +104,9 @@
           material="copper"/>
     <geom name="coil_lower" type="cylinder" pos="-1 0.04 -3.5415" size="0.03 0.02"
           material="copper"/>
+    <!-- M's guide: a thin rod on M's line through the coils -->
+    <geom name="M_guide" type="cylinder" fromto="-1 0.04 0 -1 0.04 -3.8" size="0.002"
+          material="frame"/>
 
     <!-- the counterweight M (ring-magnet plunger) on a vertical slide under O1 -->
     <body name="M" pos="-1 0 -3.5">
@@ -96,8 +115,11 @@
       <site name="M_site" pos="0 0 0"/>
       <geom name="M_plunger" type="cylinder" size="0.011 0.02" pos="0 0.04 0"
             material="steel"/>
-      <geom name="M_bob" type="sphere" size="0.016" material="steel"/>
-      <geom name="M_marker" type="sphere" size="0.018" material="marker_M" group="2"/>
+      <geom name="M_bob" type="sphere" size="0.016" pos="0 0 -0.05" material="steel"/>
+      <geom name="M_hanger" type="cylinder" fromto="0 0 0 0 0 -0.05" size="0.003"
+            material="frame"/>
+      <geom name="M_marker" type="sphere" size="0.018" pos="0 0 -0.05" material="marker_M"
+            group="2"/>
     </body>
 
     <!-- the slider carrying the moving pulley O2 at model (X0, 0); driven by pendulab -->
@@ -110,6 +132,8 @@
             material="steel"/>
       <geom name="pulley_O2" type="cylinder" pos="0 0.03 0" euler="1.5707963 0 0"
             size="0.025 0.008" material="steel"/>
+      <geom name="pulley_O2_axle" type="cylinder" fromto="0 0.03 0 0 0.06 0.02"
+            size="0.005" material="frame"/>
       <geom name="slider_marker" type="sphere" size="0.02" material="marker_slider" group="2"/>
     </body>
 
@@ -153,7 +177,7 @@
 
   <tendon>
     <!-- the cable M -> O1 -> O2 -> m1, tension-only: it pulls only at its length Ln -->
-    <spatial name="cable" limited="true" range="0 5" width="0.002" rgba="0.1 0.1 0.1 1"
+    <spatial name="cable" limited="true" range="0 5" width="0.002" rgba="0.078 0.078 0.086 1"
              solreflimit="5e-4 1" solimplimit="0.99 0.9999 0.001">
       <site site="M_site"/>
       <site site="O1"/>

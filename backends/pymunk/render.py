@@ -10,6 +10,10 @@ m2, the pulleys, the slider rail); the m1-m2 link, M's guide and the cable M -> 
 are drawn as lines (Chipmunk sizes its spring and joint drawings in pixels, and the cable is a
 force element, not a pymunk constraint). The y axis is
 inverted: the space uses the model frame (Y down), so gravity points down on screen too.
+The picture speaks the MuJoCo video's language: the colours of :mod:`pendulab.rig_colors`
+(green slider, red m1, blue m2, yellow M, copper coils, the dark stand on a light backdrop),
+the masses as steel spheres of their mass, the pulleys and coils at their stated sizes, and a
+frame that holds the whole rig over the whole run.
 No GL context is needed (matplotlib's Agg backend).
 """
 
@@ -24,6 +28,7 @@ import numpy as np
 
 from pendulab.errors import UserError
 from pendulab.output import atomic_path
+from pendulab.rig_colors import PULLEY_RADIUS, rgb01, rgba255, sphere_radius
 from pendulab.scenario import Scenario
 
 
@@ -55,6 +60,43 @@ def _draw_options(base: type, ax, scale: float):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         return _Options(ax)
+
+
+def _dress_shapes(scene, radius: dict[str, float]) -> None:
+    """Colour and size the scene's drawing shapes as in the MuJoCo video: the masses as steel
+    spheres of their mass (radius in m), in their marker colours; pulleys and rail steel."""
+    parts = {id(scene.M): "M", id(scene.m1): "m1", id(scene.slider): "slider"}
+    if scene.m2 is not None:
+        parts[id(scene.m2)] = "m2"
+    import pymunk
+
+    for shape in scene.space.shapes:
+        part = parts.get(id(shape.body), "steel")
+        if isinstance(shape, pymunk.Circle):
+            shape.unsafe_set_radius(radius.get(part, PULLEY_RADIUS))
+        else:  # the rail: 8 mm thick as in rig.xml
+            shape.unsafe_set_radius(0.008)
+        shape.color = rgba255(part if part in radius else "steel")
+
+
+def _draw_stand(ax, sc: Scenario, post_l: float, post_r: float, depth: float) -> None:
+    """The stand (beam, posts, floor), M's guide and the two coils (model frame, m)."""
+    from matplotlib.patches import Rectangle
+
+    frame = rgb01("frame")
+    ax.add_patch(Rectangle((post_l - 0.02, -0.08), post_r - post_l + 0.04, 0.04, color=frame,
+                           zorder=0))
+    for x in (post_l, post_r):
+        ax.add_patch(Rectangle((x - 0.02, -0.08), 0.04, depth + 0.08, color=frame, zorder=0))
+    ax.add_patch(Rectangle((post_l - 0.1, depth), post_r - post_l + 0.2, 0.04, color=frame,
+                           zorder=0))
+    s, co = sc.rig.s, sc.coils
+    ax.plot([-s, -s], [0.0, depth], color=frame, lw=0.6, zorder=0)
+    for sign in (-1.0, 1.0):
+        yc = co.center + sign * co.distance / 2
+        ax.add_patch(Rectangle((-s - co.coil.outer_radius, yc - co.coil.length / 2),
+                               2 * co.coil.outer_radius, co.coil.length,
+                               color=rgb01("copper"), zorder=1))
 
 
 def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
@@ -100,21 +142,30 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     y0 = np.array([float(traj[v].values[0]) for v in
                    ("l1", "l2", "phi1", "phi2", "l1_dot", "l2_dot", "phi1_dot", "phi2_dot")])
     dpi = 100
-    fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi,
+                     facecolor=rgb01("backdrop"))
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
-    x_lo = -r.s - 0.4
-    x_hi = max(1.2, float(np.nanmax(np.r_[traj.x1.values, traj.x2.values])) + 0.3)
-    y_hi = float(np.nanmax(np.r_[traj.yM.values, traj.y1.values, traj.y2.values])) + 0.3
-    span_y = y_hi + 0.3
-    span_x = x_hi - x_lo
+    co = sc.coils
+    radius = {"M": sphere_radius(r.M), "m1": sphere_radius(r.m1), "m2": sphere_radius(r.m2)}
+    coil_bottom = co.center + co.distance / 2 + co.coil.length / 2
+    x_hi_run = float(np.nanmax(np.r_[traj.x1.values, traj.x2.values]))
+    y_hi_run = float(np.nanmax(np.r_[traj.yM.values, traj.y1.values, traj.y2.values]))
+    # the stand as in the MuJoCo video: posts 0.3 m outside O1 and past the pendulum's reach
+    post_l = -r.s - 0.3
+    post_r = max(0.5, abs(sc.excitation.f0) + 0.4, x_hi_run + radius["m2"] + 0.1)
+    depth = max(1.0, y_hi_run + 2 * radius["M"] + 0.1, coil_bottom + 0.1)
+    pad = 0.04 * (depth + 0.1)
+    x_lo, x_hi = post_l - 0.02 - pad, post_r + 0.02 + pad
+    y_lo, y_hi = -0.1 - pad, depth + 0.06 + pad
     # equal scale in x and y, the larger span decides
-    scale = max(span_x / width, span_y / height)
-    cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_hi - 0.3)
+    scale = max((x_hi - x_lo) / width, (y_hi - y_lo) / height)
+    cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi)
     xlim = (cx - 0.5 * scale * width, cx + 0.5 * scale * width)
     ylim = (cy + 0.5 * scale * height, cy - 0.5 * scale * height)  # inverted: Y down
     scene = build_scene(sc, y0, float(traj.time.values[0]), cable_stiffness=1e8,
-                        cable_damping=0.0, with_shapes=True, shape_radius=7.0 * scale)
-
+                        cable_damping=0.0, with_shapes=True, shape_radius=PULLEY_RADIUS)
+    _dress_shapes(scene, radius)
+    line_px = max(1.0, 72.0 / dpi)  # points per pixel: lines at least 1 px wide
     written = 0
     t_draw = 0.0
     with atomic_path(path, suffix=".mp4") as tmp:
@@ -142,17 +193,20 @@ def render_pymunk(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                 ax.set_ylim(*ylim)
                 ax.set_aspect("equal")
                 ax.axis("off")
+                _draw_stand(ax, sc, post_l, post_r, depth)
                 scene.space.debug_draw(options)
                 ax.plot([-r.s, -r.s, X0, scene.m1.position.x],
                         [scene.M.position.y, 0.0, 0.0, scene.m1.position.y],
-                        color="0.2", lw=1.0, ls="--" if traj.slack.values[k] else "-")
+                        color=rgb01("cable"), lw=line_px,
+                        ls="--" if traj.slack.values[k] else "-")
                 if scene.m2 is not None:
                     ax.plot([scene.m1.position.x, scene.m2.position.x],
-                            [scene.m1.position.y, scene.m2.position.y],
-                            color="tab:green", lw=2.0 if r.connection == "spring" else 1.0)
-                ax.plot([-r.s, -r.s], [0.0, y_hi], color="0.8", lw=0.8, zorder=0)
-                ax.text(0.02, 0.97, f"t = {traj.time.values[k]:6.3f} s   pymunk",
-                        transform=ax.transAxes, va="top", family="monospace", fontsize=9)
+                            [scene.m1.position.y, scene.m2.position.y], color=rgb01("link"),
+                            lw=(2.0 if r.connection == "spring" else 1.0) * line_px)
+                ax.text(0.02, 0.02, f"t = {traj.time.values[k]:6.3f} s   pymunk",
+                        transform=ax.transAxes, va="bottom", family="monospace", fontsize=9,
+                        color="white", bbox={"facecolor": (0.16, 0.16, 0.16), "pad": 3,
+                                             "edgecolor": "none"})
                 fig.canvas.draw()
                 frame = np.asarray(fig.canvas.buffer_rgba())[:, :, :3]
                 writer.append_data(np.ascontiguousarray(frame))
