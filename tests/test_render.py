@@ -148,3 +148,40 @@ def test_part_extents_follow_the_run_not_only_its_start():
     ext = render.body_pixel_extents("engine_agreement:quick", (320, 240), times=[0.0])
     ext_run = render.body_pixel_extents("engine_agreement:quick", (320, 240))
     assert ext_run["m2"][1] - ext_run["m2"][0] > ext["m2"][1] - ext["m2"][0]
+
+
+@pytest.mark.parametrize("name", ["engine_agreement", "engine_agreement:crank"])
+def test_exported_mjcf_runs_alone_for_five_seconds_with_the_slider_on_its_rail(tmp_path, name):
+    import mujoco
+    from pendulab.backends.mujoco.rig import export_mjcf, rail_half_length
+
+    import pendulab
+
+    sc = pendulab.load_scenario(name)
+    path = export_mjcf(sc, tmp_path / "rig.xml")
+    header = path.read_text().split("-->", 1)[0]
+    for says in ("forcing law", "pulley friction", "solenoid force", "X0(t)" if
+                 sc.excitation.kind == "sine" else "alpha(t)"):
+        assert says in header
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert m.nu == 1
+    slider = m.joint("slider_x")
+    half = rail_half_length(sc)
+    assert m.jnt_limited[slider.id] and np.allclose(m.jnt_range[slider.id], [-half, half])
+    d = mujoco.MjData(m)
+    adr = m.jnt_qposadr[slider.id]
+    for ctrl in (None, 0.0):  # the keyframe's control, then the rail centre
+        mujoco.mj_resetDataKeyframe(m, d, m.key("initial").id)
+        if ctrl is not None:
+            d.ctrl[:] = ctrl
+        t_end = d.time + 5.0
+        x = []
+        while d.time < t_end:
+            mujoco.mj_step(m, d, 100)
+            x.append(d.qpos[adr])
+        assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+        assert np.max(np.abs(x)) < half
+    # the start value of the slider's coordinate is its model X0(t0)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("initial").id)
+    mujoco.mj_forward(m, d)
+    assert d.xpos[m.body("slider").id][0] == pytest.approx(d.qpos[adr], abs=1e-12)

@@ -536,19 +536,19 @@ def _export_header(scenario: Scenario) -> str:
                  "pendulab sets its control each step to X0(t) = f0 sin(omega t + theta), "
                  f"f0 = {ex.f0:g} m, omega = {ex.omega:g} rad/s, theta = {ex.theta:g} rad "
                  "(pendulab itself drives the slider by a computed force, not by this servo).")
-    friction = ("none" if fr.model == "none" else
-                f"{fr.model}, mu = {list(fr.mu)}, d = {list(fr.d)} N s/m, as a torque-free "
-                "force on the cable ends, computed from the cable tension each step")
-    solenoid = (f"enabled: the coil pair at {co.center:g} m below O1, {co.current:g} A, acts "
-                "on M as a force computed from M's position each step" if co.enabled
-                else "disabled in this scenario")
+    friction = ("none in this scenario" if fr.model == "none" else
+                f"model {fr.model!r}, mu = {list(fr.mu)}, d = {list(fr.d)} N s/m (pulleys O1, "
+                "O2): forces on the bodies computed from the cable tension and speed each step")
+    solenoid = (f"the coil pair centred {co.center:g} m below O1 at {co.current:g} A: a force "
+                "on M computed from M's position and speed each step" if co.enabled
+                else "none in this scenario (coils.enabled = false); the coils are drawn only")
     return "\n".join([
         f"pendulab scenario {scenario.full_name} (hash {scenario.hash}).",
         "Model frame Y down = world -z; the rig lies in the plane y = 0. Keyframe 'initial' "
         "holds the start state (positions, velocities, control).",
-        "Stand-alone in MuJoCo (python -m mujoco.viewer --mjcf=FILE): the slider is held by its "
-        "servo (control 0 = rail centre) and its slide joint is limited to the rail; nothing "
-        "moves it but the pendulum.",
+        "Stand-alone in MuJoCo (mujoco.viewer.launch_from_path(FILE), or the simulate app): "
+        "the servo holds the drive at its control (the keyframe sets the start value) and the "
+        "slide joint is limited to the rail, so the slider stays on it.",
         "What pendulab adds each step (absent here):",
         "  forcing law: " + drive,
         "  pulley friction: " + friction + ".",
@@ -611,9 +611,12 @@ def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
     actuator = root.find("actuator")
     if actuator is not None:
         actuator.insert(0, ET.Comment(
-            " control = X0(t) = f0 sin(omega t + theta) (m) for the slider servo, the servo "
-            "angle alpha(t) (rad) for the crank servo: pendulab sets it each step; left alone "
-            "it stays at the keyframe's value (0 holds the slider at the rail centre) "))
+            " control = the servo angle alpha(t) (rad) of the crank drive, which pendulab sets "
+            "each step; left alone it stays at the keyframe's value "
+            if scenario.excitation.kind == "crank" else
+            " control = X0(t) = f0 sin(omega t + theta) (m), which pendulab sets each step; "
+            "left alone it stays at the keyframe's value; 0 holds the slider at the rail "
+            "centre "))
     ET.indent(root, space="  ")
     lines = []
     for paragraph in _export_header(scenario).split("\n"):
