@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["MASS_DENSITY", "PULLEY_RADIUS", "RIG_COLORS", "rgb01", "rgba255",
-           "sphere_radius"]
+__all__ = ["BOB_TINT", "MASS_DENSITY", "PULLEY_RADIUS", "RIG_COLORS", "rgb01", "rgba255",
+           "sphere_radius", "tint01"]
 
 #: sRGB (0..255) of each part of the rig
 RIG_COLORS: dict[str, tuple[int, int, int]] = {
@@ -45,6 +45,17 @@ def rgb01(part: str, alpha: float = 1.0) -> tuple[float, float, float, float]:
     """RGBA in 0..1 of ``part`` (MuJoCo materials, matplotlib)."""
     r, g, b = RIG_COLORS[part]
     return (r / 255.0, g / 255.0, b / 255.0, float(alpha))
+
+
+#: share of a marker colour in the tint of its steel body: the bodies read as the same part
+#: as their markers, at an HSV saturation (< 0.36) below every marker range's (>= 120/255)
+BOB_TINT = 0.3
+
+
+def tint01(part: str, share: float = BOB_TINT) -> tuple[float, float, float, float]:
+    """RGBA (0..1) of steel tinted by ``share`` of the colour of ``part``."""
+    c, st = rgb01(part), rgb01("steel")
+    return (*(share * a + (1.0 - share) * b for a, b in zip(c[:3], st[:3])), 1.0)
 
 
 def rgba255(part: str, alpha: int = 255) -> tuple[int, int, int, int]:

@@ -114,11 +114,26 @@ class OffscreenRenderer:
         self.viewport = mujoco.MjrRect(0, 0, self.width, self.height)
         self.rgb = np.zeros((self.height, self.width, 3), dtype=np.uint8)
 
-    def render(self, data: mujoco.MjData, camera_id: int) -> np.ndarray:
+    def render(self, data: mujoco.MjData, camera_id: int,
+               insets: tuple[tuple[int, tuple[int, int, int, int]], ...] = ()) -> np.ndarray:
+        """The frame of camera ``camera_id``, with each (camera id, (left, top, width,
+        height) px) of ``insets`` drawn over it, without markers (so the tracker sees each
+        marker once, in the calibrated view)."""
         self.camera.fixedcamid = camera_id
         mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)
         mujoco.mjr_render(self.viewport, self.scene, self.con)
+        if insets:
+            marker_flag = self.option.geomgroup[MARKER_GROUP]
+            self.option.geomgroup[MARKER_GROUP] = 0
+            for cam_id, (left, top, w, h) in insets:
+                self.camera.fixedcamid = cam_id
+                mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
+                                       mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+                # OpenGL's viewport origin is the bottom-left corner
+                mujoco.mjr_render(mujoco.MjrRect(left, self.height - top - h, w, h),
+                                  self.scene, self.con)
+            self.option.geomgroup[MARKER_GROUP] = marker_flag
         mujoco.mjr_readPixels(self.rgb, None, self.viewport, self.con)
         return np.flipud(self.rgb).copy()  # OpenGL's rows run bottom-up
 
@@ -147,6 +162,22 @@ def camera_calibration(model: mujoco.MjModel, data: mujoco.MjData, camera_id: in
         return None
     return CameraCalibration(int(width), int(height), float(model.cam_fovy[camera_id]),
                              float(-pos[1]), (float(pos[0]), float(-pos[2])))
+
+
+def _overlay_insets(frame: np.ndarray, insets) -> np.ndarray:
+    """A thin dark border and the caption of each close-up."""
+    import cv2
+
+    scale = max(0.35, frame.shape[0] / 1300)
+    for inset in insets:
+        left, top, w, h = inset.rect
+        cv2.rectangle(frame, (left - 1, top - 1), (left + w, top + h), (40, 40, 40), 1)
+        (tw, th), base = cv2.getTextSize(inset.label, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+        cv2.rectangle(frame, (left, top), (left + tw + 8, top + th + base + 6), (40, 40, 40),
+                      -1)
+        cv2.putText(frame, inset.label, (left + 4, top + th + 3), cv2.FONT_HERSHEY_SIMPLEX,
+                    scale, (255, 255, 255), 1, cv2.LINE_AA)
+    return frame
 
 
 def _overlay_time(frame: np.ndarray, t: float) -> np.ndarray:
@@ -198,6 +229,7 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     from pendulab.progress import bar
 
     from .backend import OPTIONS, prepare, read_world
+    from .rig import run_extent, video_layout
 
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     width, height = (int(v) for v in size)
@@ -223,6 +255,9 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
         names = [m.camera(i).name for i in range(m.ncam)]
         raise RenderError(f"--camera {cam_name!r}: unknown camera (rig.xml has: "
                           f"{', '.join(names)})")
+    insets = (video_layout(sc, (width, height), run_extent(sc)).insets
+              if cam_name == "front" else ())
+    inset_cams = tuple((m.camera(i.camera).id, i.rect) for i in insets)
     start = _time.perf_counter()
     renderer = OffscreenRenderer(m, width, height, markers)
     roles = [r for r in MARKER_BODIES if r != "m2" or sc.rig.connection != "none"]
@@ -249,7 +284,8 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                             status = "diverged"
                             break
                         b = _time.perf_counter()
-                        frame = _overlay_time(renderer.render(d, cam_id), t)
+                        frame = renderer.render(d, cam_id, inset_cams)
+                        frame = _overlay_time(_overlay_insets(frame, insets), t)
                         writer.append_data(frame)
                         written += 1
                         t_render += _time.perf_counter() - b

@@ -24,7 +24,7 @@ from pendulab.models.actuators.shared import ActuatorSet
 
 import pendulab
 from pendulab.backend import initial_vector, resolve_options
-from pendulab.rig_colors import PULLEY_RADIUS, rgb01, sphere_radius
+from pendulab.rig_colors import PULLEY_RADIUS, rgb01, sphere_radius, tint01
 from pendulab.scenario import Scenario
 
 from .options import OPTIONS, spec_options
@@ -131,11 +131,13 @@ def _rod_hinge_rate(alpha: float, alpha_dot: float, beta: float, beta_dot: float
 @dataclass(frozen=True)
 class RunExtent:
     """Model-frame reach (m, Y down) of the moving bodies over a run: m1 and m2 in x
-    (``x_min``, ``x_max``) and depth (``y_max``), the counterweight's depth ``yM_max``."""
+    (``x_min``, ``x_max``) and depth (``y_max``), the counterweight's depth range
+    (``yM_min``, ``yM_max``)."""
 
     x_min: float
     x_max: float
     y_max: float
+    yM_min: float
     yM_max: float
 
 
@@ -143,28 +145,26 @@ def _initial_extent(scenario: Scenario) -> RunExtent:
     r, i = scenario.rig, scenario.initial
     reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
     yM = initial_configuration(scenario).yM
-    return RunExtent(-reach, reach, reach, yM)
+    return RunExtent(-reach, reach, reach, yM, yM)
 
 
 def run_extent(scenario: Scenario) -> RunExtent:
     """The reach of m1, m2 and M over the scenario's run, from a quick reference simulation
-    (cached), so a video frames the whole motion, not only the start; at least the initial
-    reach, and only that when the reference cannot run the scenario."""
+    (cached), so a video frames the whole motion, not only the start; the pendulum's largest
+    possible initial reach when the reference cannot run the scenario."""
     key = scenario.hash
     if key not in _EXTENTS:
-        ext = _initial_extent(scenario)
         try:
             sc = scenario.replace(**{"simulation.dt_output": 0.01, "simulation.rtol": 1e-6,
                                      "simulation.atol": 1e-6})
             ds = pendulab.simulate(sc, backend="reference")
             xs = np.concatenate([ds["x1"].values, ds["x2"].values])
             ys = np.concatenate([ds["y1"].values, ds["y2"].values])
-            ext = RunExtent(min(ext.x_min, float(np.nanmin(xs))),
-                            max(ext.x_max, float(np.nanmax(xs))),
-                            max(ext.y_max, float(np.nanmax(ys))),
-                            max(ext.yM_max, float(np.nanmax(ds["yM"].values))))
+            yM = ds["yM"].values
+            ext = RunExtent(float(np.nanmin(xs)), float(np.nanmax(xs)), float(np.nanmax(ys)),
+                            float(np.nanmin(yM)), float(np.nanmax(yM)))
         except Exception:  # framing is cosmetic: never let it break a model build
-            pass
+            ext = _initial_extent(scenario)
         _EXTENTS.clear()
         _EXTENTS[key] = ext
     return _EXTENTS[key]
@@ -209,26 +209,101 @@ def _fit(box: tuple[float, float, float, float], aspect: float) -> CameraView:
     return CameraView(((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), dist, CAMERA_FOVY)
 
 
-def rig_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
-             ext: RunExtent | None = None) -> CameraView:
-    """The camera ``front``: the whole rig (stand, rail, pulleys, coils, M, m1, m2) over the
-    motion ``ext`` (default: the initial reach), with a 4 % margin."""
-    ext = _initial_extent(scenario) if ext is None else ext
+def _rig_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
+    """Model-frame box (x_lo, x_hi, y_lo, y_hi) (m) of the whole rig with a 4 % margin."""
     sz = rig_sizes(scenario, ext)
     pad = 0.04 * (sz.depth + 0.1)
-    return _fit((sz.left - 0.02 - pad, sz.right + 0.02 + pad, -0.1 - pad, sz.depth + 0.04 + pad),
-                aspect)
+    return (sz.left - 0.02 - pad, sz.right + 0.02 + pad, -0.1 - pad, sz.depth + 0.04 + pad)
+
+
+@dataclass(frozen=True)
+class Inset:
+    """A close-up drawn into the video frame: camera ``camera`` in the pixel rectangle
+    (left, top, width, height) (px, top-left origin), captioned ``label``."""
+
+    camera: str
+    rect: tuple[int, int, int, int]
+    label: str
+    view: CameraView
+
+
+@dataclass(frozen=True)
+class VideoLayout:
+    """The camera ``front`` (whole rig) and the close-ups beside it in a W x H px frame."""
+
+    front: CameraView
+    insets: tuple[Inset, ...]
+
+
+#: share of the frame's width the close-ups need before they are drawn
+INSET_MIN_SHARE = 0.25
+
+
+def video_layout(scenario: Scenario, size: tuple[int, int] | None = None,
+                 ext: RunExtent | None = None, aspect: float = 4.0 / 3.0) -> VideoLayout:
+    """Where the rig and its close-ups go in a frame of ``size`` (W, H) px.
+
+    The camera ``front`` frames the whole rig over the motion ``ext``. The rig is tall and
+    narrow: in a wide frame it is drawn at the left and the free right part holds two
+    close-ups, the pendulum (camera ``pendulum``) above the counterweight in its coils (camera
+    ``coils``), so that the centimetre parts are visible next to the metre-tall whole.
+    """
+    ext = _initial_extent(scenario) if ext is None else ext
+    box = _rig_box(scenario, ext)
+    if size is None:
+        return VideoLayout(_fit(box, aspect), ())
+    width, height = (int(v) for v in size)
+    aspect = width / height
+    x_lo, x_hi, y_lo, y_hi = box
+    free = 1.0 - (x_hi - x_lo) / ((y_hi - y_lo) * aspect)
+    if free < INSET_MIN_SHARE:
+        return VideoLayout(_fit(box, aspect), ())
+    # the rig against the left edge: widen the box to the right by the free share
+    span_x = (y_hi - y_lo) * aspect
+    front = _fit((x_lo, x_lo + span_x, y_lo, y_hi), aspect)
+    gap = max(4, int(0.015 * width))
+    left = int(width * (1.0 - free)) + gap
+    w_in = width - left - gap
+    # the pendulum's metre of motion gets more of the height than M's decimetres
+    h_pend = int(0.6 * (height - 3 * gap))
+    h_coil = height - 3 * gap - h_pend
+    r, co = scenario.rig, scenario.coils
+    pend = _fit(_pendulum_box(scenario, ext), w_in / h_pend)
+    sz = rig_sizes(scenario, ext)
+    top = min(ext.yM_min - 0.02, co.center - co.distance / 2 - co.coil.length / 2) - 0.03
+    bottom = max(ext.yM_max + sz.M_drop + sz.r_M,
+                 co.center + co.distance / 2 + co.coil.length / 2) + 0.03
+    half_w = max(co.coil.outer_radius, sz.r_M) + 0.05
+    coils = _fit((-r.s - half_w, -r.s + half_w, top, bottom), w_in / h_coil)
+    scale = front.distance
+    return VideoLayout(front, (
+        Inset("pendulum", (left, gap, w_in, h_pend),
+              f"pendulum  x{scale / pend.distance:.1f}", pend),
+        Inset("coils", (left, 2 * gap + h_pend, w_in, h_coil),
+              f"M and coils  x{scale / coils.distance:.1f}", coils)))
+
+
+def rig_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
+             ext: RunExtent | None = None) -> CameraView:
+    """The camera ``front`` alone: the whole rig (stand, rail, pulleys, coils, M, m1, m2)
+    over the motion ``ext`` (default: the initial reach), centred, with a 4 % margin."""
+    ext = _initial_extent(scenario) if ext is None else ext
+    return _fit(_rig_box(scenario, ext), aspect)
+
+
+def _pendulum_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
+    """The slider's stroke and the pendulum's reach (m), with 0.1 m around."""
+    stroke = abs(scenario.excitation.f0)
+    return (min(-stroke, ext.x_min) - 0.1, max(stroke, ext.x_max) + 0.1, -0.1,
+            ext.y_max + 0.1)
 
 
 def camera_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
                 whole_run: bool = False) -> CameraView:
-    """The camera ``pendulum``: O1, the slider's stroke and the pendulum's reach (m), at the
-    start or (``whole_run``, for videos) over the whole run."""
-    r = scenario.rig
-    stroke = abs(scenario.excitation.f0)
+    """The camera ``pendulum`` in a frame of its own: the slider's stroke and the
+    pendulum's reach (m), at the start or (``whole_run``, for videos) over the whole run."""
     ext = run_extent(scenario) if whole_run else _initial_extent(scenario)
-    return _fit((min(-r.s, ext.x_min) - 0.15, max(stroke, 0.0, ext.x_max) + 0.15, -0.15,
-                 ext.y_max + 0.15), aspect)
+    return _fit(_pendulum_box(scenario, ext), aspect)
 
 
 def _three_quarter_camera(spec: mujoco.MjSpec, view: CameraView, yaw_deg: float = 28.0,
@@ -259,6 +334,8 @@ def _dress(spec: mujoco.MjSpec, scenario: Scenario, ext: RunExtent, view: Camera
                        ("marker_slider", "slider"), ("marker_m1", "m1"), ("marker_m2", "m2"),
                        ("marker_M", "M")):
         spec.material(name).rgba = list(rgb01(part))
+    for part in ("slider", "m1", "m2", "M"):
+        spec.material(f"bob_{part}").rgba = list(tint01(part))
     sz = rig_sizes(scenario, ext)
     r = scenario.rig
     mpp = (2 * view.distance * math.tan(math.radians(view.fovy_deg) / 2) / height_px
@@ -289,8 +366,7 @@ def _dress(spec: mujoco.MjSpec, scenario: Scenario, ext: RunExtent, view: Camera
     spec.geom("floor_slab").pos = [(sz.left + sz.right) / 2, 0.1, -sz.depth - 0.02]
     spec.geom("floor_slab").size = [(sz.right - sz.left) / 2 + 0.08, 0.12, 0.02]
     spec.geom("backdrop").pos = [(sz.left + sz.right) / 2, 0.3, -sz.depth / 2]
-    spec.geom("backdrop").size = [3.0 * (sz.right - sz.left) + 2.0, 0.005,
-                                  1.5 * sz.depth + 1.0]
+    spec.geom("backdrop").size = [3.0 * (sz.right - sz.left) + 2.0, 1.5 * sz.depth + 1.0, 0.1]
     line = max(0.002, 0.6 * mpp)  # tendon radius: at least 1.2 px wide
     for name in ("cable", "link"):
         t = spec.tendon(name)
@@ -388,14 +464,17 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
 
     video = offscreen is not None
     ext = run_extent(scenario) if video else _initial_extent(scenario)
-    view = rig_view(scenario, aspect, ext)
+    layout = video_layout(scenario, offscreen, ext, aspect)
+    view = layout.front
     cam = spec.camera("front")
     cam.pos = list(view.world_pos)
     cam.fovy = view.fovy_deg
     close = camera_view(scenario, aspect, whole_run=video)
-    spec.camera("pendulum").pos = list(close.world_pos)
-    spec.camera("pendulum").fovy = close.fovy_deg
-    _three_quarter_camera(spec, view)
+    for name, v in [("pendulum", close), ("coils", close)] + [
+            (i.camera, i.view) for i in layout.insets]:
+        spec.camera(name).pos = list(v.world_pos)
+        spec.camera(name).fovy = v.fovy_deg
+    _three_quarter_camera(spec, rig_view(scenario, aspect, ext))
     _dress(spec, scenario, ext, view, int(offscreen[1]) if video else None)
 
     if offscreen is not None:

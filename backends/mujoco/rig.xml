@@ -37,7 +37,8 @@
              rgb2="0.12 0.13 0.15" width="64" height="64"/>
     <texture name="backdrop_grid" type="2d" builtin="checker" rgb1="0.886 0.894 0.91"
              rgb2="0.835 0.843 0.863" width="64" height="64"/>
-    <material name="backdrop" texture="backdrop_grid" texrepeat="4 4" texuniform="true" specular="0"
+    <material name="backdrop" texture="backdrop_grid" texrepeat="4 4" texuniform="true"
+              specular="0"
               shininess="0" reflectance="0"/>
     <!-- emission 1: markers render in their own colour whatever the lighting (flat hue) -->
     <material name="marker_slider" rgba="0 0.784 0 1" emission="1" specular="0" shininess="0"/>
@@ -46,6 +47,12 @@
     <material name="marker_m2" rgba="0.118 0.235 0.902 1" emission="1" specular="0"
               shininess="0"/>
     <material name="marker_M" rgba="0.95 0.8 0.1 1" emission="1" specular="0" shininess="0"/>
+    <!-- the masses' bodies: steel tinted with their marker's hue, below the markers' HSV
+         saturation so the tracker never takes a body for a marker -->
+    <material name="bob_slider" rgba="0.5 0.7 0.5 1" specular="0.8" shininess="0.8"/>
+    <material name="bob_m1" rgba="0.7 0.5 0.5 1" specular="0.8" shininess="0.8"/>
+    <material name="bob_m2" rgba="0.5 0.55 0.75 1" specular="0.8" shininess="0.8"/>
+    <material name="bob_M" rgba="0.72 0.7 0.52 1" specular="0.8" shininess="0.8"/>
     <material name="steel" rgba="0.667 0.682 0.714 1" specular="0.8" shininess="0.8"/>
     <material name="frame" rgba="0.251 0.267 0.298 1" specular="0.3" shininess="0.4"/>
     <material name="copper" rgba="0.722 0.451 0.2 1" specular="0.6" shininess="0.6"/>
@@ -71,14 +78,17 @@
          front    perpendicular to the rig plane (pure pinhole, no perspective tilt): the whole
                   rig over the whole run; its calibration is written with the markers
          wide     three-quarter view of the whole rig from the front left, from above
-         pendulum perpendicular close-up of the slider's stroke and the pendulum's reach -->
+         pendulum perpendicular close-up of the slider's stroke and the pendulum's reach
+         coils    perpendicular close-up of the counterweight M in its coils
+         in a wide frame, front leaves the right part to the close-ups pendulum and coils -->
     <camera name="front" pos="-0.25 -2.2 -0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
     <camera name="wide" pos="-0.5 -4.5 -1.5" xyaxes="1 0 0 0 0 1" fovy="45"/>
     <camera name="pendulum" pos="0 -2 -0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
+    <camera name="coils" pos="-1 -0.5 -3.5" xyaxes="1 0 0 0 0 1" fovy="45"/>
 
     <!-- the backdrop board behind everything (rig.py sizes it to the frame) -->
-    <geom name="backdrop" type="box" pos="-0.4 0.3 -1.8" size="2 0.005 2"
-          material="backdrop"/>
+    <geom name="backdrop" type="plane" pos="-0.4 0.3 -1.8" euler="1.5707963 0 0"
+          size="2 2 0.1" material="backdrop"/>
     <geom name="floor_slab" type="box" pos="-0.4 0.1 -3.9" size="1 0.12 0.02"
           material="frame"/>
     <!-- the stand: top beam and two posts -->
@@ -115,7 +125,7 @@
       <site name="M_site" pos="0 0 0"/>
       <geom name="M_plunger" type="cylinder" size="0.011 0.02" pos="0 0.04 0"
             material="steel"/>
-      <geom name="M_bob" type="sphere" size="0.016" pos="0 0 -0.05" material="steel"/>
+      <geom name="M_bob" type="sphere" size="0.016" pos="0 0 -0.05" material="bob_M"/>
       <geom name="M_hanger" type="cylinder" fromto="0 0 0 0 0 -0.05" size="0.003"
             material="frame"/>
       <geom name="M_marker" type="sphere" size="0.018" pos="0 0 -0.05" material="marker_M"
@@ -129,7 +139,7 @@
       <site name="O2" pos="0 0 0"/>
       <site name="slider_pin" pos="0 0.08 0"/>
       <geom name="slider_carriage" type="box" pos="0 0.06 0.02" size="0.04 0.015 0.02"
-            material="steel"/>
+            material="bob_slider"/>
       <geom name="pulley_O2" type="cylinder" pos="0 0.03 0" euler="1.5707963 0 0"
             size="0.025 0.008" material="steel"/>
       <geom name="pulley_O2_axle" type="cylinder" fromto="0 0.03 0 0 0.06 0.02"
@@ -143,7 +153,7 @@
       <joint name="m1_z" class="point_mass" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="0.6" diaginertia="1e-6 1e-6 1e-6"/>
       <site name="m1_site" pos="0 0 0"/>
-      <geom name="m1_bob" type="sphere" size="0.023" material="steel"/>
+      <geom name="m1_bob" type="sphere" size="0.023" material="bob_m1"/>
       <geom name="m1_marker" type="sphere" size="0.025" material="marker_m1" group="2"/>
     </body>
     <body name="m2" pos="0 0 0">
@@ -151,7 +161,7 @@
       <joint name="m2_z" class="point_mass" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="0.52" diaginertia="1e-6 1e-6 1e-6"/>
       <site name="m2_site" pos="0 0 0"/>
-      <geom name="m2_bob" type="sphere" size="0.023" material="steel"/>
+      <geom name="m2_bob" type="sphere" size="0.023" material="bob_m2"/>
       <geom name="m2_marker" type="sphere" size="0.025" material="marker_m2" group="2"/>
     </body>
 
