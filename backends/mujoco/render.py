@@ -4,6 +4,14 @@ Rendering needs an off-screen OpenGL context: EGL first (``MUJOCO_GL=egl``; on a
 without a GPU, Mesa's software rasteriser behind EGL works), OSMesa as the fallback. When
 neither can be created the error names the missing system library and its Debian package.
 
+Cameras (``rig.xml``, framed by :mod:`.rig` from the run's extent): ``front`` (default)
+holds the whole rig (stand, rail, slider, both pulleys, the cable, m1, m2, M and both coils)
+for the whole motion; in a frame wider than the rig it stands at the left and the right part
+shows two close-ups, ``pendulum`` and ``coils`` (M in its solenoid pair), drawn without
+markers. ``wide`` is a three-quarter view of the whole rig from above; ``pendulum`` and
+``coils`` can also be rendered on their own. :func:`body_pixel_extents` measures where each
+part lies in the ``front`` image over a run.
+
 With ``markers=True`` the fixed camera ``front`` (perpendicular to the rig plane, so the
 projection is a pure pinhole) also gives the vision round trip its ground truth, next to the
 video: ``<stem>.calibration.toml`` (the ``[camera]`` table of

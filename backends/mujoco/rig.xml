@@ -3,17 +3,21 @@
   pulley O1 and a moving pulley O2 on a slider, and a crank-slider drive.
 
   This file is the template at the paper's Fig. 9 parameters (engine_agreement set, Ln = 5 m);
-  pendulab.backends.mujoco.rig sets every parameter from a scenario through mujoco.MjSpec and
-  `pendulab export-mjcf SCENARIO -o rig.xml` writes the result. It opens as is in MuJoCo's viewer
-  (python -m mujoco.viewer - -mjcf=rig.xml); there nothing drives the slider (pendulab applies a
-  computed force to it, or drives the crank, from its control callback).
+  pendulab.backends.mujoco.rig sets every parameter from a scenario through mujoco.MjSpec.
+  `pendulab export-mjcf SCENARIO -o rig.xml` writes the result with what a stand-alone model
+  needs: a position servo on the slider (or the crank) and the slide joint limited to the rail,
+  and a header that says what pendulab adds when it runs the model (the forcing law, pulley
+  friction, the solenoid force), all applied from its control callback.
 
   Frames: pendulab's model frame has Y down; here world x = model X, world z = -model Y, and the
-  rig lies in the plane y = 0. Visual-only parts (frame, rail, pulleys, coils, drive) sit behind
-  that plane (y > 0) so the coloured markers are never hidden from the camera, which looks along
-  +y. The coloured markers (geom group 2, the paper's: green slider, red m1, blue m2, yellow M)
-  enclose grey bobs (group 1) that show when the markers are hidden. Nothing collides: the bodies are point masses on planar slide joints; the cable and the
-  link are tendons.
+  rig lies in the plane y = 0. Visual-only parts (frame, rail, pulleys, coils, drive, backdrop)
+  sit behind that plane (y > 0) so the coloured markers are never hidden from the camera, which
+  looks along +y. The coloured markers (geom group 2, the paper's: green slider, red m1, blue
+  m2, yellow M) enclose the bodies (group 1: steel spheres of the masses' mass, tinted with
+  their marker's hue below the markers' saturation), which show when the markers are hidden.
+  Colours come from pendulab.rig_colors. Nothing collides: the bodies are point masses on
+  planar slide joints with explicit inertials (no geom adds mass); the cable and the link are
+  tendons.
 -->
 <mujoco model="pendulab_rig">
   <compiler angle="radian" autolimits="true"/>
