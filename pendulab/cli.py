@@ -204,10 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "duration)")
     p.add_argument("--camera", default=None,
                    help="MuJoCo camera: front (default; the whole rig over the whole run, "
-                        "perpendicular to the rig plane, the one --markers calibrates), wide "
-                        "(the whole rig in a three-quarter view from above), pendulum "
-                        "(close-up of the slider and the pendulum); ignored by --backend "
-                        "pymunk, which always shows the whole rig")
+                        "perpendicular to the rig plane, the one --markers calibrates; in a "
+                        "wide frame with close-ups of the pendulum and of M in its coils at "
+                        "the right), wide (the whole rig in a three-quarter view from above), "
+                        "pendulum (close-up of the slider and the pendulum), coils (close-up "
+                        "of M in its coils); ignored by --backend pymunk, which always shows "
+                        "the whole rig")
     p.add_argument("--markers", action="store_true",
                    help="draw the paper's coloured markers (green slider, red m1, blue m2) "
                         "and, with --camera front, write the calibration and the true marker "

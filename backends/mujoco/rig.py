@@ -317,7 +317,7 @@ def _three_quarter_camera(spec: mujoco.MjSpec, view: CameraView, yaw_deg: float 
     up = np.cross(-forward, right)
     target = np.array(to_world(*view.look_at))
     cam = spec.camera("wide")
-    cam.pos = (target - 1.2 * view.distance * forward).tolist()
+    cam.pos = (target - 1.05 * view.distance * forward).tolist()
     cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
     cam.alt.xyaxes = [*right.tolist(), *up.tolist()]
     cam.fovy = view.fovy_deg
