@@ -267,14 +267,8 @@ def video_layout(scenario: Scenario, size: tuple[int, int] | None = None,
     # the pendulum's metre of motion gets more of the height than M's decimetres
     h_pend = int(0.6 * (height - 3 * gap))
     h_coil = height - 3 * gap - h_pend
-    r, co = scenario.rig, scenario.coils
     pend = _fit(_pendulum_box(scenario, ext), w_in / h_pend)
-    sz = rig_sizes(scenario, ext)
-    top = min(ext.yM_min - 0.02, co.center - co.distance / 2 - co.coil.length / 2) - 0.03
-    bottom = max(ext.yM_max + sz.M_drop + sz.r_M,
-                 co.center + co.distance / 2 + co.coil.length / 2) + 0.03
-    half_w = max(co.coil.outer_radius, sz.r_M) + 0.05
-    coils = _fit((-r.s - half_w, -r.s + half_w, top, bottom), w_in / h_coil)
+    coils = _fit(_coils_box(scenario, ext), w_in / h_coil)
     scale = front.distance
     return VideoLayout(front, (
         Inset("pendulum", (left, gap, w_in, h_pend),
@@ -289,6 +283,17 @@ def rig_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
     over the motion ``ext`` (default: the initial reach), centred, with a 4 % margin."""
     ext = _initial_extent(scenario) if ext is None else ext
     return _fit(_rig_box(scenario, ext), aspect)
+
+
+def _coils_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
+    """M's travel (plunger and sphere) and both coils (m), with 3 cm around."""
+    r, co = scenario.rig, scenario.coils
+    sz = rig_sizes(scenario, ext)
+    top = min(ext.yM_min - 0.02, co.center - co.distance / 2 - co.coil.length / 2) - 0.03
+    bottom = max(ext.yM_max + sz.M_drop + sz.r_M,
+                 co.center + co.distance / 2 + co.coil.length / 2) + 0.03
+    half_w = max(co.coil.outer_radius, sz.r_M) + 0.05
+    return (-r.s - half_w, -r.s + half_w, top, bottom)
 
 
 def _pendulum_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
@@ -469,8 +474,10 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     cam = spec.camera("front")
     cam.pos = list(view.world_pos)
     cam.fovy = view.fovy_deg
+    # the close-ups framed for a frame of their own, then for their insets when drawn
     close = camera_view(scenario, aspect, whole_run=video)
-    for name, v in [("pendulum", close), ("coils", close)] + [
+    coils = _fit(_coils_box(scenario, ext), aspect)
+    for name, v in [("pendulum", close), ("coils", coils)] + [
             (i.camera, i.view) for i in layout.insets]:
         spec.camera(name).pos = list(v.world_pos)
         spec.camera(name).fovy = v.fovy_deg
