@@ -21,7 +21,7 @@ EXIT_USER_ERROR = 2
 #: the engines whose versions ``--version`` reports (distribution names)
 ENGINE_DISTRIBUTIONS = ("mujoco", "exudyn", "pymunk")
 #: the cameras of the MuJoCo rig (backends/mujoco/rig.xml)
-CAMERAS = ("front", "wide")
+CAMERAS = ("front", "wide", "pendulum", "coils")
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -386,14 +386,25 @@ def build_parser() -> argparse.ArgumentParser:
                           "draws pymunk's scene with matplotlib)", cmd_render)
     _add_scenario(p)
     _output(p, "video file (.mp4)", metavar="FILE.mp4")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--fps", type=float, default=30.0,
+                   help="frames per second of the video (default 30)")
     p.add_argument("--size", default="640x480", metavar="WxH",
-                   help="frame size in pixels, e.g. 640x480 (default)")
+                   help="frame size in pixels, both even, e.g. 640x480 (default)")
     p.add_argument("--seconds", type=float, default=None,
-                   help="length of the video in s of simulated time (default: the scenario's)")
+                   help="length of the video in s of simulated time (default: the scenario's "
+                        "duration)")
     p.add_argument("--camera", default=None, choices=CAMERAS,
-                   help="MuJoCo camera: front (the rig face-on, default) or wide")
-    p.add_argument("--markers", action="store_true", help="draw the paper's coloured markers")
+                   help="MuJoCo camera: front (default; the whole rig over the whole run, "
+                        "perpendicular to the rig plane, the one --markers calibrates; in a "
+                        "wide frame with close-ups of the pendulum and of M in its coils at "
+                        "the right), wide (the whole rig in a three-quarter view from above), "
+                        "pendulum (close-up of the slider and the pendulum), coils (close-up "
+                        "of M in its coils); ignored by --backend pymunk, which always shows "
+                        "the whole rig")
+    p.add_argument("--markers", action="store_true",
+                   help="draw the paper's coloured markers (green slider, red m1, blue m2) "
+                        "and, with --camera front, write the calibration and the true marker "
+                        "pixels next to the video for pendulab track")
 
     p = command("validate", "compare engines with the reference (a table; --check against "
                             "the baselines)", cmd_validate)

@@ -113,3 +113,75 @@ def test_render_cli(tmp_path):
     assert rc == 0 and out.exists() and (tmp_path / "v.calibration.toml").exists()
     assert main(["render", "engine_agreement:quick", "-o", str(out), "--size", "big"]) == 2
 
+
+
+@needs_gl
+def test_every_part_of_the_rig_stays_in_the_front_frame_for_the_whole_run(tmp_path):
+    from pendulab.vision.calibration import load_calibration
+
+    import pendulab
+
+    sc = pendulab.load_scenario("engine_agreement:quick")
+    size = (320, 240)
+    # one frame: the calibration of the camera the video uses, and the markers drawn in it
+    out = render_video(sc, tmp_path / "one.mp4", fps=10, size=size, seconds=0.1)
+    (_, w, h), frames = _video_props(out["video"])
+    assert (w, h, len(frames)) == (*size, 1)
+    cal = load_calibration(out["calibration"])
+    truth = np.genfromtxt(out["truth"], delimiter=",", names=True, skip_header=1)
+    u, v = int(round(float(truth["u_m1"]))), int(round(float(truth["v_m1"])))
+    b, g, r = (int(c) for c in frames[0][v, u])
+    assert r > 150 and g < 90 and b < 90, "the red m1 marker is drawn where the truth says"
+    # every part at every sample time of the run, projected with the same camera
+    ext = render.body_pixel_extents(sc, size)
+    assert set(ext) == {"M", "m1", "m2", "slider", "pulley_O1", "pulley_O2", "coil_upper",
+                        "coil_lower"}
+    for part, (u_min, u_max, v_min, v_max) in ext.items():
+        assert 0 <= u_min < u_max <= w - 1 and 0 <= v_min < v_max <= h - 1, (part, ext[part])
+    # the whole rig fills the frame's height: M hangs 3.5 m below the pulleys
+    assert ext["M"][3] - ext["pulley_O1"][2] > 0.7 * h
+    assert cal.width == w
+
+
+@needs_gl
+def test_part_extents_follow_the_run_not_only_its_start():
+    ext = render.body_pixel_extents("engine_agreement:quick", (320, 240), times=[0.0])
+    ext_run = render.body_pixel_extents("engine_agreement:quick", (320, 240))
+    assert ext_run["m2"][1] - ext_run["m2"][0] > ext["m2"][1] - ext["m2"][0]
+
+
+@pytest.mark.parametrize("name", ["engine_agreement", "engine_agreement:crank"])
+def test_exported_mjcf_runs_alone_for_five_seconds_with_the_slider_on_its_rail(tmp_path, name):
+    import mujoco
+    from pendulab.backends.mujoco.rig import export_mjcf, rail_half_length
+
+    import pendulab
+
+    sc = pendulab.load_scenario(name)
+    path = export_mjcf(sc, tmp_path / "rig.xml")
+    header = path.read_text().split("-->", 1)[0]
+    for says in ("forcing law", "pulley friction", "solenoid force", "X0(t)" if
+                 sc.excitation.kind == "sine" else "alpha(t)"):
+        assert says in header
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert m.nu == 1
+    slider = m.joint("slider_x")
+    half = rail_half_length(sc)
+    assert m.jnt_limited[slider.id] and np.allclose(m.jnt_range[slider.id], [-half, half])
+    d = mujoco.MjData(m)
+    adr = m.jnt_qposadr[slider.id]
+    for ctrl in (None, 0.0):  # the keyframe's control, then the rail centre
+        mujoco.mj_resetDataKeyframe(m, d, m.key("initial").id)
+        if ctrl is not None:
+            d.ctrl[:] = ctrl
+        t_end = d.time + 5.0
+        x = []
+        while d.time < t_end:
+            mujoco.mj_step(m, d, 100)
+            x.append(d.qpos[adr])
+        assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+        assert np.max(np.abs(x)) < half
+    # the start value of the slider's coordinate is its model X0(t0)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("initial").id)
+    mujoco.mj_forward(m, d)
+    assert d.xpos[m.body("slider").id][0] == pytest.approx(d.qpos[adr], abs=1e-12)

@@ -4,6 +4,14 @@ Rendering needs an off-screen OpenGL context: EGL first (``MUJOCO_GL=egl``; on a
 without a GPU, Mesa's software rasteriser behind EGL works), OSMesa as the fallback. When
 neither can be created the error names the missing system library and its Debian package.
 
+Cameras (``rig.xml``, framed by :mod:`.rig` from the run's extent): ``front`` (default)
+holds the whole rig (stand, rail, slider, both pulleys, the cable, m1, m2, M and both coils)
+for the whole motion; in a frame wider than the rig it stands at the left and the right part
+shows two close-ups, ``pendulum`` and ``coils`` (M in its solenoid pair), drawn without
+markers. ``wide`` is a three-quarter view of the whole rig from above; ``pendulum`` and
+``coils`` can also be rendered on their own. :func:`body_pixel_extents` measures where each
+part lies in the ``front`` image over a run.
+
 With ``markers=True`` the fixed camera ``front`` (perpendicular to the rig plane, so the
 projection is a pure pinhole) also gives the vision round trip its ground truth, next to the
 video: ``<stem>.calibration.toml`` (the ``[camera]`` table of
@@ -114,11 +122,26 @@ class OffscreenRenderer:
         self.viewport = mujoco.MjrRect(0, 0, self.width, self.height)
         self.rgb = np.zeros((self.height, self.width, 3), dtype=np.uint8)
 
-    def render(self, data: mujoco.MjData, camera_id: int) -> np.ndarray:
+    def render(self, data: mujoco.MjData, camera_id: int,
+               insets: tuple[tuple[int, tuple[int, int, int, int]], ...] = ()) -> np.ndarray:
+        """The frame of camera ``camera_id``, with each (camera id, (left, top, width,
+        height) px) of ``insets`` drawn over it, without markers (so the tracker sees each
+        marker once, in the calibrated view)."""
         self.camera.fixedcamid = camera_id
         mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)
         mujoco.mjr_render(self.viewport, self.scene, self.con)
+        if insets:
+            marker_flag = self.option.geomgroup[MARKER_GROUP]
+            self.option.geomgroup[MARKER_GROUP] = 0
+            for cam_id, (left, top, w, h) in insets:
+                self.camera.fixedcamid = cam_id
+                mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
+                                       mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+                # OpenGL's viewport origin is the bottom-left corner
+                mujoco.mjr_render(mujoco.MjrRect(left, self.height - top - h, w, h),
+                                  self.scene, self.con)
+            self.option.geomgroup[MARKER_GROUP] = marker_flag
         mujoco.mjr_readPixels(self.rgb, None, self.viewport, self.con)
         return np.flipud(self.rgb).copy()  # OpenGL's rows run bottom-up
 
@@ -147,6 +170,22 @@ def camera_calibration(model: mujoco.MjModel, data: mujoco.MjData, camera_id: in
         return None
     return CameraCalibration(int(width), int(height), float(model.cam_fovy[camera_id]),
                              float(-pos[1]), (float(pos[0]), float(-pos[2])))
+
+
+def _overlay_insets(frame: np.ndarray, insets) -> np.ndarray:
+    """A thin dark border and the caption of each close-up."""
+    import cv2
+
+    scale = max(0.35, frame.shape[0] / 1300)
+    for inset in insets:
+        left, top, w, h = inset.rect
+        cv2.rectangle(frame, (left - 1, top - 1), (left + w, top + h), (40, 40, 40), 1)
+        (tw, th), base = cv2.getTextSize(inset.label, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+        cv2.rectangle(frame, (left, top), (left + tw + 8, top + th + base + 6), (40, 40, 40),
+                      -1)
+        cv2.putText(frame, inset.label, (left + 4, top + th + 3), cv2.FONT_HERSHEY_SIMPLEX,
+                    scale, (255, 255, 255), 1, cv2.LINE_AA)
+    return frame
 
 
 def _overlay_time(frame: np.ndarray, t: float) -> np.ndarray:
@@ -198,6 +237,7 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     from pendulab.progress import bar
 
     from .backend import OPTIONS, prepare, read_world
+    from .rig import run_extent, video_layout
 
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     width, height = (int(v) for v in size)
@@ -223,6 +263,9 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
         names = [m.camera(i).name for i in range(m.ncam)]
         raise RenderError(f"--camera {cam_name!r}: unknown camera (rig.xml has: "
                           f"{', '.join(names)})")
+    insets = (video_layout(sc, (width, height), run_extent(sc)).insets
+              if cam_name == "front" else ())
+    inset_cams = tuple((m.camera(i.camera).id, i.rect) for i in insets)
     start = _time.perf_counter()
     renderer = OffscreenRenderer(m, width, height, markers)
     roles = [r for r in MARKER_BODIES if r != "m2" or sc.rig.connection != "none"]
@@ -249,7 +292,8 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                             status = "diverged"
                             break
                         b = _time.perf_counter()
-                        frame = _overlay_time(renderer.render(d, cam_id), t)
+                        frame = renderer.render(d, cam_id, inset_cams)
+                        frame = _overlay_time(_overlay_insets(frame, insets), t)
                         writer.append_data(frame)
                         written += 1
                         t_render += _time.perf_counter() - b
@@ -283,6 +327,62 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
                platform=renderer.platform, wall_time=_time.perf_counter() - start,
                simulate_time=t_sim, render_time=t_render)
     return out
+
+
+#: the rig's parts whose image a video must hold: geoms of rig.xml by the part they draw
+RIG_PARTS = {
+    "M": ("M_bob", "M_plunger"), "m1": ("m1_bob",), "m2": ("m2_bob",),
+    "slider": ("slider_carriage",), "pulley_O1": ("pulley_O1",), "pulley_O2": ("pulley_O2",),
+    "coil_upper": ("coil_upper",), "coil_lower": ("coil_lower",),
+}
+
+
+def body_pixel_extents(scenario: Scenario | str, size: tuple[int, int] = (640, 480),
+                       times=None) -> dict[str, tuple[float, float, float, float]]:
+    """Where each part of the rig (:data:`RIG_PARTS`) lies in the image of the camera
+    ``front`` over a run: (u_min, u_max, v_min, v_max) in px (u right, v down), the union over
+    the sample times ``times`` (s; default the scenario's output times) of each geom's
+    bounding circle (centre +- its bounding radius) projected with the camera's calibration.
+
+    The run is the one a video steps (the model built for ``size``, pendulab's forces on).
+    """
+    from pendulab import load_scenario
+    from pendulab.backend import output_times, resolve_options
+
+    from .backend import OPTIONS, prepare
+
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    width, height = (int(v) for v in size)
+    run = prepare(sc, resolve_options(sc, "mujoco", OPTIONS), t0=sc.simulation.t_start,
+                  offscreen=(width, height), aspect=width / height)
+    m, d = run.model, run.data
+    mujoco.mj_forward(m, d)
+    calib = camera_calibration(m, d, m.camera("front").id, width, height)
+    mpp = float(calib.metres_per_pixel)
+    geoms = {part: [m.geom(g).id for g in names
+                    if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) >= 0]
+             for part, names in RIG_PARTS.items()}
+    geoms = {k: v for k, v in geoms.items() if v}  # m2 is absent without a link
+    ext = {k: [math.inf, -math.inf, math.inf, -math.inf] for k in geoms}
+    ts = output_times(sc) if times is None else np.asarray(times, dtype=float)
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(run.forces)
+    try:
+        for t in ts:
+            run.advance(float(t))
+            if run.diverged():
+                raise RenderError(f"the run diverged at t = {t:.4g} s")
+            for part, ids in geoms.items():
+                for g in ids:
+                    x, _, z = d.geom_xpos[g]
+                    u, v = calib.project(np.array([x, -z]))
+                    r = float(m.geom_rbound[g]) / mpp
+                    e = ext[part]
+                    e[:] = [min(e[0], u - r), max(e[1], u + r), min(e[2], v - r),
+                            max(e[3], v + r)]
+    finally:
+        mujoco.set_mjcb_control(previous)
+    return {k: (float(a), float(b), float(c), float(e)) for k, (a, b, c, e) in ext.items()}
 
 
 def parse_size(text: str) -> tuple[int, int]:

@@ -12,6 +12,7 @@ Frames: world x = model X, world z = -model Y, rig in the plane y = 0 (see ``rig
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from pendulab.models.actuators.shared import ActuatorSet
 
 import pendulab
 from pendulab.backend import initial_vector, resolve_options
+from pendulab.rig_colors import PULLEY_RADIUS, rgb01, sphere_radius, tint01
 from pendulab.scenario import Scenario
 
 from .options import OPTIONS, spec_options
@@ -39,8 +41,11 @@ CRANK_ARMATURE = 1000.0
 SLIDER_ARMATURE = 1000.0
 #: activation margin of the cable limit (m); shifts the taut length by as much
 CABLE_MARGIN = 1e-9
-#: vertical field of view of the fixed camera (degrees)
+#: vertical field of view of the fixed cameras (degrees)
 CAMERA_FOVY = 45.0
+#: smallest drawn marker radius (px in the camera ``front``): large enough for sub-pixel
+#: tracking through H.264 at any framing (the rig is metres tall, the masses centimetres)
+MARKER_MIN_PX = 7.0
 
 
 @dataclass(frozen=True)
@@ -123,48 +128,255 @@ def _rod_hinge_rate(alpha: float, alpha_dot: float, beta: float, beta_dot: float
     return float(beta_dot - alpha_dot)
 
 
-def pendulum_extent(scenario: Scenario) -> tuple[float, float, float]:
-    """(x_min, x_max, y_max) (m) that m1 and m2 reach over the scenario's run, from a quick
-    reference simulation (cached), so a video frames the whole motion, not only the start;
-    the initial reach when the reference cannot run the scenario."""
+@dataclass(frozen=True)
+class RunExtent:
+    """Model-frame reach (m, Y down) of the moving bodies over a run: m1 and m2 in x
+    (``x_min``, ``x_max``) and depth (``y_max``), the counterweight's depth range
+    (``yM_min``, ``yM_max``)."""
+
+    x_min: float
+    x_max: float
+    y_max: float
+    yM_min: float
+    yM_max: float
+
+
+def _initial_extent(scenario: Scenario) -> RunExtent:
+    r, i = scenario.rig, scenario.initial
+    reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
+    yM = initial_configuration(scenario).yM
+    return RunExtent(-reach, reach, reach, yM, yM)
+
+
+def run_extent(scenario: Scenario) -> RunExtent:
+    """The reach of m1, m2 and M over the scenario's run, from a quick reference simulation
+    (cached), so a video frames the whole motion, not only the start; the pendulum's largest
+    possible initial reach when the reference cannot run the scenario."""
     key = scenario.hash
     if key not in _EXTENTS:
-        r, i = scenario.rig, scenario.initial
-        reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
-        ext = (-reach, reach, reach)
         try:
             sc = scenario.replace(**{"simulation.dt_output": 0.01, "simulation.rtol": 1e-6,
                                      "simulation.atol": 1e-6})
             ds = pendulab.simulate(sc, backend="reference")
             xs = np.concatenate([ds["x1"].values, ds["x2"].values])
             ys = np.concatenate([ds["y1"].values, ds["y2"].values])
-            ext = (min(ext[0], float(xs.min())), max(ext[1], float(xs.max())),
-                   max(ext[2], float(ys.max())))
+            yM = ds["yM"].values
+            ext = RunExtent(float(np.nanmin(xs)), float(np.nanmax(xs)), float(np.nanmax(ys)),
+                            float(np.nanmin(yM)), float(np.nanmax(yM)))
         except Exception:  # framing is cosmetic: never let it break a model build
-            pass
+            ext = _initial_extent(scenario)
         _EXTENTS.clear()
         _EXTENTS[key] = ext
     return _EXTENTS[key]
 
 
-_EXTENTS: dict[str, tuple[float, float, float]] = {}
+_EXTENTS: dict[str, RunExtent] = {}
+
+
+@dataclass(frozen=True)
+class RigSizes:
+    """Drawn sizes (m) of the rig's parts: sphere radii of the masses (steel,
+    :data:`pendulab.rig_colors.MASS_DENSITY`), the stand (posts at ``left`` / ``right``,
+    down to ``depth``), the counterweight's sphere below its plunger (``M_drop``)."""
+
+    r_m1: float
+    r_m2: float
+    r_M: float
+    M_drop: float
+    left: float
+    right: float
+    depth: float
+
+
+def rig_sizes(scenario: Scenario, ext: RunExtent) -> RigSizes:
+    """The drawn sizes of the rig for the motion ``ext``: the stand encloses the coils, the
+    counterweight's lowest point and the pendulum's deepest one."""
+    r, co = scenario.rig, scenario.coils
+    r_m1, r_m2, r_M = (sphere_radius(v) for v in (r.m1, r.m2, r.M))
+    drop = co.magnet.length / 2 + r_M
+    coil_bottom = co.center + co.distance / 2 + co.coil.length / 2
+    depth = max(1.0, ext.yM_max + drop + r_M + 0.1, coil_bottom + 0.1, ext.y_max + r_m2 + 0.15)
+    left = -r.s - 0.3
+    right = max(0.5, abs(scenario.excitation.f0) + 0.4, ext.x_max + r_m2 + 0.1)
+    return RigSizes(r_m1, r_m2, r_M, drop, left, right, depth)
+
+
+def _fit(box: tuple[float, float, float, float], aspect: float) -> CameraView:
+    """A perpendicular camera that frames the model-frame box (x_lo, x_hi, y_lo, y_hi) (m)."""
+    x_lo, x_hi, y_lo, y_hi = box
+    half_h = 0.5 * max(y_hi - y_lo, (x_hi - x_lo) / aspect)
+    dist = half_h / math.tan(math.radians(CAMERA_FOVY) / 2)
+    return CameraView(((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), dist, CAMERA_FOVY)
+
+
+def _rig_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
+    """Model-frame box (x_lo, x_hi, y_lo, y_hi) (m) of the whole rig with a 4 % margin."""
+    sz = rig_sizes(scenario, ext)
+    pad = 0.04 * (sz.depth + 0.1)
+    return (sz.left - 0.02 - pad, sz.right + 0.02 + pad, -0.1 - pad, sz.depth + 0.04 + pad)
+
+
+@dataclass(frozen=True)
+class Inset:
+    """A close-up drawn into the video frame: camera ``camera`` in the pixel rectangle
+    (left, top, width, height) (px, top-left origin), captioned ``label``."""
+
+    camera: str
+    rect: tuple[int, int, int, int]
+    label: str
+    view: CameraView
+
+
+@dataclass(frozen=True)
+class VideoLayout:
+    """The camera ``front`` (whole rig) and the close-ups beside it in a W x H px frame."""
+
+    front: CameraView
+    insets: tuple[Inset, ...]
+
+
+#: share of the frame's width the close-ups need before they are drawn
+INSET_MIN_SHARE = 0.25
+
+
+def video_layout(scenario: Scenario, size: tuple[int, int] | None = None,
+                 ext: RunExtent | None = None, aspect: float = 4.0 / 3.0) -> VideoLayout:
+    """Where the rig and its close-ups go in a frame of ``size`` (W, H) px.
+
+    The camera ``front`` frames the whole rig over the motion ``ext``. The rig is tall and
+    narrow: in a wide frame it is drawn at the left and the free right part holds two
+    close-ups, the pendulum (camera ``pendulum``) above the counterweight in its coils (camera
+    ``coils``), so that the centimetre parts are visible next to the metre-tall whole.
+    """
+    ext = _initial_extent(scenario) if ext is None else ext
+    box = _rig_box(scenario, ext)
+    if size is None:
+        return VideoLayout(_fit(box, aspect), ())
+    width, height = (int(v) for v in size)
+    aspect = width / height
+    x_lo, x_hi, y_lo, y_hi = box
+    free = 1.0 - (x_hi - x_lo) / ((y_hi - y_lo) * aspect)
+    if free < INSET_MIN_SHARE:
+        return VideoLayout(_fit(box, aspect), ())
+    # the rig against the left edge: widen the box to the right by the free share
+    span_x = (y_hi - y_lo) * aspect
+    front = _fit((x_lo, x_lo + span_x, y_lo, y_hi), aspect)
+    gap = max(4, int(0.015 * width))
+    left = int(width * (1.0 - free)) + gap
+    w_in = width - left - gap
+    # the pendulum's metre of motion gets more of the height than M's decimetres
+    h_pend = int(0.6 * (height - 3 * gap))
+    h_coil = height - 3 * gap - h_pend
+    pend = _fit(_pendulum_box(scenario, ext), w_in / h_pend)
+    coils = _fit(_coils_box(scenario, ext), w_in / h_coil)
+    scale = front.distance
+    return VideoLayout(front, (
+        Inset("pendulum", (left, gap, w_in, h_pend),
+              f"pendulum  x{scale / pend.distance:.1f}", pend),
+        Inset("coils", (left, 2 * gap + h_pend, w_in, h_coil),
+              f"M and coils  x{scale / coils.distance:.1f}", coils)))
+
+
+def rig_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
+             ext: RunExtent | None = None) -> CameraView:
+    """The camera ``front`` alone: the whole rig (stand, rail, pulleys, coils, M, m1, m2)
+    over the motion ``ext`` (default: the initial reach), centred, with a 4 % margin."""
+    ext = _initial_extent(scenario) if ext is None else ext
+    return _fit(_rig_box(scenario, ext), aspect)
+
+
+def _coils_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
+    """M's travel (plunger and sphere) and both coils (m), with 3 cm around."""
+    r, co = scenario.rig, scenario.coils
+    sz = rig_sizes(scenario, ext)
+    top = min(ext.yM_min - 0.02, co.center - co.distance / 2 - co.coil.length / 2) - 0.03
+    bottom = max(ext.yM_max + sz.M_drop + sz.r_M,
+                 co.center + co.distance / 2 + co.coil.length / 2) + 0.03
+    half_w = max(co.coil.outer_radius, sz.r_M) + 0.05
+    return (-r.s - half_w, -r.s + half_w, top, bottom)
+
+
+def _pendulum_box(scenario: Scenario, ext: RunExtent) -> tuple[float, float, float, float]:
+    """The slider's stroke and the pendulum's reach (m), with 0.1 m around."""
+    stroke = abs(scenario.excitation.f0)
+    return (min(-stroke, ext.x_min) - 0.1, max(stroke, ext.x_max) + 0.1, -0.1,
+            ext.y_max + 0.1)
 
 
 def camera_view(scenario: Scenario, aspect: float = 4.0 / 3.0,
                 whole_run: bool = False) -> CameraView:
-    """A camera that frames O1, the slider's stroke and the pendulum's reach (m): at the
-    start, or (``whole_run``, for videos) over the whole run."""
+    """The camera ``pendulum`` in a frame of its own: the slider's stroke and the
+    pendulum's reach (m), at the start or (``whole_run``, for videos) over the whole run."""
+    ext = run_extent(scenario) if whole_run else _initial_extent(scenario)
+    return _fit(_pendulum_box(scenario, ext), aspect)
+
+
+def _three_quarter_camera(spec: mujoco.MjSpec, view: CameraView, yaw_deg: float = 28.0,
+                          pitch_deg: float = 12.0) -> None:
+    """Place the camera ``wide``: looks at the centre of ``view`` from the front left and
+    above (yaw, pitch in degrees), far enough to keep the frame of ``view`` in the image."""
+    ya, pa = math.radians(yaw_deg), math.radians(pitch_deg)
+    forward = np.array([math.sin(ya) * math.cos(pa), math.cos(ya) * math.cos(pa),
+                        -math.sin(pa)])
+    right = np.array([math.cos(ya), -math.sin(ya), 0.0])
+    up = np.cross(-forward, right)
+    target = np.array(to_world(*view.look_at))
+    cam = spec.camera("wide")
+    cam.pos = (target - 1.05 * view.distance * forward).tolist()
+    cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    cam.alt.xyaxes = [*right.tolist(), *up.tolist()]
+    cam.fovy = view.fovy_deg
+
+
+def _dress(spec: mujoco.MjSpec, scenario: Scenario, ext: RunExtent, view: CameraView,
+           height_px: int | None) -> None:
+    """Visual-only parts: colours from :mod:`pendulab.rig_colors`, the masses as steel
+    spheres, the stand and backdrop around the motion ``ext``, markers and lines that stay
+    visible at the pixel scale of the camera ``front`` (``height_px`` rows; None: no video).
+    No geom here has mass or collides (the bodies carry explicit inertials), so the dynamics
+    are unchanged."""
+    for name, part in (("steel", "steel"), ("frame", "frame"), ("copper", "copper"),
+                       ("marker_slider", "slider"), ("marker_m1", "m1"), ("marker_m2", "m2"),
+                       ("marker_M", "M")):
+        spec.material(name).rgba = list(rgb01(part))
+    for part in ("slider", "m1", "m2", "M"):
+        spec.material(f"bob_{part}").rgba = list(tint01(part))
+    sz = rig_sizes(scenario, ext)
     r = scenario.rig
-    i = scenario.initial
-    reach = i.l1 + (r.l20 + max(i.l2, 0.0) if r.connection != "none" else 0.0)
-    stroke = abs(scenario.excitation.f0)
-    x_min, x_max, y_max = pendulum_extent(scenario) if whole_run else (-reach, reach, reach)
-    x_lo = min(-r.s, x_min) - 0.15
-    x_hi = max(stroke, 0.0, x_max) + 0.15
-    y_lo, y_hi = -0.15, y_max + 0.15
-    half_h = 0.5 * max(y_hi - y_lo, (x_hi - x_lo) / aspect)
-    dist = half_h / math.tan(math.radians(CAMERA_FOVY) / 2)
-    return CameraView(((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), dist, CAMERA_FOVY)
+    mpp = (2 * view.distance * math.tan(math.radians(view.fovy_deg) / 2) / height_px
+           if height_px else 0.0)
+    # markers: the paper's coloured balls on the masses, never smaller than MARKER_MIN_PX so
+    # the tracker finds them at any framing
+    marker_min = MARKER_MIN_PX * mpp
+    for body, radius in (("m1", sz.r_m1), ("m2", sz.r_m2)):
+        if spec.body(body) is None:
+            continue
+        spec.geom(f"{body}_bob").size = [radius, 0.0, 0.0]
+        spec.geom(f"{body}_marker").size = [max(1.08 * radius, marker_min), 0.0, 0.0]
+    spec.geom("slider_marker").size = [max(0.02, marker_min), 0.0, 0.0]
+    spec.geom("M_bob").size = [sz.r_M, 0.0, 0.0]
+    spec.geom("M_bob").pos = [0.0, 0.0, -sz.M_drop]
+    spec.geom("M_marker").size = [1.08 * sz.r_M, 0.0, 0.0]
+    spec.geom("M_marker").pos = [0.0, 0.0, -sz.M_drop]
+    spec.geom("M_hanger").fromto = [0.0, 0.0, 0.0, 0.0, 0.0, -sz.M_drop]
+    for name in ("pulley_O1", "pulley_O2"):
+        spec.geom(name).size = [PULLEY_RADIUS, 0.008, 0.0]
+    spec.geom("M_guide").fromto = [-r.s, 0.04, -PULLEY_RADIUS, -r.s, 0.04, -sz.depth]
+    spec.geom("frame_beam").pos = [(sz.left + sz.right) / 2, 0.1, 0.06]
+    spec.geom("frame_beam").size = [(sz.right - sz.left) / 2, 0.02, 0.02]
+    for name, x in (("frame_post_left", sz.left), ("frame_post_right", sz.right)):
+        g = spec.geom(name)
+        g.pos = [x, 0.1, 0.08 - sz.depth / 2]
+        g.size = [0.02, 0.02, sz.depth / 2]
+    spec.geom("floor_slab").pos = [(sz.left + sz.right) / 2, 0.1, -sz.depth - 0.02]
+    spec.geom("floor_slab").size = [(sz.right - sz.left) / 2 + 0.08, 0.12, 0.02]
+    spec.geom("backdrop").pos = [(sz.left + sz.right) / 2, 0.3, -sz.depth / 2]
+    spec.geom("backdrop").size = [3.0 * (sz.right - sz.left) + 2.0, 1.5 * sz.depth + 1.0, 0.1]
+    line = max(0.002, 0.6 * mpp)  # tendon radius: at least 1.2 px wide
+    for name in ("cable", "link"):
+        t = spec.tendon(name)
+        if t is not None:
+            t.width = line
 
 
 def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = "RK4",
@@ -194,16 +406,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     spec.site("O1").pos = to_world(-r.s, 0.0)
     spec.geom("pulley_O1").pos = to_world(-r.s, 0.0, 0.03)
     spec.geom("pulley_O1_axle").fromto = [-r.s, 0.03, 0.0, -r.s, 0.1, 0.06]
-    left = -r.s - 0.3
-    right = max(0.5, abs(ex.f0) + 0.4)
-    depth_y = max(1.0, ic.yM + 0.2, r.l20 + ic.r1[1] + 0.3)
-    spec.geom("frame_beam").pos = [(left + right) / 2, 0.1, 0.06]
-    spec.geom("frame_beam").size = [(right - left) / 2, 0.02, 0.02]
-    for name, x in (("frame_post_left", left), ("frame_post_right", right)):
-        g = spec.geom(name)
-        g.pos = [x, 0.1, 0.08 - depth_y / 2]
-        g.size = [0.02, 0.02, depth_y / 2]
-    spec.geom("slider_rail").size = [max(0.35, abs(ex.f0) + 0.2), 0.012, 0.008]
+    spec.geom("slider_rail").size = [rail_half_length(scenario), 0.012, 0.008]
     co = scenario.coils
     for name, sign in (("coil_upper", -1.0), ("coil_lower", 1.0)):
         g = spec.geom(name)
@@ -264,13 +467,22 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
         spec.delete(spec.body("crank"))
         spec.joint("slider_x").armature = SLIDER_ARMATURE
 
-    view = camera_view(scenario, aspect, whole_run=offscreen is not None)
+    video = offscreen is not None
+    ext = run_extent(scenario) if video else _initial_extent(scenario)
+    layout = video_layout(scenario, offscreen, ext, aspect)
+    view = layout.front
     cam = spec.camera("front")
     cam.pos = list(view.world_pos)
     cam.fovy = view.fovy_deg
-    wide = spec.camera("wide")
-    wide.pos = [view.look_at[0], -2.0 * view.distance, -max(view.look_at[1], ic.yM / 2)]
-    wide.fovy = view.fovy_deg
+    # the close-ups framed for a frame of their own, then for their insets when drawn
+    close = camera_view(scenario, aspect, whole_run=video)
+    coils = _fit(_coils_box(scenario, ext), aspect)
+    for name, v in [("pendulum", close), ("coils", coils)] + [
+            (i.camera, i.view) for i in layout.insets]:
+        spec.camera(name).pos = list(v.world_pos)
+        spec.camera(name).fovy = v.fovy_deg
+    _three_quarter_camera(spec, rig_view(scenario, aspect, ext))
+    _dress(spec, scenario, ext, view, int(offscreen[1]) if video else None)
 
     if offscreen is not None:
         spec.visual.global_.offwidth = max(int(offscreen[0]), 64)
@@ -383,13 +595,119 @@ def full_precision_xml(spec: mujoco.MjSpec) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
-    """Write the scenario's parameterised rig as a stand-alone MJCF file (atomically)."""
-    from pendulab.output import write_text_atomic
+#: stiffness (N/m) and damping (N s/m) of the exported slider servo: with the 1000 kg
+#: armature of the slider joint a critically damped 100 rad/s loop (10 ms), fast against the
+#: forcing (omega ~ 8 rad/s)
+SERVO_KP = 1.0e7
+SERVO_KV = 2.0e5
+#: the same loop for the exported crank servo (N m/rad, N m s/rad; 1000 kg m^2 armature)
+CRANK_KP = 1.0e7
+CRANK_KV = 2.0e5
 
+
+def rail_half_length(scenario: Scenario) -> float:
+    """Half length (m) of the slider rail as drawn: the stroke f0 plus 0.2 m, at least 0.35."""
+    return max(0.35, abs(scenario.excitation.f0) + 0.2)
+
+
+def _export_header(scenario: Scenario) -> str:
+    ex, fr, co = scenario.excitation, scenario.friction, scenario.coils
+    if ex.kind == "crank":
+        drive = ("the actuator 'crank_servo' is a position servo on the crank angle; pendulab "
+                 "sets its control each step to the servo angle alpha(t) of the crank drive "
+                 f"(excitation.crank.mode = {ex.crank.mode!r}).")
+    else:
+        drive = ("the actuator 'slider_servo' is a position servo on the slider (kp "
+                 f"{SERVO_KP:g} N/m, kv {SERVO_KV:g} N s/m); MuJoCo cannot evaluate a sine, so "
+                 "pendulab sets its control each step to X0(t) = f0 sin(omega t + theta), "
+                 f"f0 = {ex.f0:g} m, omega = {ex.omega:g} rad/s, theta = {ex.theta:g} rad "
+                 "(pendulab itself drives the slider by a computed force, not by this servo).")
+    friction = ("none in this scenario" if fr.model == "none" else
+                f"model {fr.model!r}, mu = {list(fr.mu)}, d = {list(fr.d)} N s/m (pulleys O1, "
+                "O2): forces on the bodies computed from the cable tension and speed each step")
+    solenoid = (f"the coil pair centred {co.center:g} m below O1 at {co.current:g} A: a force "
+                "on M computed from M's position and speed each step" if co.enabled
+                else "none in this scenario (coils.enabled = false); the coils are drawn only")
+    return "\n".join([
+        f"pendulab scenario {scenario.full_name} (hash {scenario.hash}).",
+        "Model frame Y down = world -z; the rig lies in the plane y = 0. Keyframe 'initial' "
+        "holds the start state (positions, velocities, control).",
+        "Stand-alone in MuJoCo (mujoco.viewer.launch_from_path(FILE), or the simulate app): "
+        "the servo holds the drive at its control (the keyframe sets the start value) and the "
+        "slide joint is limited to the rail, so the slider stays on it.",
+        "What pendulab adds each step (absent here):",
+        "  forcing law: " + drive,
+        "  pulley friction: " + friction + ".",
+        "  solenoid force: " + solenoid + ".",
+    ])
+
+
+def export_spec(scenario: Scenario) -> mujoco.MjSpec:
+    """The scenario's rig as exported: the spec pendulab steps, plus what a stand-alone model
+    needs (pendulab's backend never steps these): the slide joint limited to the rail, a
+    position servo on the slider (or, with the crank drive, on the crank), and the keyframe's
+    control at the start value of the forcing."""
     opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, **spec_options(opts))
-    xml = full_precision_xml(spec)
-    header = (f"<!-- pendulab scenario {scenario.full_name} (hash {scenario.hash}); "
-              f"model frame Y down = world -z; keyframe 'initial' holds the start state -->\n")
-    return write_text_atomic(path, header + xml)
+    ex = scenario.excitation
+    half = rail_half_length(scenario)
+    slider = spec.joint("slider_x")
+    ic = initial_configuration(scenario)
+    # qpos of the slider = its model X: the body sits at X0(t0), which is then the reference
+    slider.ref = float(ic.X0)
+    slider.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    slider.range = [-half, half]
+    act = spec.add_actuator()
+    if ex.kind == "crank":
+        act.name = "crank_servo"
+        act.target = "crank_angle"
+        act.set_to_position(kp=CRANK_KP, kv=CRANK_KV)
+        start = float(ic.alpha)
+    else:
+        act.name = "slider_servo"
+        act.target = "slider_x"
+        act.set_to_position(kp=SERVO_KP, kv=SERVO_KV)
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-half, half]
+        start = float(ic.X0)
+    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    key = spec.key("initial")
+    model = compile_spec(spec)
+    qpos = np.array(key.qpos, dtype=float)
+    qpos[model.jnt_qposadr[model.joint("slider_x").id]] = ic.X0
+    key.qpos = qpos.tolist()
+    key.ctrl = [start]
+    return spec
+
+
+def export_mjcf(scenario: Scenario, path: str | Path) -> Path:
+    """Write the scenario's rig as a stand-alone MJCF file (atomically): the model pendulab
+    steps plus a servo and rail limits (:func:`export_spec`), under a header comment that
+    says what pendulab adds when it runs the model (forcing law, pulley friction, solenoid)."""
+    import xml.etree.ElementTree as ET
+
+    from pendulab.output import write_text_atomic
+
+    spec = export_spec(scenario)
+    root = ET.fromstring(full_precision_xml(spec))
+    for el in root.iter("key"):
+        k = spec.key(el.get("name", ""))
+        if k is not None:
+            el.set("qpos", _num(k.qpos))
+    actuator = root.find("actuator")
+    if actuator is not None:
+        actuator.insert(0, ET.Comment(
+            " control = the servo angle alpha(t) (rad) of the crank drive, which pendulab sets "
+            "each step; left alone it stays at the keyframe's value "
+            if scenario.excitation.kind == "crank" else
+            " control = X0(t) = f0 sin(omega t + theta) (m), which pendulab sets each step; "
+            "left alone it stays at the keyframe's value; 0 holds the slider at the rail "
+            "centre "))
+    ET.indent(root, space="  ")
+    lines = []
+    for paragraph in _export_header(scenario).split("\n"):
+        indent = " " * (len(paragraph) - len(paragraph.lstrip()) + 2)
+        lines += textwrap.wrap(paragraph, 96, initial_indent=indent,
+                               subsequent_indent=indent + "  ")
+    header = "<!--\n" + "\n".join(lines).replace("--", "- -") + "\n-->\n"
+    return write_text_atomic(path, header + ET.tostring(root, encoding="unicode") + "\n")
