@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pendulab.errors import ScenarioError
 
 __all__ = [
@@ -31,6 +33,8 @@ __all__ = [
     "ScenarioError",
     "check_section",
     "field_choices",
+    "fraction",
+    "within",
     "load_scenario",
     "list_scenarios",
     "scenario_dir",
@@ -67,6 +71,26 @@ def positive(default: Any) -> Any:
 def non_negative(default: Any, why: str = "must be >= 0") -> Any:
     """A field that must be >= 0."""
     return _ruled(default, _Rule(lambda v: v >= 0, why))
+
+
+def within(default: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
+           unit: str = "") -> Any:
+    """A field that must lie in [lo, hi] (an end ``*_open`` excluded)."""
+    def holds(v: Any) -> bool:
+        return (lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi)
+    text = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    return _ruled(default, _Rule(holds, f"must lie in {text}{' ' + unit if unit else ''}"))
+
+
+def fraction(default: float) -> Any:
+    """A field that must lie in (0, 1): a relative or absolute tolerance, a duty cycle."""
+    return within(default, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+def text(default: str, max_length: int = 200) -> Any:
+    """A printable one-line text (it becomes a file attribute and a plot title)."""
+    return _ruled(default, _Rule(lambda v: v.isprintable() and len(v) <= max_length,
+                                 f"must be printable text of at most {max_length} characters"))
 
 
 def one_of(default: str, choices: tuple[str, ...]) -> Any:
@@ -238,7 +262,7 @@ class Coils:
     model: str = one_of("on_axis", ("on_axis", "corrected", "exact"))
     switching: str = one_of("none", ("none", "square"))
     period: float = positive(1.0)
-    duty: float = _ruled(0.5, _Rule(lambda v: 0.0 < v < 1.0, "must lie in (0, 1)"))
+    duty: float = fraction(0.5)
     sign: float = 1.0
     coil: Coil = field(default_factory=Coil)
     magnet: Magnet = field(default_factory=Magnet)
@@ -297,31 +321,53 @@ class Initial:
     phi2_dot: float = 0.0
 
 
+#: the longest time a scenario may name (s) and the most steps and output samples of a run: a
+#: run is at most ~1e9 steps (hours of compiled work) and its samples fit in memory (~2 GB)
+MAX_TIME = 1.0e9
+MAX_STEPS = 1_000_000_000
+MAX_OUTPUT_SAMPLES = 10_000_000
+
+
 @dataclass(frozen=True)
 class Simulation:
     """Time span (s), output step (s), integrator tolerances and method of the reference."""
 
-    t_start: float = 0.0
-    t_end: float = 60.0
+    t_start: float = within(0.0, -MAX_TIME, MAX_TIME, unit="s")
+    t_end: float = within(60.0, -MAX_TIME, MAX_TIME, unit="s")
     dt_output: float = positive(0.01)
-    rtol: float = positive(1.5e-6)
-    atol: float = positive(1.5e-6)
+    rtol: float = fraction(1.5e-6)
+    atol: float = fraction(1.5e-6)
     integrator: str = one_of("dopri5", ("dopri5", "dop853", "scipy", "scipy_dop853",
                                         "scipy_lsoda"))
-    max_steps: int = positive(50_000_000)
+    # accepted integrator steps (engines: fixed steps) a run may take
+    max_steps: int = within(50_000_000, 1, MAX_STEPS)
     horizon: float = non_negative(0.0)  # comparison horizon for validation (s); 0: the whole run
+    # wall-clock budget of one run (s): a run still going then stops with "budget_exceeded"
+    max_wall_time: float = within(600.0, 0.0, 86_400.0, lo_open=True, unit="s")
 
     def _check(self, prefix: str) -> None:
         if self.t_end <= self.t_start:
             raise _err(_join(prefix, "t_end"), self.t_end,
                        f"must be > {_join(prefix, 't_start')} = {self.t_start}")
+        span = self.t_end - self.t_start
+        limit = min(self.max_steps, MAX_OUTPUT_SAMPLES)
+        if span / self.dt_output > limit:
+            raise _err(_join(prefix, "dt_output"), self.dt_output,
+                       f"must be >= (t_end - t_start) / {limit} = {span / limit:.6g} s (at most "
+                       f"min({_join(prefix, 'max_steps')}, {MAX_OUTPUT_SAMPLES}) output samples)")
+
+    def span(self) -> float:
+        """The run length t_end - t_start (s)."""
+        return self.t_end - self.t_start
 
 
 @dataclass(frozen=True)
 class SweepValues:
+    """``num`` values from ``start`` to ``stop`` (the swept key's unit)."""
+
     start: float = 7.9
     stop: float = 8.996
-    num: int = 250
+    num: int = within(250, 0, 100_000)
 
 
 @dataclass(frozen=True)
@@ -330,7 +376,7 @@ class Sweep:
 
     parameter: str = "excitation.omega"
     values: SweepValues = field(default_factory=SweepValues)
-    periods: int = positive(8000)
+    periods: int = within(8000, 1, 10_000_000)
     record_from: int = non_negative(6000)
     continuation: bool = True
     parameter2: str = ""
@@ -347,11 +393,11 @@ class Lyapunov:
     """QR Lyapunov spectrum settings: re-orthonormalisation step and transient (s)."""
 
     dt: float = positive(0.1)
-    transient: float = non_negative(500.0)
+    transient: float = within(500.0, 0.0, MAX_TIME, unit="s")
     n_exponents: int = _ruled(8, _Rule(lambda v: 1 <= v <= 8,
                                        "must be in 1..8 (the rig's state has 8 components)"))
-    rtol: float = positive(1.0e-9)
-    atol: float = positive(1.0e-9)
+    rtol: float = fraction(1.0e-9)
+    atol: float = fraction(1.0e-9)
 
 
 @dataclass(frozen=True)
@@ -371,9 +417,10 @@ class Study(_PicklesAsContent):
 class Scenario(_PicklesAsContent):
     """One validated scenario. ``backends`` maps an engine name to its (raw) option table."""
 
-    name: str = "unnamed"
-    description: str = ""
-    tags: tuple[str, ...] = ()
+    name: str = text("unnamed")
+    description: str = _ruled("", _Rule(lambda v: "\x00" not in v and len(v) <= 10_000,
+                                        "must be text without NUL of at most 10000 characters"))
+    tags: tuple[str, ...] = text(())
     rig: Rig = field(default_factory=Rig)
     excitation: Excitation = field(default_factory=Excitation)
     coils: Coils = field(default_factory=Coils)
@@ -403,6 +450,73 @@ class Scenario(_PicklesAsContent):
         if rig.connection == "spring" and rig.l20 + initial.l2 <= 0:
             raise _err("initial.l2", initial.l2,
                        f"rig.l20 + initial.l2 must be > 0 (rig.l20 = {rig.l20})")
+        self._check_backend_names()
+        self._check_time_scales()
+
+    def _check_backend_names(self) -> None:
+        if not self.backends:
+            return
+        from pendulab.registry import backend_names
+
+        known = backend_names()
+        for name, table in self.backends.items():
+            if name not in known:
+                raise _err(f"backends.{name}", dict(table),
+                           f"unknown engine (registered: {', '.join(known)})")
+
+    def _rates(self) -> list[tuple[str, float, float]]:
+        """The fast rates (1/s) of the rig's dynamics: (key, its value, rate)."""
+        r, f, e = self.rig, self.friction, self.excitation
+        with np.errstate(all="ignore"):
+            m1, m2 = np.float64(r.m1), np.float64(r.m2)
+            m_link = m1 * m2 / (m1 + m2)  # the m1-m2 link's reduced mass (kg)
+            m_all = r.M + m1 + m2
+            out = [("excitation.omega", e.omega, e.omega if e.kind != "none" else 0.0)]
+            m_default = Rig.m1 * Rig.m2 / (Rig.m1 + Rig.m2)
+            link = []  # (key, value, rate, the rate with the default masses)
+            if r.connection == "spring":
+                link = [("rig.k", r.k, np.sqrt(r.k / m_link), np.sqrt(r.k / m_default)),
+                        ("rig.c", r.c, r.c / m_link, r.c / m_default)]
+            elif r.connection == "cable":
+                kc = r.link_cable_stiffness
+                link = [("rig.link_cable_stiffness", kc, np.sqrt(kc / m_link),
+                         np.sqrt(kc / m_default))]
+            # a link that the default masses would resolve: the light mass is to blame
+            lighter = ("rig.m1", r.m1) if r.m1 <= r.m2 else ("rig.m2", r.m2)
+            for key, value, rate, as_default in link:
+                out.append((*lighter, rate) if self._feasible(as_default)
+                           else (key, value, rate))
+            mu = max(*f.mu, f.static_ratio * max(f.mu))
+            # friction forces scale with the cable tension, about the rig's weight per pulley
+            if f.model == "coulomb_viscous" and mu > 0:
+                out.append(("friction.eps", f.eps, mu * r.g / f.eps))
+            if f.model == "lugre" and mu > 0:
+                # bristle relaxation sigma0 |v| / g(v) at ~1 m/s, presliding sqrt(sigma0 N / m)
+                out.append(("friction.sigma0", f.sigma0,
+                            max(f.sigma0 * _TYPICAL_SPEED / mu, math.sqrt(f.sigma0 * r.g))))
+                out.append(("friction.sigma1", f.sigma1, f.sigma1 * r.g))
+            if f.model != "none":
+                out.append(("friction.d", list(f.d), max(f.d) / m_all))
+        return out
+
+    def _feasible(self, rate: float) -> bool:
+        """Whether explicit steps resolve ``rate`` (1/s) within the step limit."""
+        return bool(self.simulation.span() * rate / _STABLE_RATE_STEP
+                    <= self.simulation.max_steps)
+
+    def _check_time_scales(self) -> None:
+        """Refuse a rig whose fastest time scale needs more integrator steps than
+        ``simulation.max_steps`` over the run: explicit steps must resolve it."""
+        sim = self.simulation
+        rates = [(k, v, float(rate)) for k, v, rate in self._rates()]
+        key, value, rate = max(rates, key=lambda kv: kv[2] if math.isfinite(kv[2]) else math.inf)
+        steps = sim.span() * rate / _STABLE_RATE_STEP
+        if not self._feasible(rate):
+            scale = 1.0 / rate if rate > 0 else math.inf
+            raise _err(key, value,
+                       f"makes the run infeasible: its time scale {scale:.3g} s needs about "
+                       f"{steps:.3g} integrator steps over t_end - t_start = {sim.span():g} s, "
+                       f"more than simulation.max_steps = {sim.max_steps}")
 
     # -- conveniences ----------------------------------------------------------------------
     def replace(self, **overrides: Any) -> Scenario:
@@ -440,6 +554,10 @@ class Scenario(_PicklesAsContent):
 # building and validating
 
 
+#: the largest integer a scenario may hold (the compiled code's int64, with room to spare)
+_INT_LIMIT = 2**53
+
+
 def _coerce(key: str, value: Any, tp: Any) -> Any:
     origin = typing.get_origin(tp)
     if tp is float:
@@ -450,8 +568,12 @@ def _coerce(key: str, value: Any, tp: Any) -> Any:
             raise _err(key, value, "expected a finite number")
         return v
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _err(key, value, "expected an integer")
+        if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
+            raise _err(key, value, "expected an integer")
+        if abs(value) > _INT_LIMIT:
+            raise _err(key, value, f"must lie in [-{_INT_LIMIT}, {_INT_LIMIT}]")
         return int(value)
     if tp is bool:
         if not isinstance(value, bool):
@@ -528,6 +650,12 @@ def to_dict(obj: Any) -> Any:
         return [to_dict(v) for v in obj]
     return obj
 
+
+#: the rate x step an explicit Runge-Kutta step stays stable and accurate at (about 3 for
+#: Dormand-Prince on a real or an imaginary eigenvalue)
+_STABLE_RATE_STEP = 3.0
+#: the cable speed (m/s) at which a friction law's fastest rate is estimated
+_TYPICAL_SPEED = 1.0
 
 #: keys the loader sets itself: an override of them would be silently replaced or dropped
 _LOADER_KEYS = ("source", "variant")
