@@ -166,6 +166,14 @@ class Backend(ABC):
         """The resolved ``[backends.<name>]`` options; raises, before any work, for a bad
         option and for the first required capability the backend lacks."""
         opts = resolve_options(scenario, self.name, self.OPTIONS)
+        step = opts.get(self.TIMESTEP_OPTION) if self.TIMESTEP_OPTION else None
+        sim = scenario.simulation
+        if isinstance(step, float) and sim.span() / step > sim.max_steps:
+            # a fixed step must not need more steps than the run may take
+            raise ScenarioError(
+                f"scenario key 'backends.{self.name}.{self.TIMESTEP_OPTION}' = {step!r}: must "
+                f"be >= (t_end - t_start) / simulation.max_steps = "
+                f"{sim.span() / sim.max_steps:.6g} s")
         refused = refusals(scenario, self.name, self.capabilities)
         if refused:
             raise refused[0]

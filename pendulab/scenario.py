@@ -452,6 +452,9 @@ class Scenario(_PicklesAsContent):
                        f"rig.l20 + initial.l2 must be > 0 (rig.l20 = {rig.l20})")
         self._check_backend_names()
         self._check_time_scales()
+        from pendulab.studies import check_study_options
+
+        check_study_options(self)
 
     def _check_backend_names(self) -> None:
         if not self.backends:

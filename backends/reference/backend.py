@@ -20,14 +20,16 @@ from pendulab.backend import (
     Backend,
     Option,
     initial_vector,
+    non_negative,
     output_times,
     positive,
 )
 from pendulab.scenario import Scenario
 
 OPTIONS = {
-    "first_step": Option(float, 0.0, None, "initial step (s); 0: automatic"),
-    "max_step": Option(float, np.inf, positive, "largest step (s)"),
+    "first_step": Option(float, 0.0, non_negative, "initial step (s); 0: automatic"),
+    "max_step": Option(float, np.inf, positive, "largest step (s); inf: unbounded",
+                       allow_inf=True),
     "land_on_eval": Option(bool, False, None, "step exactly onto every output time"),
 }
 
