@@ -232,7 +232,11 @@ def _first_bound(l1: np.ndarray, run: EngineRun, rig) -> tuple[int, str | None]:
     return l1.size, None
 
 
-Progress = Callable[[float], None]
+#: ``progress(t)``: the engine reached simulated time t (s); it returns True when the run must
+#: stop (its wall-clock budget ``simulation.max_wall_time`` is spent): the engine then ends
+#: with status ``"budget_exceeded"`` after the samples it has
+Progress = Callable[[float], bool]
+BUDGET_EXCEEDED = "budget_exceeded"
 
 
 class EngineBackend(Backend):
@@ -249,7 +253,8 @@ class EngineBackend(Backend):
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
         """Run from ``y0`` at ``times[0]`` over ``times`` (s); call ``progress(t)`` with the
-        simulated time reached now and then."""
+        simulated time reached after every output interval and stop, with status
+        ``"budget_exceeded"``, when it returns True."""
 
     def rope_stiffness(self, scenario: Scenario) -> float:
         """Stiffness (N/m) of the engine's tension-only m1-m2 rope (connection "cable") whose
@@ -262,15 +267,28 @@ class EngineBackend(Backend):
         y0 = initial_vector(scenario, initial_state)
         t0, t1 = float(times[0]), float(times[-1])
         start = _time.perf_counter()
+        deadline = start + scenario.simulation.max_wall_time
         with bar(t1 - t0, self.name, "s") as pb:
             reached = [t0]
 
-            def progress(t: float) -> None:
+            def progress(t: float) -> bool:
                 pb.update(float(t) - reached[0])
                 reached[0] = float(t)
+                return _time.perf_counter() > deadline
 
-            run = self._run(scenario, opts, times, y0, progress)
+            if times.size == 1:
+                # one sample, the initial state: an engine needs an interval to build its
+                # world, so it runs one output step, of which the first sample is kept
+                step = np.array([t0, t0 + scenario.simulation.dt_output])
+                run = self._run(scenario, opts, step, y0, lambda t: False).head(1)
+                run.status = "completed" if run.time.size else run.status
+            else:
+                run = self._run(scenario, opts, times, y0, progress)
         wall = _time.perf_counter() - start
+        if run.status == "completed" and run.time.size < times.size:
+            # an engine that stopped early without saying why ran out of its budget
+            run.status = BUDGET_EXCEEDED if wall > scenario.simulation.max_wall_time \
+                else run.status
         return self._trajectory(scenario, run, wall)
 
     def _trajectory(self, scenario: Scenario, run: EngineRun, wall: float) -> xr.Dataset:

@@ -33,7 +33,8 @@ UNITS = {
     "tension": "N", "friction": "N", "F_em": "N", "energy": "J", "slack": "1",
     "time": "s",
 }
-STATUSES = ("completed", "l1_lower_bound", "l1_upper_bound", "diverged")
+#: why a run stopped; "budget_exceeded": its wall-clock budget simulation.max_wall_time ran out
+STATUSES = ("completed", "l1_lower_bound", "l1_upper_bound", "diverged", "budget_exceeded")
 
 
 def is_valid_status(status: str) -> bool:

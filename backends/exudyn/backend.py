@@ -107,8 +107,9 @@ class RawRun:
 
 
 def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
-            opts: dict[str, Any]) -> tuple[RawRun, Any]:
-    """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s)."""
+            opts: dict[str, Any], progress: Any = None) -> tuple[RawRun, Any]:
+    """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s); ``progress(t)``
+    (the template's) is asked before every step whether the budget is spent."""
     act = ActuatorSet.from_scenario(scenario)
     t0, t1 = float(t_out[0]), float(t_out[-1])
     rig = build_rig(scenario, y0, t0, opts, act)
@@ -128,6 +129,8 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             stop.append("l1_upper_bound")
         elif not (math.isfinite(p1[0]) and math.isfinite(pM[1])):
             stop.append("diverged")
+        elif progress is not None and progress(t):
+            stop.append("budget_exceeded")
         return not stop
 
     mbs.SetPreStepUserFunction(bounds)
@@ -266,5 +269,5 @@ class ExudynBackend(EngineBackend):
 
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
-        raw, _ = run_rig(scenario, y0, times, opts)
+        raw, _ = run_rig(scenario, y0, times, opts, progress)
         return resample(scenario, raw, times, opts)

@@ -262,7 +262,9 @@ class MujocoBackend(EngineBackend):
             for k, t in enumerate(times):
                 if k:
                     run.advance(float(t))
-                    progress(float(t))
+                    if progress(float(t)):
+                        status = "budget_exceeded"
+                        break
                 if run.diverged():
                     status = "diverged"
                     break

@@ -146,8 +146,9 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         z[k] = row
         slack[k] = cable.slack_seen or row[12] <= 0.0
         k_done = k + 1
-        if progress is not None:
-            progress(float(t_out[k]))
+        if progress is not None and progress(float(t_out[k])):
+            status = "budget_exceeded"
+            break
     wall = _time.perf_counter() - start
     return RawRun(t_out[:k_done], z[:k_done], slack[:k_done], status, n_steps, wall)
 

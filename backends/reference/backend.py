@@ -63,13 +63,51 @@ def full_state(packed, y8: np.ndarray) -> np.ndarray:
     return y
 
 
+BUDGET_EXCEEDED = "budget_exceeded"
+#: accepted steps of the calibration call that measures the compiled loop's step rate
+CALIBRATION_STEPS = 2000
+
+
+class _OutOfTime(Exception):
+    """The wall-clock deadline of a run passed (raised inside the scipy right-hand side)."""
+
+
+def _compiled_within(call, max_steps: int, deadline: float | None):
+    """Run ``call(max_steps)`` (the compiled integrator) so that it ends near ``deadline``
+    (a ``time.perf_counter`` value; None: unbounded): numba cannot read a clock, so a short
+    calibration call measures the steps per second and the run gets the steps the remaining
+    time allows. Returns (output, whether the step budget, not ``max_steps``, ended it)."""
+    from . import integrator as I
+
+    if deadline is None:
+        return call(max_steps), False
+    for _ in range(2):  # the first call may include loading the compiled code
+        start = _time.perf_counter()
+        out = call(min(max_steps, CALIBRATION_STEPS))
+        elapsed = _time.perf_counter() - start
+        if out.status != I.MAX_STEPS or max_steps <= CALIBRATION_STEPS:
+            return out, False  # finished within the calibration: that is the run
+        if elapsed < 0.5:
+            break
+    rate = out.n_accepted / max(elapsed, 1e-9)
+    budget = int(rate * max(deadline - _time.perf_counter(), 0.0))
+    if budget >= max_steps:
+        return call(max_steps), False
+    out = call(max(budget, 1))
+    return out, out.status == I.MAX_STEPS
+
+
 def integrate_scenario(scenario: Scenario, t_eval: np.ndarray, y0: np.ndarray, *,
                        section=None, mode0: int = 0, land_on_eval: bool = False,
                        first_step: float = 0.0, max_step: float = np.inf,
                        t0: float | None = None, method: str | None = None,
                        rtol: float | None = None, atol: float | None = None,
-                       event_capacity: int = 100_000) -> RawResult:
-    """Integrate the reference model from ``y0`` (8-vector or full state) over ``t_eval``."""
+                       event_capacity: int = 100_000,
+                       deadline: float | None = None) -> RawResult:
+    """Integrate the reference model from ``y0`` (8-vector or full state) over ``t_eval``.
+
+    ``deadline`` (a ``time.perf_counter`` value) bounds the wall time: a run still going then
+    stops with status ``"budget_exceeded"`` and the samples it reached."""
     from pendulab.models.parameters import pack
 
     packed = pack(scenario, section)
@@ -82,14 +120,21 @@ def integrate_scenario(scenario: Scenario, t_eval: np.ndarray, y0: np.ndarray, *
     t0 = float(t_eval[0]) if t0 is None else t0
     if method.startswith("scipy"):
         return _integrate_scipy(packed.p, y, mode0, t0, t_eval, rtol, atol, method,
-                                first_step, max_step, sim.max_steps)
+                                first_step, max_step, sim.max_steps, deadline)
     from . import integrator as I
 
-    out = I.integrate(K.rhs, K.events, K.jump, K.N_EVENTS, K.DIRECTIONS, t0, y, mode0,
-                      packed.p, np.asarray(t_eval, dtype=float), rtol, atol,
-                      I.METHODS[method], first_step, max_step, sim.max_steps,
-                      land_on_eval, event_capacity)
-    return _raw_from_compiled(out, t_eval, packed.p)
+    t_eval = np.asarray(t_eval, dtype=float)
+
+    def call(max_steps: int):
+        return I.integrate(K.rhs, K.events, K.jump, K.N_EVENTS, K.DIRECTIONS, t0, y, mode0,
+                           packed.p, t_eval, rtol, atol, I.METHODS[method], first_step,
+                           max_step, max_steps, land_on_eval, event_capacity)
+
+    out, out_of_budget = _compiled_within(call, sim.max_steps, deadline)
+    raw = _raw_from_compiled(out, t_eval, packed.p)
+    if out_of_budget:
+        raw.status = BUDGET_EXCEEDED
+    return raw
 
 
 def _status_name(code: int) -> str:
@@ -118,7 +163,7 @@ def _raw_from_compiled(out, t_eval, p) -> RawResult:
 
 
 def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max_step,
-                     max_steps) -> RawResult:
+                     max_steps, deadline=None) -> RawResult:
     """solve_ivp from event to event; the compiled events/jump keep the same hybrid logic."""
     from scipy.integrate import solve_ivp
 
@@ -144,6 +189,8 @@ def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max
     t_end = t_eval[-1]
     while t < t_end:
         def f(tt, yy, _m=mode):
+            if deadline is not None and _time.perf_counter() > deadline:
+                raise _OutOfTime
             d = np.empty_like(yy)
             K.rhs(tt, yy, p, _m, d)
             return d
@@ -157,8 +204,16 @@ def _integrate_scipy(p, y, mode, t0, t_eval, rtol, atol, method, first_step, max
             seg_end = min(t_end, t + 1e-6 * max(1.0, abs(t)))
         te = t_eval[(t_eval >= t) & (t_eval <= seg_end)]
         kw = {"first_step": first_step} if first_step > 0 else {}
-        sol = solve_ivp(f, (t, seg_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
-                        events=active, max_step=max_step, dense_output=True, **kw)
+        try:
+            sol = solve_ivp(f, (t, seg_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
+                            events=active, max_step=max_step, dense_output=True, **kw)
+        except _OutOfTime:
+            status = BUDGET_EXCEEDED
+            at_start = te[:1] == t  # the sample at the segment's start is already known
+            if at_start.any():
+                k0 = int(np.searchsorted(t_eval, t))
+                ys[k0], modes[k0] = y, mode
+            break
         n_rhs += sol.nfev
         sol_t = np.asarray(sol.t, dtype=float)
         if sol_t.size:
@@ -280,6 +335,10 @@ def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts)
             te = t[sel]
             ext = te.size == 0 or te[-1] < b
             te_run = np.append(te, b) if ext else te
+            deadline = opts.get("deadline")
+            if pieces and deadline is not None and _time.perf_counter() > deadline:
+                pieces[-1].status = BUDGET_EXCEEDED
+                break
             raw = integrate_scenario(scenario, te_run, y, mode0=mode, t0=a, **opts)
             if ext and raw.t.size and raw.t[-1] == b:
                 raw.t, raw.y, raw.modes = raw.t[:-1], raw.y[:-1], raw.modes[:-1]
@@ -316,6 +375,7 @@ class ReferenceBackend(Backend):
         t = output_times(scenario, t_eval)
         y0 = initial_vector(scenario, initial_state)
         start = _time.perf_counter()
+        opts["deadline"] = start + scenario.simulation.max_wall_time
         if scenario.friction.model == "stick_slip":
             raw = integrate_stick_slip(scenario, t, y0, **opts)
         else:
