@@ -106,7 +106,7 @@ def sweep_cli(args) -> int:
                      "continuation": "up and down, phase reset" if continuation else "fresh",
                      "periods": sc.sweep.periods, "record_from": sc.sweep.record_from,
                      "elapsed_s": res.elapsed_s, "points_computed": len(res.computed)})
-    with staged_output(out) as stage:
+    with staged_output(out, keep=(STORE,)) as stage:
         ds.to_netcdf(stage / "orbit_diagram.nc", engine="h5netcdf")
         if param2:
             parameter_map_plot(ds, stage / "parameter_map.png", param=param, param2=param2,
@@ -138,6 +138,8 @@ def parse_section(text: str):
         v = float(value)
     except ValueError:
         raise _user_error(f"--section {text!r}: {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise _user_error(f"--section {text!r}: {value!r} is not a finite number")
     return Hyperplane.coordinate(name.strip(), v, direction)
 
 

@@ -36,6 +36,49 @@ def _scenario(args) -> object:
     return load_scenario(args.scenario, parse_overrides(args.set))
 
 
+def _output_dir(path: str | Path) -> Path:
+    """A command's output folder, checked before any work (not a file, writable parent)."""
+    from pendulab.output import check_output_dir
+
+    return check_output_dir(path)
+
+
+def _output_file(path: str | Path) -> Path:
+    """A command's output file, checked before any work (not a folder, writable parent)."""
+    from pendulab.output import check_output_file
+
+    return check_output_file(path)
+
+
+#: render limits: frame rate (1/s), frame side (px) and frames of one video
+MAX_FPS = 240.0
+MAX_SIDE = 4096
+MAX_FRAMES = 200_000
+
+
+def _render_settings(args) -> tuple[float, tuple[int, int], float | None]:
+    """--fps, --size and --seconds checked (finite, in range, a video that fits in memory)."""
+    import math
+
+    fps = args.fps
+    if not (math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise UserError(f"--fps {fps!r}: must lie in (0, {MAX_FPS:g}] frames per second")
+    try:
+        w, h = (int(v) for v in str(args.size).lower().split("x"))
+    except ValueError:
+        raise UserError(f"--size {args.size!r}: expected WIDTHxHEIGHT in px, e.g. "
+                        "640x480") from None
+    if not (16 <= w <= MAX_SIDE and 16 <= h <= MAX_SIDE and w % 2 == 0 and h % 2 == 0):
+        raise UserError(f"--size {args.size!r}: width and height must be even and lie in "
+                        f"[16, {MAX_SIDE}] px")
+    seconds = args.seconds
+    if seconds is not None and not (math.isfinite(seconds) and 0 < seconds
+                                    and seconds * fps <= MAX_FRAMES):
+        raise UserError(f"--seconds {seconds!r}: must be > 0 with --seconds x --fps <= "
+                        f"{MAX_FRAMES} frames")
+    return fps, (w, h), seconds
+
+
 def _progress(enabled: bool) -> None:
     from pendulab import progress
 
@@ -49,8 +92,10 @@ def cmd_run(args) -> int:
     from pendulab.output import staged_output
     from pendulab.studies import run_study
 
+    if args.output:
+        _output_dir(args.output)
     sc = _scenario(args)
-    outdir = Path(args.output or Path("out") / sc.name)
+    outdir = _output_dir(args.output or Path("out") / sc.name)
     with staged_output(outdir) as stage:
         paths = run_study(sc, args.backend, stage, csv=args.csv)
     for p in paths:
@@ -94,26 +139,26 @@ def cmd_show(args) -> int:
 def cmd_demo(args) -> int:
     from pendulab.demo import run_demo
 
-    return run_demo(Path(args.output), quick=args.quick)
+    return run_demo(_output_dir(args.output), quick=args.quick)
 
 
 def cmd_export_mjcf(args) -> int:
     from pendulab.backends.mujoco.rig import export_mjcf
 
+    out = _output_file(args.output)
     sc = _scenario(args)
-    out = Path(args.output)
     export_mjcf(sc, out)
     print(out)
     return 0
 
 
 def cmd_render(args) -> int:
+    fps, size, seconds = _render_settings(args)
+    _output_file(args.output)
     if args.backend == "pymunk":
-        from pendulab.backends.mujoco.render import parse_size
         from pendulab.backends.pymunk.render import render_pymunk
 
-        out = render_pymunk(_scenario(args), args.output, fps=args.fps,
-                            size=parse_size(args.size), seconds=args.seconds)
+        out = render_pymunk(_scenario(args), args.output, fps=fps, size=size, seconds=seconds)
         print(out.get("video", args.output))
         return 0
     from pendulab.backends.mujoco.render import render_cli
@@ -124,30 +169,36 @@ def cmd_render(args) -> int:
 def cmd_validate(args) -> int:
     from pendulab.validation.cli import validate_cli
 
+    if args.report:
+        _output_file(args.report)
     return validate_cli(args)
 
 
 def cmd_sweep(args) -> int:
     from pendulab.analysis.cli import sweep_cli
 
+    _output_dir(args.output)
     return sweep_cli(args)
 
 
 def cmd_poincare(args) -> int:
     from pendulab.analysis.cli import poincare_cli
 
+    _output_dir(args.output)
     return poincare_cli(args)
 
 
 def cmd_lyapunov(args) -> int:
     from pendulab.analysis.cli import lyapunov_cli
 
+    _output_dir(args.output)
     return lyapunov_cli(args)
 
 
 def cmd_track(args) -> int:
     from pendulab.vision.cli import track_cli
 
+    _output_file(args.output)
     return track_cli(args)
 
 

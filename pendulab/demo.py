@@ -110,7 +110,7 @@ def run_demo(outdir: Path, quick: bool = False) -> int:
     name = f"{DEFAULT_SCENARIO}:quick" if quick else DEFAULT_SCENARIO
     sc = load_scenario(name)
     t_start = time.perf_counter()
-    with staged_output(outdir) as stage:
+    with staged_output(outdir, merge=True) as stage:
         _say(f"scenario {sc.full_name}: {sc.description}")
         runs = run_backends(sc, stage / "backends")
         overlay_plot(runs, stage / "engines_overlay.png")

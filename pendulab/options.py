@@ -53,7 +53,8 @@ def fraction(v) -> str | None:
 def within(lo: float, hi: float, unit: str = "") -> Callable[[Any], str | None]:
     """A check: the value lies in [lo, hi]."""
     def check(v) -> str | None:
-        return None if lo <= v <= hi else f"must lie in [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+        suffix = f" {unit}" if unit else ""
+        return None if lo <= v <= hi else f"must lie in [{lo:g}, {hi:g}]{suffix}"
     return check
 
 

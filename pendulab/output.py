@@ -31,8 +31,8 @@ from pathlib import Path
 
 from pendulab.errors import UserError
 
-__all__ = ["OutputError", "atomic_path", "check_output_dir", "clean_stale", "staged_output",
-           "write_text_atomic"]
+__all__ = ["OutputError", "atomic_path", "check_output_dir", "check_output_file", "clean_stale",
+           "staged_output", "write_text_atomic"]
 
 
 class OutputError(UserError):
@@ -149,22 +149,36 @@ def clean_stale(target: str | Path) -> list[Path]:
     return removed
 
 
+def _check_folder_for(target: Path) -> None:
+    """``target``'s parent is (or becomes) a folder this process can write into."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _output_error(target, exc) from None
+    try:  # a real write, not os.access: a read-only mount or /proc says so only here
+        os.rmdir(tempfile.mkdtemp(prefix=f"{_stage_prefix(target)}probe.", dir=target.parent))
+    except OSError as exc:
+        raise _output_error(target, exc) from None
+
+
 def check_output_dir(target: str | Path) -> Path:
     """Check, before any work, that ``target`` can become an output folder: not a file, its
     parent a writable folder (created if missing). Raises :class:`OutputError`."""
     target = Path(target)
     if target.exists() and not target.is_dir():
         raise OutputError(f"output '{target}': exists and is not a folder")
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise _output_error(target, exc) from None
-    if not target.parent.is_dir():
-        raise OutputError(f"output '{target}': its parent is not a folder")
-    if not os.access(target.parent, os.W_OK | os.X_OK):
-        raise OutputError(f"output '{target}': cannot be written (permission denied in "
-                          f"'{target.parent}')")
+    _check_folder_for(target)
     return target
+
+
+def check_output_file(path: str | Path) -> Path:
+    """Check, before any work, that ``path`` can become an output file: not a folder, its
+    parent a writable folder (created if missing). Raises :class:`OutputError`."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"output '{path}': is a folder, expected a file name")
+    _check_folder_for(path)
+    return path
 
 
 def _libc_renameat2():

@@ -262,7 +262,7 @@ def write_report(results: ValidationResults, path: str | Path) -> Path:
         from pendulab.scenario import ScenarioError
 
         raise ScenarioError(f"--report '{path}': expected an .html file name")
-    with staged_output(path.parent) as stage:
+    with staged_output(path.parent, merge=True) as stage:
         _write(results, stage / path.name, path.stem)
     return path
 

@@ -117,6 +117,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     Position = exu.OutputVariableType.Position
     nM, n1, nS = rig.nodes["M"], rig.nodes["m1"], rig.nodes["slider"]
     stop: list[str] = []
+    next_out = [min(1, t_out.size - 1)]
 
     def bounds(mbs_, t):
         # the reference model ends when m1 reaches its pulley or M reaches its pulley
@@ -129,8 +130,11 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             stop.append("l1_upper_bound")
         elif not (math.isfinite(p1[0]) and math.isfinite(pM[1])):
             stop.append("diverged")
-        elif progress is not None and progress(t):
-            stop.append("budget_exceeded")
+        elif progress is not None and t >= t_out[next_out[0]]:
+            # once per output interval, as the other engines
+            next_out[0] = min(next_out[0] + 1, t_out.size - 1)
+            if progress(t):
+                stop.append("budget_exceeded")
         return not stop
 
     mbs.SetPreStepUserFunction(bounds)
