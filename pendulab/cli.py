@@ -51,7 +51,7 @@ def _output_file(path: str | Path) -> Path:
 
 
 #: render limits: frame rate (1/s), frame side (px) and frames of one video
-MAX_FPS = 240.0
+MIN_FPS, MAX_FPS = 1.0, 240.0
 MAX_SIDE = 4096
 MAX_FRAMES = 200_000
 
@@ -61,8 +61,9 @@ def _render_settings(args) -> tuple[float, tuple[int, int], float | None]:
     import math
 
     fps = args.fps
-    if not (math.isfinite(fps) and 0 < fps <= MAX_FPS):
-        raise UserError(f"--fps {fps!r}: must lie in (0, {MAX_FPS:g}] frames per second")
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise UserError(f"--fps {fps!r}: must lie in [{MIN_FPS:g}, {MAX_FPS:g}] frames per "
+                        "second")
     try:
         w, h = (int(v) for v in str(args.size).lower().split("x"))
     except ValueError:

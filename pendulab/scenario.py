@@ -680,6 +680,12 @@ def _check_key(key: str, value: Any) -> None:
             where = _quote(".".join(parts[:depth])) if depth else "a scenario"
             raise _err(key, value, f"unknown key (no {_quote(part)} in {where})")
         if part in _FREE_TABLES:
+            if part == "backends" and depth + 1 < len(parts):
+                from pendulab.registry import backend_names
+
+                if parts[depth + 1] not in backend_names():
+                    raise _err(key, value, f"unknown engine {_quote(parts[depth + 1])} "
+                                           f"(registered: {', '.join(backend_names())})")
             return
         tp = typing.get_type_hints(cls)[part]
         if depth < len(parts) - 1 and not dataclasses.is_dataclass(tp):
