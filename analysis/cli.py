@@ -76,13 +76,16 @@ def sweep_cli(args) -> int:
     values = _values(args.values, sc.sweep.values, "--values")
     param2 = args.param2 or sc.sweep.parameter2 or None
     values2 = _values(args.values2, sc.sweep.values2, "--values2") if param2 else None
+    if not values or (param2 and not values2):
+        raise _user_error("the sweep has no values (--values / --values2)")
+    for flag, vals in (("--values", values), ("--values2", values2 or [])):
+        if len(vals) > 100_000 or not all(math.isfinite(v) for v in vals):
+            raise _user_error(f"{flag}: expected at most 100000 finite values")
     for key in filter(None, (param, param2)):
         try:
             sc.replace(**{key: values[0] if key == param else values2[0]})
         except ScenarioError as exc:
             raise _user_error(f"--param {key!r}: {exc}") from None
-    if not values or (param2 and not values2):
-        raise _user_error("the sweep has no values (--values / --values2)")
     if args.lyapunov and args.backend != "reference":
         raise _user_error(f"--lyapunov needs --backend reference (got {args.backend!r})")
     if args.backend != "reference":

@@ -82,6 +82,11 @@ def within(default: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open
     return _ruled(default, _Rule(holds, f"must lie in {text}{' ' + unit if unit else ''}"))
 
 
+def tolerance(default: float) -> Any:
+    """An integrator tolerance: in [1e-15, 1) (below, round-off alone exceeds it)."""
+    return within(default, 1e-15, 1.0, hi_open=True)
+
+
 def fraction(default: float) -> Any:
     """A field that must lie in (0, 1): a relative or absolute tolerance, a duty cycle."""
     return within(default, 0.0, 1.0, lo_open=True, hi_open=True)
@@ -335,8 +340,8 @@ class Simulation:
     t_start: float = within(0.0, -MAX_TIME, MAX_TIME, unit="s")
     t_end: float = within(60.0, -MAX_TIME, MAX_TIME, unit="s")
     dt_output: float = positive(0.01)
-    rtol: float = fraction(1.5e-6)
-    atol: float = fraction(1.5e-6)
+    rtol: float = tolerance(1.5e-6)
+    atol: float = tolerance(1.5e-6)
     integrator: str = one_of("dopri5", ("dopri5", "dop853", "scipy", "scipy_dop853",
                                         "scipy_lsoda"))
     # accepted integrator steps (engines: fixed steps) a run may take
@@ -396,8 +401,8 @@ class Lyapunov:
     transient: float = within(500.0, 0.0, MAX_TIME, unit="s")
     n_exponents: int = _ruled(8, _Rule(lambda v: 1 <= v <= 8,
                                        "must be in 1..8 (the rig's state has 8 components)"))
-    rtol: float = fraction(1.0e-9)
-    atol: float = fraction(1.0e-9)
+    rtol: float = tolerance(1.0e-9)
+    atol: float = tolerance(1.0e-9)
 
 
 @dataclass(frozen=True)

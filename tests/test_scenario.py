@@ -52,7 +52,7 @@ def test_engine_options_are_free_form_tables():
     ("rig.m1", 0.0, "'rig.m1' = 0.0: must be > 0"),
     ("initial.l1", 0.0, "'initial.l1' = 0.0"),
     ("initial.l1", 20.0, "'initial.l1' = 20.0"),
-    ("simulation.rtol", -1e-6, "'simulation.rtol' = -1e-06: must lie in (0, 1)"),
+    ("simulation.rtol", -1e-6, "'simulation.rtol' = -1e-06: must lie in [1e-15, 1)"),
     ("simulation.atol", 0.0, "'simulation.atol' = 0.0"),
     ("rig.nonsense", 1.0, "'rig.nonsense' = 1.0: unknown key"),
     ("rig.M", "heavy", "'rig.M' = 'heavy': expected a number"),
