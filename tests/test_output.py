@@ -160,7 +160,8 @@ def test_a_full_disk_is_an_output_error(tmp_path):
         pytest.skip("needs /dev/full")
     with pytest.raises(OutputError, match="cannot be written"), staged_output(
             tmp_path / "out") as stage:
-        with open("/dev/full", "w") as fh:
+        (stage / "data.nc").symlink_to("/dev/full")  # a file on a disk with no space left
+        with open(stage / "data.nc", "w") as fh:
             fh.write("x" * 10000)
             fh.flush()
     assert not (tmp_path / "out").exists()
