@@ -156,7 +156,8 @@ def _check_folder_for(target: Path) -> None:
     except OSError as exc:
         raise _output_error(target, exc) from None
     try:  # a real write, not os.access: a read-only mount or /proc says so only here
-        os.rmdir(tempfile.mkdtemp(prefix=f"{_stage_prefix(target)}probe.", dir=target.parent))
+        os.rmdir(tempfile.mkdtemp(prefix=f"{_stage_prefix(target)}{os.getpid()}.",
+                                  suffix=_STAGE_SUFFIX, dir=target.parent))
     except OSError as exc:
         raise _output_error(target, exc) from None
 
