@@ -53,7 +53,8 @@ ENGINE_OPTIONS = {
     "reference": ("first_step", "max_step", "land_on_eval", "bogus"),
     "mujoco": ("timestep", "tolerance", "iterations", "solref", "solimp", "integrator",
                "tracking_frequency"),
-    "exudyn": ("timestep", "solver", "spectral_radius", "cable_stiffness", "cable_damping"),
+    "exudyn": ("timestep", "solver", "spectral_radius", "cable_stiffness", "cable_damping",
+               "regularization_force", "link_cable_damping_ratio"),
     "pymunk": ("timestep", "cable_stiffness", "cable_damping", "iterations", "richardson"),
 }
 STUDY_OPTIONS = {

@@ -42,7 +42,7 @@ from pendulab.models.geometry import WorldState
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
-from pendulab.options import Option, non_negative, positive
+from pendulab.options import Option, non_negative, positive, within
 from pendulab.scenario import Scenario
 
 from .model import build_rig
@@ -245,7 +245,7 @@ class ExudynBackend(EngineBackend):
                          "implicit solver: generalized_alpha | trapezoidal_index2"),
         "spectral_radius": Option(float, 0.9, _fraction,
                                   "generalized-alpha spectral radius at infinity (-)"),
-        "cable_stiffness": Option(float, 1e8, positive,
+        "cable_stiffness": Option(float, 1e8, within(1e3, 1e12),
                                   "axial stiffness EA of the cable (N); stiffness EA/L"),
         "cable_damping": Option(float, 4.0e4, non_negative,
                                 "axial damping DA of the cable (N s); damping DA/L"),

@@ -20,7 +20,7 @@ import pymunk
 from pendulab.models.geometry import WorldState
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
-from pendulab.options import Option, non_negative, positive
+from pendulab.options import Option, non_negative, positive, within
 from pendulab.scenario import Scenario
 
 from .scene import STOP_L1_LOWER, STOP_NONE, RigScene, build_scene
@@ -187,7 +187,7 @@ class PymunkBackend(EngineBackend):
     OPTIONS = {
         "timestep": Option(float, 1e-5, positive,
                            "fixed step h (s); steps shrink slightly to land on output times"),
-        "cable_stiffness": Option(float, 1e8, positive,
+        "cable_stiffness": Option(float, 1e8, within(1e3, 1e12),
                                   "penalty stiffness kc of the M-O1-O2-m1 cable (N/m); "
                                   "stable for h < about 2 / sqrt(kc (1/M + 1/m1))"),
         "cable_damping": Option(float, 2000.0, non_negative,
