@@ -451,7 +451,9 @@ class Scenario(_PicklesAsContent):
         upper = rig.Ln - rig.s - x0
         if not (0.0 < initial.l1 < upper):
             raise _err("initial.l1", initial.l1,
-                       f"must lie in (0, rig.Ln - rig.s - X0(0)) = (0, {upper:.6g}) m")
+                       f"must lie in (0, rig.Ln - rig.s - X0(0)) = (0, {upper:.6g}) m "
+                       f"(rig.Ln = {rig.Ln:g}, rig.s = {rig.s:g}, X0(0) = {x0:.6g} m from "
+                       f"excitation.kind = {self.excitation.kind!r})")
         if rig.connection == "spring" and rig.l20 + initial.l2 <= 0:
             raise _err("initial.l2", initial.l2,
                        f"rig.l20 + initial.l2 must be > 0 (rig.l20 = {rig.l20})")
