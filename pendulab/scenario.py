@@ -169,19 +169,24 @@ def _from_content(cls: type, content: dict[str, Any]) -> Any:
     return _build_dc(cls, content, "")
 
 
+#: bounds of the rig and its initial state: a mass (kg), a length (m), an angle (rad) and a
+#: rate (m/s, rad/s); far beyond a bench rig, small enough that plots and grids stay finite
+MAX_MASS, MAX_LENGTH, MAX_ANGLE, MAX_RATE = 1.0e6, 1.0e3, 1.0e3, 1.0e4
+
+
 @dataclass(frozen=True)
 class Rig:
     """Masses (kg), geometry (m), link stiffness (N/m) and damping (N s/m), gravity (m/s^2)."""
 
-    M: float = positive(1.135)
-    m1: float = positive(0.6)
-    m2: float = positive(0.52)
-    s: float = positive(1.0)
-    Ln: float = positive(12.0)
-    l20: float = non_negative(0.5)
+    M: float = within(1.135, 0.0, MAX_MASS, lo_open=True, unit="kg")
+    m1: float = within(0.6, 0.0, MAX_MASS, lo_open=True, unit="kg")
+    m2: float = within(0.52, 0.0, MAX_MASS, lo_open=True, unit="kg")
+    s: float = within(1.0, 0.0, MAX_LENGTH, lo_open=True, unit="m")
+    Ln: float = within(12.0, 0.0, MAX_LENGTH, lo_open=True, unit="m")
+    l20: float = within(0.5, 0.0, MAX_LENGTH, unit="m")
     k: float = non_negative(80.0)
     c: float = non_negative(1.0)
-    g: float = positive(9.81)
+    g: float = within(9.81, 0.0, 1.0e3, lo_open=True, unit="m/s^2")
     connection: str = one_of("spring", ("spring", "cable", "none"))
     cable: str = one_of("bilateral", ("bilateral", "unilateral"))
     # stiffness (N/m) of the tension-only m1-m2 rope used when connection = "cable"
@@ -317,13 +322,14 @@ class Initial:
     """
 
     l1: float = 0.49
-    l2: float = 0.1
-    phi1: float = 0.5236
-    phi2: float = -0.5236
-    l1_dot: float = 0.0
-    l2_dot: float = 0.0
-    phi1_dot: float = 0.0
-    phi2_dot: float = 0.0
+    l2: float = within(0.1, -MAX_LENGTH, MAX_LENGTH, unit="m")
+    # angles of a few hundred turns at most, rates far beyond what the rig can reach
+    phi1: float = within(0.5236, -MAX_ANGLE, MAX_ANGLE, unit="rad")
+    phi2: float = within(-0.5236, -MAX_ANGLE, MAX_ANGLE, unit="rad")
+    l1_dot: float = within(0.0, -MAX_RATE, MAX_RATE, unit="m/s")
+    l2_dot: float = within(0.0, -MAX_RATE, MAX_RATE, unit="m/s")
+    phi1_dot: float = within(0.0, -MAX_RATE, MAX_RATE, unit="rad/s")
+    phi2_dot: float = within(0.0, -MAX_RATE, MAX_RATE, unit="rad/s")
 
 
 #: the longest time a scenario may name (s) and the most steps and output samples of a run: a

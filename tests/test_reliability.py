@@ -56,6 +56,8 @@ def refused(argv: list[str], fragment: str) -> str:
     ("variant='quick'", "'variant'"),
     ('name="a\\u0000b"', "'name'"),
     ("coils.current=nan", "'coils.current'"),
+    ("initial.phi2=1e308", "'initial.phi2'"),
+    ("rig.Ln=1e300", "'rig.Ln'"),
 ])
 def test_bad_scenario_values_are_refused_naming_the_key(override, key):
     refused(["show", "conservative", "--set", override], key)

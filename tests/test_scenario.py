@@ -48,8 +48,8 @@ def test_engine_options_are_free_form_tables():
 
 
 @pytest.mark.parametrize("key, value, fragment", [
-    ("rig.M", -1.0, "'rig.M' = -1.0: must be > 0"),
-    ("rig.m1", 0.0, "'rig.m1' = 0.0: must be > 0"),
+    ("rig.M", -1.0, "'rig.M' = -1.0: must lie in (0, 1e+06] kg"),
+    ("rig.m1", 0.0, "'rig.m1' = 0.0: must lie in (0, 1e+06] kg"),
     ("initial.l1", 0.0, "'initial.l1' = 0.0"),
     ("initial.l1", 20.0, "'initial.l1' = 20.0"),
     ("simulation.rtol", -1e-6, "'simulation.rtol' = -1e-06: must lie in [1e-15, 1)"),
