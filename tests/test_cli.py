@@ -182,7 +182,8 @@ def test_hypothesis_bad_overrides_name_the_key(key, value):
     """``show --set KEY=VALUE`` prints the scenario or one error line naming KEY in full."""
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = run_cli("show", "conservative", "--set", f"{key}={value}")
+        # --set=... : a key that starts with "-" must not read as an option of its own
+        code = run_cli("show", "conservative", f"--set={key}={value}")
     lines = err.getvalue().strip().splitlines()
     if code == 0:
         assert not lines
