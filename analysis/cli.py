@@ -96,6 +96,9 @@ def sweep_cli(args) -> int:
     values2 = _values(args.values2, sc.sweep.values2, "--values2") if param2 else None
     if not values or (param2 and not values2):
         raise _user_error("the sweep has no values (--values / --values2)")
+    for flag, vals in (("--values", values), ("--values2", values2 or [])):
+        if len(vals) > 100_000 or not all(math.isfinite(v) for v in vals):
+            raise _user_error(f"{flag}: expected at most 100000 finite values")
     for key in filter(None, (param, param2)):
         try:
             sc.replace(**{key: values[0] if key == param else values2[0]})
@@ -125,7 +128,7 @@ def sweep_cli(args) -> int:
                      "continuation": "up and down, phase reset" if continuation else "fresh",
                      "periods": sc.sweep.periods, "record_from": sc.sweep.record_from,
                      "elapsed_s": res.elapsed_s, "points_computed": len(res.computed)})
-    with staged_output(out) as stage:
+    with staged_output(out, keep=(STORE,)) as stage:
         ds.to_netcdf(stage / "orbit_diagram.nc", engine="h5netcdf")
         if param2:
             parameter_map_plot(ds, stage / "parameter_map.png", param=param, param2=param2,
@@ -156,6 +159,8 @@ def parse_section(text: str):
         v = float(value)
     except ValueError:
         raise _user_error(f"--section {text!r}: {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise _user_error(f"--section {text!r}: {value!r} is not a finite number")
     return Hyperplane.coordinate(name.strip(), v, direction)
 
 

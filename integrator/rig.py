@@ -16,6 +16,7 @@ kernel and of the hybrid event logic.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -116,6 +117,34 @@ def _tangent_basis(tangents, k: int) -> np.ndarray:
     return basis
 
 
+BUDGET_EXCEEDED = "budget_exceeded"
+#: accepted steps of the calibration call that measures the compiled loop's step rate
+CALIBRATION_STEPS = 2000
+
+
+def _within(call, max_steps: int, deadline: float | None):
+    """``call(max_steps)`` (the compiled integrator) bounded to end near ``deadline``: numba
+    cannot read a clock, so a short calibration call measures the steps per second and the
+    run gets the steps the remaining time allows. Returns (output, whether the time budget,
+    not ``max_steps``, ended it)."""
+    if deadline is None:
+        return call(max_steps), False
+    for _ in range(2):  # the first call may include loading the compiled code
+        start = time.perf_counter()
+        out = call(min(max_steps, CALIBRATION_STEPS))
+        elapsed = time.perf_counter() - start
+        if out.status != dopri.MAX_STEPS or max_steps <= CALIBRATION_STEPS:
+            return out, False  # finished within the calibration: that is the run
+        if elapsed < 0.5:
+            break
+    rate = out.n_accepted / max(elapsed, 1e-9)
+    budget = int(rate * max(deadline - time.perf_counter(), 0.0))
+    if budget >= max_steps:
+        return call(max_steps), False
+    out = call(max(budget, 1))
+    return out, out.status == dopri.MAX_STEPS
+
+
 def integrate_rig(
     scenario,
     t_eval,
@@ -135,6 +164,7 @@ def integrate_rig(
     event_capacity: int = 100_000,
     analysis: bool = False,
     rhs: Any = None,
+    deadline: float | None = None,
 ) -> RigRun:
     """Integrate the rig of ``scenario`` from ``(t0, y0)`` to ``t_eval[-1]`` (s).
 
@@ -146,7 +176,9 @@ def integrate_rig(
     integrated with the state, in the step control unless ``tangent_control=False``.
     ``first_step`` (s, 0: automatic), ``max_step`` (s), ``method``, ``rtol``, ``atol``: default
     the scenario's ``simulation`` block. ``event_capacity``: events logged (all are counted).
-    ``analysis`` and ``rhs``: see :func:`rig_equations`.
+    ``analysis`` and ``rhs``: see :func:`rig_equations`. ``deadline`` (a
+    ``time.perf_counter`` value; None: unbounded) bounds the wall time: a run still going then
+    stops with status ``"budget_exceeded"`` and the samples it reached.
     """
     sim = scenario.simulation
     method = method or sim.integrator
@@ -164,7 +196,7 @@ def integrate_rig(
         from .scipy_check import integrate_scipy
 
         return integrate_scipy(eq, y, mode0, t0, t_eval, rtol, atol, method, first_step,
-                               max_step, sim.max_steps)
+                               max_step, sim.max_steps, deadline)
     atol_arr = np.array([atol])
     if k:
         Y = np.zeros(K.tangent_size(k))
@@ -175,11 +207,16 @@ def integrate_rig(
         if not tangent_control:
             atol_arr[8:8 + 8 * k] = TANGENT_UNCONTROLLED
         y = Y
-    res = dopri.solve(eq.rhs, t0, y, t_eval, eq.p, mode0=mode0, events=eq.events,
-                      jump=eq.jump, n_events=K.N_EVENTS, directions=eq.directions,
-                      method=method, rtol=rtol, atol=atol_arr, first_step=first_step,
-                      max_step=max_step, max_steps=sim.max_steps, land_on_eval=land_on_eval,
-                      event_capacity=event_capacity)
+
+    def call(max_steps: int):
+        return dopri.solve(eq.rhs, t0, y, t_eval, eq.p, mode0=mode0, events=eq.events,
+                           jump=eq.jump, n_events=K.N_EVENTS, directions=eq.directions,
+                           method=method, rtol=rtol, atol=atol_arr, first_step=first_step,
+                           max_step=max_step, max_steps=max_steps, land_on_eval=land_on_eval,
+                           event_capacity=event_capacity)
+
+    res, out_of_budget = _within(call, sim.max_steps, deadline)
+    status = BUDGET_EXCEEDED if out_of_budget else status_name(res.status)
     n = eq.n_state
     extra: dict[str, Any] = {}
     if k:
@@ -187,7 +224,7 @@ def integrate_rig(
                  "tangents_final": res.y_final[8:8 + 8 * k].reshape(8, k).copy(),
                  "trace_integral": float(res.y_final[-1])}
     return RigRun(
-        t=res.t, y=res.y[:, :n], modes=res.mode, status=status_name(res.status),
+        t=res.t, y=res.y[:, :n], modes=res.mode, status=status,
         t_final=res.t_final, y_final=res.y_final[:n].copy(), mode_final=res.mode_final,
         events=EventLog(res.event_t, res.event_index, res.event_y[:, :n], res.n_events_located),
         n_rhs=res.n_rhs, n_accepted=res.n_accepted, n_rejected=res.n_rejected, p=eq.p,

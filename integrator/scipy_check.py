@@ -8,6 +8,8 @@ keep the same hybrid logic (slack cable, stick-slip). Reached through
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from pendulab.models import kernel as K
 
@@ -16,10 +18,15 @@ from .results import EventLog, RigEquations, RigRun, status_name
 SCIPY_METHODS = {"scipy": "RK45", "scipy_dop853": "DOP853", "scipy_lsoda": "LSODA"}
 
 
+class _OutOfTime(Exception):
+    """The wall-clock deadline of a run passed (raised inside the right-hand side)."""
+
+
 def integrate_scipy(eq: RigEquations, y, mode: int, t0: float, t_eval: np.ndarray, rtol: float,
                     atol: float, method: str, first_step: float, max_step: float,
-                    max_steps: int) -> RigRun:
-    """solve_ivp from event to event on ``eq`` (see :func:`.rig.integrate_rig`)."""
+                    max_steps: int, deadline: float | None = None) -> RigRun:
+    """solve_ivp from event to event on ``eq`` (see :func:`.rig.integrate_rig`); past
+    ``deadline`` (``time.perf_counter``) the run stops with status "budget_exceeded"."""
     from scipy.integrate import solve_ivp
 
     name = SCIPY_METHODS[method]
@@ -44,6 +51,8 @@ def integrate_scipy(eq: RigEquations, y, mode: int, t0: float, t_eval: np.ndarra
     t_end = t_eval[-1]
     while t < t_end:
         def f(tt, yy, _m=mode):
+            if deadline is not None and time.perf_counter() > deadline:
+                raise _OutOfTime
             d = np.empty_like(yy)
             eq.rhs(tt, yy, p, _m, d)
             return d
@@ -57,8 +66,15 @@ def integrate_scipy(eq: RigEquations, y, mode: int, t0: float, t_eval: np.ndarra
             seg_end = min(t_end, t + 1e-6 * max(1.0, abs(t)))
         te = t_eval[(t_eval >= t) & (t_eval <= seg_end)]
         kw = {"first_step": first_step} if first_step > 0 else {}
-        sol = solve_ivp(f, (t, seg_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
-                        events=active, max_step=max_step, dense_output=True, **kw)
+        try:
+            sol = solve_ivp(f, (t, seg_end), y, method=name, t_eval=te, rtol=rtol, atol=atol,
+                            events=active, max_step=max_step, dense_output=True, **kw)
+        except _OutOfTime:
+            status = "budget_exceeded"
+            if te.size and te[0] == t:  # the sample at the segment's start is already known
+                k0 = int(np.searchsorted(t_eval, t))
+                ys[k0], modes[k0] = y, mode
+            break
         n_rhs += sol.nfev
         sol_t = np.asarray(sol.t, dtype=float)
         if sol_t.size:

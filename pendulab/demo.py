@@ -133,7 +133,7 @@ def run_demo(outdir: Path, quick: bool = False) -> int:
     name = f"{DEFAULT_SCENARIO}:quick" if quick else DEFAULT_SCENARIO
     sc = load_scenario(name)
     t_start = time.perf_counter()
-    with staged_output(outdir) as stage:
+    with staged_output(outdir, merge=True) as stage:
         _say(f"scenario {sc.full_name}: {sc.description}")
         # one set of runs for the overlay, the per-backend files and the report, so that
         # they cannot disagree on the settings

@@ -571,6 +571,6 @@ def write_report(results: ValidationResults, path: str | Path, *,
         data = load_baselines(baselines)
         source = str(baselines) if baselines is not None else DEFAULT_PATH.name
     text = _page(results, data, source)
-    with staged_output(path.parent) as stage:
+    with staged_output(path.parent, merge=True) as stage:
         (stage / path.name).write_text(text, encoding="utf-8")
     return path

@@ -42,7 +42,7 @@ from pendulab.models.geometry import WorldState
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
-from pendulab.options import Option, non_negative, positive
+from pendulab.options import Option, non_negative, positive, within
 from pendulab.scenario import Scenario
 
 from .model import build_rig
@@ -107,8 +107,9 @@ class RawRun:
 
 
 def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
-            opts: dict[str, Any]) -> tuple[RawRun, Any]:
-    """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s)."""
+            opts: dict[str, Any], progress: Any = None) -> tuple[RawRun, Any]:
+    """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s); ``progress(t)``
+    (the template's) is asked before every step whether the budget is spent."""
     act = ActuatorSet.from_scenario(scenario)
     t0, t1 = float(t_out[0]), float(t_out[-1])
     rig = build_rig(scenario, y0, t0, opts, act)
@@ -116,6 +117,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     Position = exu.OutputVariableType.Position
     nM, n1, nS = rig.nodes["M"], rig.nodes["m1"], rig.nodes["slider"]
     stop: list[str] = []
+    next_out = [min(1, t_out.size - 1)]
 
     def bounds(mbs_, t):
         # the reference model ends when m1 reaches its pulley or M reaches its pulley
@@ -128,6 +130,11 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             stop.append("l1_upper_bound")
         elif not (math.isfinite(p1[0]) and math.isfinite(pM[1])):
             stop.append("diverged")
+        elif progress is not None and t >= t_out[next_out[0]]:
+            # once per output interval, as the other engines
+            next_out[0] = min(next_out[0] + 1, t_out.size - 1)
+            if progress(t):
+                stop.append("budget_exceeded")
         return not stop
 
     mbs.SetPreStepUserFunction(bounds)
@@ -238,7 +245,7 @@ class ExudynBackend(EngineBackend):
                          "implicit solver: generalized_alpha | trapezoidal_index2"),
         "spectral_radius": Option(float, 0.9, _fraction,
                                   "generalized-alpha spectral radius at infinity (-)"),
-        "cable_stiffness": Option(float, 1e8, positive,
+        "cable_stiffness": Option(float, 1e8, within(1e3, 1e12),
                                   "axial stiffness EA of the cable (N); stiffness EA/L"),
         "cable_damping": Option(float, 4.0e4, non_negative,
                                 "axial damping DA of the cable (N s); damping DA/L"),
@@ -266,5 +273,5 @@ class ExudynBackend(EngineBackend):
 
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
-        raw, _ = run_rig(scenario, y0, times, opts)
+        raw, _ = run_rig(scenario, y0, times, opts, progress)
         return resample(scenario, raw, times, opts)

@@ -12,7 +12,13 @@ import dataclasses
 import time as _time
 
 import numpy as np
-from pendulab.integrator.rig import EventLog, RigRun, full_state, integrate_rig
+from pendulab.integrator.rig import (
+    BUDGET_EXCEEDED,
+    EventLog,
+    RigRun,
+    full_state,
+    integrate_rig,
+)
 from pendulab.models import kernel as K
 from pendulab.models.friction.stick_slip import ss_initial_mode
 from pendulab.models.parameters import pack
@@ -22,14 +28,16 @@ from pendulab.backend import (
     Backend,
     Option,
     initial_vector,
+    non_negative,
     output_times,
     positive,
 )
 from pendulab.scenario import Scenario
 
 OPTIONS = {
-    "first_step": Option(float, 0.0, None, "initial step (s); 0: automatic"),
-    "max_step": Option(float, np.inf, positive, "largest step (s)"),
+    "first_step": Option(float, 0.0, non_negative, "initial step (s); 0: automatic"),
+    "max_step": Option(float, np.inf, positive, "largest step (s); inf: unbounded",
+                       allow_inf=True),
     "land_on_eval": Option(bool, False, None, "step exactly onto every output time"),
 }
 
@@ -118,6 +126,10 @@ def integrate_chunked(scenario: Scenario, t: np.ndarray, y0: np.ndarray, **opts)
             te = t[sel]
             ext = te.size == 0 or te[-1] < b
             te_run = np.append(te, b) if ext else te
+            deadline = opts.get("deadline")
+            if pieces and deadline is not None and _time.perf_counter() > deadline:
+                pieces[-1] = dataclasses.replace(pieces[-1], status=BUDGET_EXCEEDED)
+                break
             raw = integrate_rig(scenario, te_run, y, mode0=mode, t0=a, **opts)
             if ext and raw.t.size and raw.t[-1] == b:
                 raw = dataclasses.replace(raw, t=raw.t[:-1], y=raw.y[:-1], modes=raw.modes[:-1])
@@ -162,6 +174,7 @@ class ReferenceBackend(Backend):
         integrate(scenario, t[:1], y0, **opts)
         compile_time = _time.perf_counter() - start
         start = _time.perf_counter()
+        opts["deadline"] = start + scenario.simulation.max_wall_time
         raw = integrate(scenario, t, y0, **opts)
         wall = _time.perf_counter() - start
         import numba
