@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 from numba import njit
+
 from pendulab.integrator.rig import analysis_path, integrate_rig
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P

@@ -32,12 +32,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from pendulab.integrator import dopri
-from pendulab.integrator.rig import TANGENT_UNCONTROLLED, rig_equations, status_name
-from pendulab.models import kernel as K
 
 from pendulab.backend import initial_vector
 from pendulab.errors import ScenarioError
+from pendulab.integrator import dopri
+from pendulab.integrator.rig import TANGENT_UNCONTROLLED, rig_equations, status_name
+from pendulab.models import kernel as K
 
 from .kaplan_yorke import kaplan_yorke_dimension
 from .lyapunov import LyapunovResult, _build_result, _initial_basis

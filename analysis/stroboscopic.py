@@ -24,11 +24,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from pendulab.errors import ScenarioError
 from pendulab.integrator.dopri import METHODS
 from pendulab.integrator.rig import integrate_rig, rig_equations
 from pendulab.models import kernel as K
-
-from pendulab.errors import ScenarioError
 
 from .poincare import Hyperplane
 

@@ -10,11 +10,10 @@ from __future__ import annotations
 import argparse
 import time
 
-from pendulab.validation.convergence import accurate_options
-
 import pendulab
 from pendulab.registry import backend_names
 from pendulab.trajectory import position_error
+from pendulab.validation.convergence import accurate_options
 
 
 def main() -> int:

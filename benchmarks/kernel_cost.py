@@ -34,11 +34,11 @@ import time
 
 import numpy as np
 from numba import njit, types
+
+import pendulab
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
-
-import pendulab
 
 # the integrator's first-class function types; defined here so that the benchmark runs on
 # trees from before the integrator moved out of backends/

@@ -18,13 +18,13 @@ import argparse
 import time
 
 import numpy as np
-from pendulab.integrator.rig import integrate_rig
-from pendulab.models import kernel as K
-from pendulab.models.parameters import pack
 from plain_rhs import check, make_plain_rhs
 from scipy.integrate import solve_ivp
 
 import pendulab
+from pendulab.integrator.rig import integrate_rig
+from pendulab.models import kernel as K
+from pendulab.models.parameters import pack
 
 
 def main() -> int:

@@ -35,14 +35,14 @@ import tempfile
 import time
 
 import numpy as np
+
+from pendulab import load_scenario
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 from pendulab.analysis.stroboscopic import stroboscopic_map
 from pendulab.analysis.sweep import collect, continuation_chains, run_sweep
 from pendulab.models import kernel as K
 from pendulab.models.generated.equations import eom_spring
 from pendulab.models.parameters import pack
-
-from pendulab import load_scenario
 
 SCENARIO = "fig09_bifurcation"
 

@@ -68,6 +68,7 @@ from typing import Any
 
 import numpy as np
 from numba import njit, types
+
 from pendulab.integrator import tableaus as tab
 
 COMPLETED = 0

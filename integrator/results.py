@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from pendulab.models import kernel as K
 
 from . import dopri

@@ -20,10 +20,10 @@ import time
 from typing import Any
 
 import numpy as np
-from pendulab.models import kernel as K
-from pendulab.models import parameters as P
 
 from pendulab.errors import ScenarioError
+from pendulab.models import kernel as K
+from pendulab.models import parameters as P
 
 from . import dopri
 from .results import EventLog, RigEquations, RigRun, status_name

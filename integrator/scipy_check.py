@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from pendulab.models import kernel as K
 
 from .results import EventLog, RigEquations, RigRun, status_name

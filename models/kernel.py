@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 from pendulab.models import parameters as P
 from pendulab.models.friction.coulomb_viscous import tanh_coefficients
 from pendulab.models.friction.lugre import lugre_coefficients, lugre_zdot

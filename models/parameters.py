@@ -71,8 +71,9 @@ class Packed:
 
 def solenoid_table(scenario) -> tuple[float, float, np.ndarray]:
     """(x_min, dx, coefficients[4, n-1]) of the full-current pair force (N) over x (m)."""
-    from pendulab.models.actuators.solenoid import SolenoidPair
     from scipy.interpolate import CubicSpline
+
+    from pendulab.models.actuators.solenoid import SolenoidPair
 
     pair = SolenoidPair.from_scenario(scenario)
     x = np.linspace(-TABLE_HALF_WIDTH, TABLE_HALF_WIDTH, TABLE_POINTS)

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 from numba import njit
+
 from pendulab.models import parameters as P
 from pendulab.models.actuators.crank import servo_sine_slider
 from pendulab.models.actuators.solenoid import current_fraction

@@ -12,6 +12,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.special import mathieu_a, mathieu_b
+
 from pendulab.analysis.continuation import (
     IteratedMap,
     MapValue,
@@ -22,8 +25,6 @@ from pendulab.analysis.continuation import (
     solve_orbit,
     switch_period_doubling,
 )
-from scipy.integrate import solve_ivp
-from scipy.special import mathieu_a, mathieu_b
 
 # --- Mathieu: y'' + (a - 2 q cos 2t) y = 0, period pi -------------------------------------
 
@@ -201,7 +202,6 @@ def test_failures_are_statuses():
 
 def test_rig_monodromy_equals_finite_differences_of_the_period_map():
     from pendulab.analysis.continuation.rig_map import RigPeriodMap
-
     from pendulab.backend import initial_vector
     from pendulab.scenario import load_scenario
 
@@ -270,7 +270,6 @@ def test_continuation_cli_user_errors_exit_2(tmp_path, flag, value):
 def test_fig09_loss_of_stability_separates_a_point_from_a_closed_curve():
     from pendulab.analysis.continuation.rig import continue_rig
     from pendulab.analysis.stroboscopic import stroboscopic_map
-
     from pendulab.scenario import load_scenario
 
     sc = load_scenario("fig09_bifurcation")

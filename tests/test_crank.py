@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+
 from pendulab.models.actuators.crank import CrankDrive, servo_sine_slider, sine_deviation
 from pendulab.models.actuators.excitation import KIND_CRANK_SERVO_SINE, KIND_SINE
-
 from pendulab.scenario import ScenarioError, load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "fig07_crank_kinematics.toml"

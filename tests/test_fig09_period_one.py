@@ -6,13 +6,13 @@ of 2e-5 to 5e-4 in the period features), depending on the direction of the chain
 from __future__ import annotations
 
 import numpy as np
+
 from pendulab.analysis.orbit_diagram import (
     OrbitContext,
     orbit_chains,
     orbit_point,
     periods_across_chains,
 )
-
 from pendulab.scenario import load_scenario
 
 

@@ -10,6 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from scipy.integrate import cumulative_simpson
+
+import pendulab
+from pendulab.backend import initial_vector, output_times
 from pendulab.backends.reference.backend import integrate_stick_slip, trajectory_from_raw
 from pendulab.integrator.rig import integrate_rig
 from pendulab.models import kernel as K
@@ -18,10 +22,6 @@ from pendulab.models.friction import CoulombViscous, LuGre, StickSlip
 from pendulab.models.friction import stick_slip as SS
 from pendulab.models.friction.lugre import bristle_energy, presliding_parameters
 from pendulab.models.generated.equations import pulley_tensions
-from scipy.integrate import cumulative_simpson
-
-import pendulab
-from pendulab.backend import initial_vector, output_times
 
 ENERGY_CASE = {
     "rig.c": 0.8, "friction.mu": [0.02, 0.03], "friction.d": [0.2, 0.1],

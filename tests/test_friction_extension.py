@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+import pendulab
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.friction.lugre import LuGre
-
-import pendulab
 from pendulab.scenario import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[1]

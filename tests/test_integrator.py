@@ -17,9 +17,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
+from scipy.integrate import solve_ivp
+
 from pendulab.integrator import dopri as I
 from pendulab.integrator import tableaus as T
-from scipy.integrate import solve_ivp
 
 METHOD_PAIRS = [("dopri5", "RK45"), ("dop853", "DOP853")]
 STAGES = {"RK45": 6, "DOP853": 12}
@@ -513,9 +514,8 @@ def test_kernel_cache_is_reused_by_a_new_process():
 
 
 def test_rig_door_takes_keywords_after_the_first_three():
-    from pendulab.integrator.rig import integrate_rig
-
     import pendulab
+    from pendulab.integrator.rig import integrate_rig
 
     sc = pendulab.load_scenario("conservative:quick")
     with pytest.raises(TypeError):
@@ -537,9 +537,8 @@ def test_status_names_of_the_kernel_codes():
 def test_rig_door_accepts_read_only_output_times():
     """simulate(sc, t_eval=traj.time.values) hands in a read-only array (it once raised a
     numba TypeError: the kernel's signature takes writable arrays)."""
-    from pendulab.integrator.rig import integrate_rig
-
     import pendulab
+    from pendulab.integrator.rig import integrate_rig
 
     sc = pendulab.load_scenario("conservative:quick")
     t = np.linspace(0.0, 0.5, 6)
@@ -551,9 +550,8 @@ def test_rig_door_accepts_read_only_output_times():
 
 
 def test_rig_tangents_are_the_flow_derivative_and_obey_liouville():
-    from pendulab.integrator.rig import integrate_rig
-
     import pendulab
+    from pendulab.integrator.rig import integrate_rig
 
     # frictionless: tanh(v / 1e-4) makes the flow nearly non-smooth where l1' changes sign,
     # too sharp for a finite difference

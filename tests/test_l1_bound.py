@@ -7,11 +7,11 @@ import importlib.util
 
 import numpy as np
 import pytest
-from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
-from pendulab.integrator.rig import integrate_rig
 
 import pendulab
+from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 from pendulab.backend import l1_bound
+from pendulab.integrator.rig import integrate_rig
 from pendulab.scenario import Scenario, ScenarioError, load_scenario
 
 # M (2 kg) outweighs m1 (0.6 kg) without m2, excitation or friction: m1 is hauled up to the

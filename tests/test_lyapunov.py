@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.linalg import expm
+from scipy.stats import ortho_group
+
 from pendulab.analysis.kaplan_yorke import kaplan_yorke_dimension
 from pendulab.analysis.lyapunov import (
     LyapunovResult,
@@ -16,8 +19,6 @@ from pendulab.analysis.lyapunov import (
     lyapunov_spectrum,
     lyapunov_spectrum_map,
 )
-from scipy.linalg import expm
-from scipy.stats import ortho_group
 
 SIGMA, RHO, BETA = 10.0, 28.0, 8.0 / 3.0
 HENON_A, HENON_B = 1.4, 0.3

@@ -7,10 +7,10 @@ import json
 
 import numpy as np
 import pytest
-from pendulab.models import geometry
 from scipy.integrate import cumulative_simpson
 
 import pendulab
+from pendulab.models import geometry
 from pendulab.scenario import Scenario
 
 

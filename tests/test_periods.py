@@ -6,6 +6,9 @@ import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from scipy.integrate import solve_ivp
+from scipy.spatial.distance import pdist
+
 from pendulab.analysis.periods import (
     detect_period,
     recurrence_distance,
@@ -18,8 +21,6 @@ from pendulab.analysis.poincare import (
     poincare_plot,
     poincare_points_from_events,
 )
-from scipy.integrate import solve_ivp
-from scipy.spatial.distance import pdist
 
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 

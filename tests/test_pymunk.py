@@ -296,6 +296,7 @@ def test_registered_and_capabilities():
 
 def test_render_pymunk_writes_video(tmp_path):
     import imageio.v2 as imageio
+
     from pendulab.backends.pymunk.render import RenderError, render_pymunk
 
     out = render_pymunk(load(QUICK), tmp_path / "rig.mp4", fps=20, size=(96, 64), seconds=0.2)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pendulab.integrator.rig import integrate_rig
 
 import pendulab
+from pendulab.integrator.rig import integrate_rig
 
 
 def _max_scaled_error(a, b, rtol, atol, names=("l1", "l2", "phi1", "phi2")):

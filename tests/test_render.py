@@ -117,9 +117,8 @@ def test_render_cli(tmp_path):
 
 @needs_gl
 def test_every_part_of_the_rig_stays_in_the_front_frame_for_the_whole_run(tmp_path):
-    from pendulab.vision.calibration import load_calibration
-
     import pendulab
+    from pendulab.vision.calibration import load_calibration
 
     sc = pendulab.load_scenario("engine_agreement:quick")
     size = (320, 240)
@@ -153,9 +152,9 @@ def test_part_extents_follow_the_run_not_only_its_start():
 @pytest.mark.parametrize("name", ["engine_agreement", "engine_agreement:crank"])
 def test_exported_mjcf_runs_alone_for_five_seconds_with_the_slider_on_its_rail(tmp_path, name):
     import mujoco
-    from pendulab.backends.mujoco.rig import export_mjcf, rail_half_length
 
     import pendulab
+    from pendulab.backends.mujoco.rig import export_mjcf, rail_half_length
 
     sc = pendulab.load_scenario(name)
     path = export_mjcf(sc, tmp_path / "rig.xml")

@@ -19,6 +19,8 @@ import tempfile
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
+from pendulab.colors import BACKEND_COLORS, backend_color
 from pendulab.validation.bifurcation import OrbitSettings
 from pendulab.validation.report import plain_text, report_verdicts, run_settings, write_report
 from pendulab.validation.suite import run_validation
@@ -30,8 +32,6 @@ from pendulab.validation.verdict import (
     entry_verdict,
     verdict_line,
 )
-
-from pendulab.colors import BACKEND_COLORS, backend_color
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 WIDTH, FOLD = 1400, 900  # px: the window a colleague opens the report in, and its first screen

@@ -7,18 +7,18 @@ import math
 
 import numpy as np
 import pytest
+
+from pendulab import load_scenario
 from pendulab.analysis.lyapunov import lyapunov_spectrum
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point, parse_values
 from pendulab.analysis.poincare import Hyperplane
 from pendulab.analysis.rig_lyapunov import EXPONENT_CONVENTION, rig_spectrum
 from pendulab.analysis.stroboscopic import poincare_section, stroboscopic_map
+from pendulab.errors import ScenarioError
 from pendulab.integrator.rig import analysis_path, integrate_rig, rig_equations
 from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
-
-from pendulab import load_scenario
-from pendulab.errors import ScenarioError
 
 FIG9 = "fig09_bifurcation"
 

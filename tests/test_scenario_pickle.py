@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point
 from pendulab.analysis.sweep import collect, hash_context, run_sweep
-
 from pendulab.scenario import Study, list_scenarios, load_scenario, scenario_dir
 
 

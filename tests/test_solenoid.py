@@ -11,6 +11,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from scipy.constants import mu_0
+from scipy.integrate import dblquad, solve_ivp
+
 from pendulab.models.actuators.solenoid import (
     CoilGeometry,
     MagnetGeometry,
@@ -29,9 +32,6 @@ from pendulab.models.actuators.solenoid import (
     solenoid_force_kernel,
     validate_coils,
 )
-from scipy.constants import mu_0
-from scipy.integrate import dblquad, solve_ivp
-
 from pendulab.scenario import Scenario, ScenarioError, load_scenario
 
 COIL = CoilGeometry()  # docs/physics.md's set: Lc 40 mm, R1 15 mm, R2 30 mm, N 700

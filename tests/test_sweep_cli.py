@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_chains, orbit_point
 from pendulab.analysis.sweep import collect, run_sweep
-
 from pendulab.cli import main
 from pendulab.scenario import load_scenario
 

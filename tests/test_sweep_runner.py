@@ -20,6 +20,7 @@ import pytest
 import xarray as xr
 from hypothesis import given
 from hypothesis import strategies as st
+
 from pendulab.analysis.sweep import (
     Point,
     PointResult,

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 from pendulab.analysis.poincare import Hyperplane, section_crossings
 from pendulab.analysis.system import EngineSystem, ReferenceSystem, system_for
-
 from pendulab.scenario import ScenarioError, load_scenario
 
 # Recorded on main at 9ce4905 (before analysis/system.py): orbit_point of fig09_bifurcation:quick

@@ -9,6 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+import pendulab
+from pendulab.cli import main
 from pendulab.validation import baselines as B
 from pendulab.validation.bifurcation import (
     CI,
@@ -21,9 +24,6 @@ from pendulab.validation.convergence import observed_order, refinement_knob
 from pendulab.validation.horizon import comparison_horizon
 from pendulab.validation.metrics import compare
 from pendulab.validation.suite import resolve_backends, split_overrides
-
-import pendulab
-from pendulab.cli import main
 
 ENGINES = ("mujoco", "exudyn", "pymunk")
 

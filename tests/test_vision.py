@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+
 from pendulab.vision import (
     DEFAULT_MARKERS,
     CameraCalibration,

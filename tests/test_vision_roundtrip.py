@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from pendulab.backends.mujoco.render import render_video
-from pendulab.vision import VisionError, track_video
 
 import pendulab
+from pendulab.backends.mujoco.render import render_video
+from pendulab.vision import VisionError, track_video
 
 
 @pytest.fixture(scope="module")

@@ -28,10 +28,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from pendulab.validation.metrics import HIGHER_IS_BETTER, INFORMATIONAL
-
 from pendulab.output import write_text_atomic
 from pendulab.scenario import ScenarioError
+from pendulab.validation.metrics import HIGHER_IS_BETTER, INFORMATIONAL
 
 __all__ = ["DEFAULT_PATH", "GATED", "BaselineError", "Regression", "load_baselines",
            "save_baselines", "threshold_from", "check", "update"]

@@ -51,6 +51,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
 from pendulab.analysis.sweep import PointResult, fresh_chains, load_point, run_sweep, usable_cpus
 
 if TYPE_CHECKING:

@@ -75,9 +75,8 @@ def print_regressions(regs, out=None) -> None:
 
 def validate_cli(args) -> int:
     from pendulab.analysis.sweep import executor_kind
-    from pendulab.validation import baselines as B
-
     from pendulab.scenario import parse_overrides
+    from pendulab.validation import baselines as B
 
     overrides = parse_overrides(getattr(args, "set", None))
     path = getattr(args, "baselines", None)

@@ -131,9 +131,8 @@ def convergence_study(scenario, backend: str, ref, *, overrides: dict | None = N
 
     ``overrides`` (dotted keys) apply to every run (the knob's own key is then set on top).
     """
-    from pendulab.validation.metrics import compare
-
     import pendulab
+    from pendulab.validation.metrics import compare
 
     knob = refinement_knob(backend, full=full)
     study = ConvergenceStudy(backend, scenario.full_name, knob.key if knob else "")

@@ -28,13 +28,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pendulab.colors import backend_color
 from pendulab.validation import report_figures as figs
 from pendulab.validation.metrics import DEFAULT_THRESHOLD, UNITS
 from pendulab.validation.settings import EngineSettings, engine_settings
 from pendulab.validation.suite import ValidationResults, fmt
 from pendulab.validation.verdict import FAIL, NO_BASELINE, PASS, EngineVerdict, engine_verdicts
-
-from pendulab.colors import backend_color
 
 __all__ = ["write_report", "report_verdicts", "run_settings", "plain_text", "backend_notes"]
 
@@ -122,9 +121,8 @@ def _engines(res: ValidationResults) -> list[str]:
 def run_settings(res: ValidationResults, backend: str) -> EngineSettings:
     """The settings ``backend`` ran at in ``res``, resolved on its first scenario (the
     overrides are the same for every entry)."""
-    from pendulab.validation.suite import split_overrides
-
     from pendulab.scenario import load_scenario
+    from pendulab.validation.suite import split_overrides
 
     test = split_overrides(res.overrides)[1]
     if res.scenarios:
@@ -356,6 +354,7 @@ def _tension_diagnosis(sr, backend: str, others: float) -> str:
     whether the first sample's tension is the impedance's lower bound times the truth.
     ``others``: the other engines' median tension error (N)."""
     import numpy as np
+
     from pendulab.validation.metrics import aligned
 
     traj = sr.runs[backend].traj
@@ -439,9 +438,8 @@ def backend_notes(backend: str) -> str:
     import importlib
     import inspect
 
-    from pendulab.validation.convergence import engine_package
-
     from pendulab.registry import get_backend
+    from pendulab.validation.convergence import engine_package
 
     cls = type(get_backend(backend))
     docs = [inspect.getdoc(importlib.import_module(cls.__module__)) or "",
@@ -554,9 +552,8 @@ def write_report(results: ValidationResults, path: str | Path, *,
     checked-in ``validation/baselines.toml``; a path that does not exist gives every engine
     NO BASELINE, as the page says). The file appears whole or not at all.
     """
-    from pendulab.validation.baselines import DEFAULT_PATH, load_baselines
-
     from pendulab.output import staged_output
+    from pendulab.validation.baselines import DEFAULT_PATH, load_baselines
 
     path = Path(path)
     if path.suffix.lower() not in (".html", ".htm"):

@@ -79,9 +79,8 @@ def engine_settings(scenario, backend: str, test: dict[str, Any] | None = None
     """The settings ``backend`` runs at on ``scenario`` in a validation with test-only
     overrides ``test`` (see the module docstring). The reference's settings are the
     scenario's ``simulation.integrator``, ``.rtol`` and ``.atol`` (dimensionless)."""
-    from pendulab.validation.convergence import accurate_options
-
     from pendulab.registry import get_backend
+    from pendulab.validation.convergence import accurate_options
 
     test = dict(test or {})
     if backend == "reference":

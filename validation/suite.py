@@ -26,11 +26,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from pendulab.scenario import ScenarioError
 from pendulab.validation.bifurcation import CI, FULL, OrbitComparison, OrbitSettings
 from pendulab.validation.convergence import ConvergenceStudy
 from pendulab.validation.horizon import Horizon
-
-from pendulab.scenario import ScenarioError
 
 __all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "OrbitExecution",
            "ScenarioResult", "ValidationResults", "run_validation", "resolve_backends",
@@ -171,10 +170,9 @@ def _engine_overrides(backend: str, test: dict[str, Any]) -> dict[str, Any]:
 
 
 def _run_one(sc_test, backend: str, ref, sc_truth, horizon: Horizon, name: str) -> BackendRun:
-    from pendulab.validation.metrics import compare
-
     import pendulab
     from pendulab.backend import UnsupportedScenario
+    from pendulab.validation.metrics import compare
 
     try:
         traj = pendulab.simulate(sc_test, backend=backend)
@@ -192,9 +190,8 @@ def _run_one(sc_test, backend: str, ref, sc_truth, horizon: Horizon, name: str) 
 
 
 def _scenario_entry(name: str, backends: list[str], phys, test) -> ScenarioResult:
-    from pendulab.validation.horizon import comparison_horizon
-
     import pendulab
+    from pendulab.validation.horizon import comparison_horizon
 
     truth = pendulab.load_scenario(name, phys)
     ref = pendulab.simulate(truth, backend="reference")
@@ -209,10 +206,9 @@ def _scenario_entry(name: str, backends: list[str], phys, test) -> ScenarioResul
 
 def _convergence_entry(name: str, backends: list[str], phys, test,
                        full: bool) -> list[ConvergenceStudy]:
+    import pendulab
     from pendulab.validation.convergence import convergence_study
     from pendulab.validation.horizon import comparison_horizon
-
-    import pendulab
 
     truth = pendulab.load_scenario(name, phys)
     ref = pendulab.simulate(truth, backend="reference")
@@ -235,9 +231,8 @@ def _convergence_entry(name: str, backends: list[str], phys, test,
 
 def _orbit_entry(name: str, backends: list[str], phys, test, settings: OrbitSettings,
                  full: bool, execution: OrbitExecution) -> list[OrbitComparison]:
-    from pendulab.validation.bifurcation import compare_orbit_diagrams, orbit_diagram
-
     import pendulab
+    from pendulab.validation.bifurcation import compare_orbit_diagrams, orbit_diagram
 
     def diagram(sc, backend: str):
         return orbit_diagram(sc, backend, settings, workers=execution.workers,

@@ -14,10 +14,10 @@ status "map_failed".
 from __future__ import annotations
 
 import numpy as np
-from pendulab.integrator import integrate_rig
-from pendulab.integrator.rig import RigRun, analysis_path
 
 from pendulab.errors import ScenarioError
+from pendulab.integrator import integrate_rig
+from pendulab.integrator.rig import RigRun, analysis_path
 
 from ..stroboscopic import forcing_period
 from .period_map import MapValue, PeriodMapError

@@ -36,12 +36,12 @@ from typing import Any
 
 import exudyn as exu
 import numpy as np
-from pendulab.models import geometry
-from pendulab.models.actuators.shared import ActuatorSet
-from pendulab.models.geometry import WorldState
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
+from pendulab.models import geometry
+from pendulab.models.actuators.shared import ActuatorSet
+from pendulab.models.geometry import WorldState
 from pendulab.options import Option, non_negative, positive, within
 from pendulab.scenario import Scenario
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
 from pendulab.models import geometry
 from pendulab.models.actuators.shared import ActuatorSet
-
 from pendulab.scenario import Scenario
 
 # Masses (kg) and inertias (kg m^2) of the helper bodies: the slider is prescribed and the

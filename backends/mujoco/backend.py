@@ -28,9 +28,6 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from pendulab.models.actuators.crank import CrankDrive
-from pendulab.models.actuators.shared import ActuatorSet
-from pendulab.models.geometry import WorldState
 
 from pendulab.backend import (
     ENGINE_CAPABILITIES,
@@ -40,6 +37,9 @@ from pendulab.backend import (
     l1_bound,
     resolve_options,
 )
+from pendulab.models.actuators.crank import CrankDrive
+from pendulab.models.actuators.shared import ActuatorSet
+from pendulab.models.geometry import WorldState
 from pendulab.scenario import Scenario
 
 from .options import ACCURATE_OPTIONS, OPTIONS, TIMESTEPS, spec_options

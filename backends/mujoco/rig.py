@@ -18,12 +18,12 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from pendulab.models import geometry
-from pendulab.models.actuators.crank import CrankDrive
-from pendulab.models.actuators.shared import ActuatorSet
 
 import pendulab
 from pendulab.backend import initial_vector, resolve_options
+from pendulab.models import geometry
+from pendulab.models.actuators.crank import CrankDrive
+from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.rig_colors import PULLEY_RADIUS, rgb01, sphere_radius, tint01
 from pendulab.scenario import Scenario
 

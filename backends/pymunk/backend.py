@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 import pymunk
-from pendulab.models.geometry import WorldState
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
+from pendulab.models.geometry import WorldState
 from pendulab.options import Option, non_negative, positive, within
 from pendulab.scenario import Scenario
 

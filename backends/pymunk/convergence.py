@@ -67,10 +67,9 @@ def timestep_study(scenario: str = DEFAULT_SCENARIO, timesteps=TIMESTEPS, *,
     Trajectory to reuse (else it is computed). The order is fitted by
     :func:`pendulab.validation.convergence.observed_order` over the points above the floor.
     """
+    import pendulab
     from pendulab.validation.convergence import observed_order
     from pendulab.validation.metrics import compare
-
-    import pendulab
 
 
     base = pendulab.load_scenario(scenario, overrides=dict(overrides or {}))

@@ -28,10 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pymunk
+
 from pendulab.models import geometry
 from pendulab.models import parameters as P
 from pendulab.models.actuators.shared import ActuatorSet
-
 from pendulab.scenario import Scenario
 
 #: radius (m) of the discs whose moments pymunk needs and that the drawing utilities show

@@ -12,16 +12,6 @@ import dataclasses
 import time as _time
 
 import numpy as np
-from pendulab.integrator.rig import (
-    BUDGET_EXCEEDED,
-    EventLog,
-    RigRun,
-    full_state,
-    integrate_rig,
-)
-from pendulab.models import kernel as K
-from pendulab.models.friction.stick_slip import ss_initial_mode
-from pendulab.models.parameters import pack
 
 from pendulab.backend import (
     CAPABILITIES,
@@ -32,6 +22,16 @@ from pendulab.backend import (
     output_times,
     positive,
 )
+from pendulab.integrator.rig import (
+    BUDGET_EXCEEDED,
+    EventLog,
+    RigRun,
+    full_state,
+    integrate_rig,
+)
+from pendulab.models import kernel as K
+from pendulab.models.friction.stick_slip import ss_initial_mode
+from pendulab.models.parameters import pack
 from pendulab.scenario import Scenario
 
 OPTIONS = {

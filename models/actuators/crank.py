@@ -47,9 +47,9 @@ from typing import TYPE_CHECKING, Any
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pendulab.models.actuators.excitation_kinds import KIND_CRANK_SERVO_SINE, KIND_SINE
 
 from pendulab.errors import ScenarioError
+from pendulab.models.actuators.excitation_kinds import KIND_CRANK_SERVO_SINE, KIND_SINE
 
 if TYPE_CHECKING:
     from pendulab.scenario import Scenario

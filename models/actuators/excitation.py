@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from pendulab.models.actuators.excitation_kinds import KIND_CRANK_SERVO_SINE, KIND_NONE, KIND_SINE
 
 __all__ = ["KIND_NONE", "KIND_SINE", "KIND_CRANK_SERVO_SINE", "NoExcitation", "SineSlider",

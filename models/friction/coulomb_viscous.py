@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
 from pendulab.models import parameters as P
 from pendulab.models.rig_terms import tension_jump
 

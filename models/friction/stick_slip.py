@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
 from pendulab.models import parameters as P
 from pendulab.models.generated.equations import pulley_tensions
 from pendulab.models.linalg import solve_small

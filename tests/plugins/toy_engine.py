@@ -12,12 +12,12 @@ from typing import Any
 
 import numpy as np
 import scipy
-from pendulab.models import geometry
-from pendulab.models.actuators.excitation import excitation_from_scenario
 from scipy.integrate import solve_ivp
 
 from pendulab import models
 from pendulab.backend import EngineBackend, EngineRun, Option, Progress, positive
+from pendulab.models import geometry
+from pendulab.models.actuators.excitation import excitation_from_scenario
 from pendulab.scenario import Scenario
 
 
