@@ -11,6 +11,9 @@ these errors without an import cycle.
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
+
 __all__ = ["UserError", "ScenarioError"]
 
 
@@ -20,3 +23,12 @@ class UserError(Exception):
 
 class ScenarioError(UserError):
     """A problem with a scenario: its message names the key and the offending value."""
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """``" (did you mean 'x'?)"`` for the closest of ``candidates`` to a mistyped ``word``,
+    or ``""`` when none is close."""
+    close = difflib.get_close_matches(word, list(candidates), n=3)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(f"'{c}'" for c in close) + "?)"

@@ -12,9 +12,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pendulab.scenario import Scenario, ScenarioError, did_you_mean
+from pendulab.errors import ScenarioError, did_you_mean
+
+if TYPE_CHECKING:
+    from pendulab.scenario import Scenario
 
 __all__ = ["INT_LIMIT", "Option", "at_most", "check_options", "fraction", "non_negative",
            "number_list", "positive", "resolve_options", "within"]

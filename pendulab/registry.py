@@ -16,7 +16,7 @@ import sys
 from functools import cache
 from importlib.metadata import EntryPoint, entry_points
 
-from pendulab.scenario import ScenarioError, did_you_mean
+from pendulab.errors import ScenarioError, did_you_mean
 
 BACKEND_GROUP = "pendulab.backends"
 #: the bundled backends first, in this order; others after them by name

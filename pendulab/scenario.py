@@ -15,21 +15,20 @@ variant); ``name:variant`` selects one (``conservative:quick``), which also adds
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import json
 import math
 import tomllib
 import types
 import typing
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pendulab.errors import ScenarioError
+from pendulab.errors import ScenarioError, did_you_mean
 
 __all__ = [
     "Scenario",
@@ -125,15 +124,6 @@ def _err(key: str, value: Any, why: str) -> ScenarioError:
     if isinstance(value, tuple):
         value = list(value)
     return ScenarioError(f"scenario key {_quote(key)} = {value!r}: {why}")
-
-
-def did_you_mean(word: str, candidates: Iterable[str]) -> str:
-    """``" (did you mean 'x'?)"`` for the closest of ``candidates`` to a mistyped ``word``,
-    or ``""`` when none is close."""
-    close = difflib.get_close_matches(word, list(candidates), n=3)
-    if not close:
-        return ""
-    return " (did you mean " + " or ".join(f"'{c}'" for c in close) + "?)"
 
 
 def _join(prefix: str, name: str) -> str:
@@ -490,7 +480,7 @@ class Scenario(_PicklesAsContent):
                        f"rig.l20 + initial.l2 must be > 0 (rig.l20 = {rig.l20})")
         self._check_backend_names()
         self._check_time_scales()
-        from pendulab.studies import check_study_options
+        from pendulab.study_options import check_study_options
 
         check_study_options(self)
 
@@ -528,9 +518,10 @@ class Scenario(_PicklesAsContent):
                 out.append((*lighter, rate) if self._feasible(as_default)
                            else (key, value, rate))
             mu = max(*f.mu, f.static_ratio * max(f.mu))
-            # friction forces scale with the cable tension, about the rig's weight per pulley
-            if f.model == "coulomb_viscous" and mu > 0:
-                out.append(("friction.eps", f.eps, mu * r.g / f.eps))
+            # friction forces scale with the cable tension, about the rig's weight per pulley;
+            # the tanh width eps is no such scale: it is stiff only while a bearing's sliding
+            # speed is within eps of 0, which the step control resolves locally (a plain sgn,
+            # eps = 1e-13, runs the 30 s unforced case in 898k evaluations)
             if f.model == "lugre" and mu > 0:
                 # bristle relaxation sigma0 |v| / g(v) at ~1 m/s, presliding sqrt(sigma0 N / m)
                 out.append(("friction.sigma0", f.sigma0,

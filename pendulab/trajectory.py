@@ -19,15 +19,11 @@ import numpy as np
 
 from pendulab.models import geometry
 from pendulab.output import atomic_path
+from pendulab.variables import COORDINATES, POSITIONS, RATES
 
 if TYPE_CHECKING:  # xarray (with pandas) costs seconds to import: loaded where a dataset is made
     import xarray as xr
 
-COORDINATES = ("l1", "l2", "phi1", "phi2")
-RATES = ("l1_dot", "l2_dot", "phi1_dot", "phi2_dot")
-POSITIONS = ("xM", "yM", "x1", "y1", "x2", "y2")
-VARIABLES = (*COORDINATES, *RATES, "X0", *POSITIONS, "tension", "friction", "F_em", "energy",
-             "slack")
 UNITS = {
     "l1": "m", "l2": "m", "phi1": "rad", "phi2": "rad",
     "l1_dot": "m/s", "l2_dot": "m/s", "phi1_dot": "rad/s", "phi2_dot": "rad/s",

@@ -104,7 +104,7 @@ def test_new_writes_a_commented_file_that_loads_as_its_base(tmp_path, capsys):
     text = out.read_text()
     assert text.startswith("# mine: a pendulab scenario starting from 'fig09_bifurcation'")
     assert 'base = "fig09_bifurcation"' in text
-    assert "[rig]" in text and "# M = 1.135  # default 1.135; must be > 0" in text
+    assert "[rig]" in text and "# M = 1.135  # default 1.135; must lie in (0, 1e+06] kg" in text
     assert "[excitation.crank]" in text and "[coils.magnet]" in text
     sc, base = load_scenario(out), load_scenario("fig09_bifurcation")
     assert sc.name == "mine"
