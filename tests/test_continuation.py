@@ -288,3 +288,23 @@ def test_fig09_loss_of_stability_separates_a_point_from_a_closed_curve():
     # before: the brute-force points sit on the continued orbit; after: a closed curve
     assert spreads[0] < 1e-3 and offsets[0] < 1e-4
     assert spreads[1] > 1e-2
+
+
+def test_fig09_bifurcations_stated_in_the_readme():
+    """The README's Fig. 9 row: over omega = 8.0 ... 8.3 the period-1 orbit is born in a fold at
+    8.00531, loses stability in a Neimark-Sacker bifurcation at 8.20337 rad/s with the
+    multipliers 0.9071 +- 0.4209i, is stable again from 8.21943 and loses it at 8.24292."""
+    from pendulab.analysis.continuation.rig import continue_rig
+    from pendulab.scenario import load_scenario
+
+    run = continue_rig(load_scenario("fig09_bifurcation"), "excitation.omega", 8.0, 8.3)
+    found = sorted((b.p, b.kind) for b in run.branch.bifurcations)
+    folds = [p for p, k in found if k == "fold"]
+    ns = [p for p, k in found if k == "neimark_sacker"]
+    assert folds and folds[0] == pytest.approx(8.00531, abs=1e-5)
+    assert ns[:3] == pytest.approx([8.20337, 8.21943, 8.24292], abs=1e-5)
+    first = next(b for b in run.branch.bifurcations if b.kind == "neimark_sacker"
+                 and abs(b.p - 8.20337) < 1e-4)
+    pair = sorted(first.multipliers, key=lambda m: -abs(m))[0]
+    assert abs(pair) == pytest.approx(1.0, abs=1e-6)
+    assert (abs(pair.real), abs(pair.imag)) == pytest.approx((0.9071, 0.4209), abs=1e-4)
