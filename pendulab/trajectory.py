@@ -19,7 +19,7 @@ import numpy as np
 
 from pendulab.models import geometry
 from pendulab.output import atomic_path
-from pendulab.variables import COORDINATES, POSITIONS, RATES
+from pendulab.variables import COORDINATES, POSITIONS, RATES, VARIABLES  # noqa: F401 (API)
 
 if TYPE_CHECKING:  # xarray (with pandas) costs seconds to import: loaded where a dataset is made
     import xarray as xr
