@@ -21,8 +21,8 @@ name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of the same signatu
 alongside on the reference parameter vector; that is how the numbers of the former
 ``analysis/rig_system`` were measured before it was folded into the kernel:
 
-    git worktree add --detach /tmp/base 9ce4905   # the last commit with analysis/rig_system.py
-    cp benchmarks/kernel_cost.py /tmp/base/benchmarks/   # then, in /tmp/base with its own venv:
+    git worktree add --detach ../base 9ce4905   # the last commit with analysis/rig_system.py
+    cp benchmarks/kernel_cost.py ../base/benchmarks/   # then, in ../base with its own venv:
     .venv/bin/python benchmarks/kernel_cost.py --compare pendulab.analysis.rig_system
 """
 

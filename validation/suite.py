@@ -30,6 +30,7 @@ from pendulab.scenario import ScenarioError
 from pendulab.validation.bifurcation import CI, FULL, OrbitComparison, OrbitSettings
 from pendulab.validation.convergence import ConvergenceStudy
 from pendulab.validation.horizon import Horizon
+from pendulab.validation.settings import validation_overrides
 
 __all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "OrbitExecution",
            "ScenarioResult", "ValidationResults", "run_validation", "resolve_backends",
@@ -162,13 +163,6 @@ def resolve_backends(spec: str | list[str] | None) -> tuple[list[str], dict[str,
     return ok, skipped
 
 
-def _engine_overrides(backend: str, test: dict[str, Any]) -> dict[str, Any]:
-    from pendulab.validation.convergence import accurate_options
-
-    acc = {f"backends.{backend}.{k}": v for k, v in accurate_options(backend).items()}
-    return {**acc, **test}
-
-
 def _run_one(sc_test, backend: str, ref, sc_truth, horizon: Horizon, name: str) -> BackendRun:
     import pendulab
     from pendulab.backend import UnsupportedScenario
@@ -198,7 +192,7 @@ def _scenario_entry(name: str, backends: list[str], phys, test) -> ScenarioResul
     horizon = comparison_horizon(truth, ref)
     sr = ScenarioResult(name, truth, horizon, ref)
     for b in backends:
-        ov = _engine_overrides(b, test)
+        ov = validation_overrides(b, test)
         sc = truth.replace(**ov) if ov else truth
         sr.runs[b] = _run_one(sc, b, ref, truth, horizon, name)
     return sr
@@ -215,7 +209,7 @@ def _convergence_entry(name: str, backends: list[str], phys, test,
     horizon = comparison_horizon(truth, ref)
     out = []
     for b in backends:
-        ov = _engine_overrides(b, test)
+        ov = validation_overrides(b, test)
         try:
             st = convergence_study(truth, b, ref, overrides=ov, full=full,
                                    horizon=horizon.t_end)
@@ -246,7 +240,7 @@ def _orbit_entry(name: str, backends: list[str], phys, test, settings: OrbitSett
         + [b for b in ORBIT_CI_PREFERENCE if b in backends][:1])
     out = []
     for b in chosen:
-        ov = _engine_overrides(b, test)
+        ov = validation_overrides(b, test)
         if b == "reference" and not ov:
             eng_od = ref_od  # identical runs: the comparison is exactly zero
         else:
