@@ -312,6 +312,21 @@ def cmd_render(args) -> int:
     return render_cli(args)
 
 
+def cmd_view(args) -> int:
+    from pendulab.live_view import view
+
+    status = view(_scenario(args), speed=args.speed)
+    print(f"view: closed ({status})")
+    return 0
+
+
+def cmd_view3d(args) -> int:
+    from pendulab.view3d import view3d_cli
+
+    _output_file(args.output)
+    return view3d_cli(args)
+
+
 def cmd_validate(args) -> int:
     from pendulab.validation.cli import validate_cli
 
@@ -457,6 +472,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw the paper's coloured markers (green slider, red m1, blue m2) "
                         "and, with --camera front, write the calibration and the true marker "
                         "pixels next to the video for pendulab track")
+
+    p = command("view", "open the rig in MuJoCo's interactive viewer with pendulab's forces "
+                        "(slider or crank drive, solenoid, pulley friction); needs a display",
+                cmd_view)
+    _add_scenario(p, backend="none")
+    p.add_argument("--speed", type=float, default=1.0, metavar="FACTOR",
+                   help="simulated seconds per wall-clock second, in [0.01, 100] (default 1: "
+                        "real time)")
+
+    p = command("view3d", "write an interactive 3-D view (one self-contained HTML file with "
+                          "play and a time slider) of one or several trajectories overlaid",
+                cmd_view3d)
+    p.add_argument("trajectories", nargs="*", metavar="TRAJECTORY.nc",
+                   help="trajectory files written by 'pendulab run' (any backend), overlaid; "
+                        "or none with --scenario")
+    p.add_argument("--scenario", default=None, metavar="SCENARIO",
+                   help="run this scenario (a file or a bundled name) on --backend and view "
+                        "the runs instead of reading trajectory files")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="with --scenario: override a scenario key (repeatable; TOML value)")
+    p.add_argument("--backend", default="reference", type=backend_names_arg,
+                   metavar="NAME[,NAME...]",
+                   help="with --scenario: one backend, a comma list or 'all', overlaid "
+                        "(default reference)")
+    p.add_argument("--fps", type=float, default=30.0,
+                   help="animation frames per second of simulated time, in [1, 240] "
+                        "(default 30)")
+    _output(p, "the HTML file to write", metavar="FILE.html")
 
     p = command("validate", "compare engines with the reference (a table; --check against "
                             "the baselines)", cmd_validate)
