@@ -128,3 +128,17 @@ def test_cli_refuses_a_file_that_is_no_trajectory(tmp_path, capsys):
     assert main(["view3d", str(bad), "-o", str(tmp_path / "v.html")]) == 2
     assert "error: trajectory" in capsys.readouterr().err
     assert not (tmp_path / "v.html").exists()
+
+
+def test_report_links_the_engines_overlaid_view(tmp_path):
+    from pendulab.validation.report import write_report
+    from pendulab.validation.suite import run_validation
+
+    res = run_validation(["engine_agreement:quick"], "reference,mujoco",
+                         {"simulation.t_end": 0.3}, verbose=False)
+    report = write_report(res, tmp_path / "report.html", views=True)
+    links = re.findall(r"<a href='([^']+)'>interactive 3-D view</a>", report.read_text())
+    assert links == ["report_3d_engine_agreement_quick.html"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([report.name, *links])
+    view = (tmp_path / links[0]).read_text()
+    assert ">reference</li>" in view and ">mujoco</li>" in view

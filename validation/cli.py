@@ -107,7 +107,10 @@ def validate_cli(args) -> int:
         print(f"wrote: {B.save_baselines(data, path)}")
     report = getattr(args, "report", None)
     if report:
-        from pendulab.validation.report import write_report
+        from pendulab.validation.report import scenario_views, view_file_name, write_report
 
-        print(f"wrote: {write_report(res, report, baselines=path)}")
+        out = write_report(res, report, baselines=path, views=True)
+        for name in scenario_views(res):
+            print(f"wrote: {out.parent / view_file_name(out, name)}")
+        print(f"wrote: {out}")
     return code

@@ -480,7 +480,27 @@ def report_verdicts(res: ValidationResults, baselines: dict) -> dict[str, Engine
     return engine_verdicts(measured, baselines, engines)
 
 
-def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str:
+def view_file_name(report: Path, scenario: str) -> str:
+    """The file name of a scenario's 3-D view written next to ``report``."""
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in scenario)
+    return f"{report.stem}_3d_{safe}.html"
+
+
+def scenario_views(res: ValidationResults) -> dict[str, dict[str, Any]]:
+    """Per scenario of the run, its backends' trajectories (the reference first), the ones a
+    3-D view overlays."""
+    out: dict[str, dict[str, Any]] = {}
+    for sr in res.scenarios:
+        runs = {"reference": sr.ref} if sr.ref is not None else {}
+        runs.update({b: r.traj for b, r in sr.runs.items()
+                     if r.traj is not None and b != "reference"})
+        if runs:
+            out[sr.name] = runs
+    return out
+
+
+def _page(res: ValidationResults, baselines: dict, baselines_source: str,
+          views: dict[str, str] | None = None) -> str:
     verdicts = report_verdicts(res, baselines)
     entries = [sr.name for sr in res.scenarios] + sorted(
         {f"convergence:{s.scenario}" for s in res.convergence}
@@ -518,6 +538,10 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
         parts.append(_img(figs.overlay(sr, res.backends, "engines at the settings above"),
                           f"time histories {sr.name}"))
         parts.append(f"<p class=note>{_e(_overlay_caption(sr, res))}</p>")
+        if views and sr.name in views:
+            parts.append(f"<p><a href='{_e(views[sr.name])}'>interactive 3-D view</a> of the "
+                         "engines and the reference overlaid (a file next to this report: "
+                         "play, time slider)</p>")
     studies = [s for s in res.convergence if s.points or s.note]
     if studies:
         parts.append("<h2>Convergence under timestep refinement</h2>")
@@ -544,8 +568,12 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
 
 
 def write_report(results: ValidationResults, path: str | Path, *,
-                 baselines: dict | str | Path | None = None) -> Path:
+                 baselines: dict | str | Path | None = None, views: bool = False) -> Path:
     """Write the report at ``path`` (``.html``, one self-contained file); returns the path.
+
+    ``views``: also write each scenario's interactive 3-D view of the backends overlaid
+    (:mod:`pendulab.view3d`) next to the report, as :func:`view_file_name` names it, and
+    link it from the scenario's section.
 
     ``baselines``: the thresholds the verdicts are read against, as loaded by
     :func:`.baselines.load_baselines`, or the path of a baselines file (default: the
@@ -567,7 +595,14 @@ def write_report(results: ValidationResults, path: str | Path, *,
     else:
         data = load_baselines(baselines)
         source = str(baselines) if baselines is not None else DEFAULT_PATH.name
-    text = _page(results, data, source)
+    runs = scenario_views(results) if views else {}
+    names = {name: view_file_name(path, name) for name in runs}
+    text = _page(results, data, source, names)
     with staged_output(path.parent, merge=True) as stage:
+        if runs:
+            from pendulab.view3d import write_view3d
+
+            for name, trajectories in runs.items():
+                write_view3d(trajectories, stage / names[name])
         (stage / path.name).write_text(text, encoding="utf-8")
     return path
