@@ -82,10 +82,11 @@ def _common_attrs(sc, backend: str = "reference") -> dict[str, Any]:
 
 def sweep_cli(args) -> int:
     """Orbit diagram (1-D) or two-parameter map with optional Lyapunov exponents."""
+    from pendulab.netcdf_meta import annotate, check_metadata
     from pendulab.output import staged_output
     from pendulab.progress import enabled
 
-    from .orbit_diagram import OrbitContext, orbit_chains, orbit_point
+    from .orbit_diagram import POINT_VARIABLES, OrbitContext, orbit_chains, orbit_point
     from .plots import orbit_diagram_plot, parameter_map_plot
     from .sweep import collect, run_sweep
 
@@ -122,7 +123,8 @@ def sweep_cli(args) -> int:
     # the manifest's context hash is ctx.content_hash: the scenario's content, not its path
     res = run_sweep(orbit_point, chains, out / STORE, context=ctx, executor=args.executor,
                     n_workers=args.workers, resume=args.resume, progress=enabled())
-    ds = collect(res.store)
+    ds = annotate(collect(res.store), POINT_VARIABLES)
+    check_metadata(ds, "orbit_diagram.nc")
     ds.attrs.update(_common_attrs(sc, args.backend))
     ds.attrs.update({"parameter": param, "parameter2": param2 or "",
                      "continuation": "up and down, phase reset" if continuation else "fresh",
@@ -197,17 +199,27 @@ def poincare_cli(args) -> int:
         t_pts, pts, status = orbit.t, orbit.points, orbit.status
         label = args.section
     period = detect_period(period_features(pts)) if pts.shape[0] >= 4 else -1
+    from pendulab.netcdf_meta import check_metadata
     from pendulab.trajectory import COORDINATES, RATES
 
     names = [*COORDINATES, *RATES]
+    units = STATE_UNITS
     ds = xr.Dataset(
-        {"section_t": (("crossing",), t_pts),
-         "section_state": (("crossing", "state_var"), pts),
-         "orbit_t": (("sample",), orbit.t_orbit),
-         "orbit_state": (("sample", "state_var"), orbit.y_orbit)},
-        coords={"state_var": names},
+        {"section_t": (("crossing",), t_pts, {"long_name": f"time of each {label} section "
+                                                            "point", "units": "s"}),
+         "section_state": (("crossing", "state_var"), pts,
+                           {"long_name": "state at each section point (per state_var)",
+                            "units": units}),
+         "orbit_t": (("sample",), orbit.t_orbit, {"long_name": "time of the orbit samples",
+                                                  "units": "s"}),
+         "orbit_state": (("sample", "state_var"), orbit.y_orbit,
+                         {"long_name": "state along the recorded orbit (per state_var)",
+                          "units": units})},
+        coords={"state_var": ("state_var", names, {"long_name": "state variable",
+                                                   "units": "1"})},
         attrs={**_common_attrs(sc, args.backend), "section": label, "status": status,
                "detected_period": int(period), "t_record": t_rec, "t_end": t_end})
+    check_metadata(ds, "poincare.nc")
     with staged_output(Path(args.output)) as stage:
         ds.to_netcdf(stage / "poincare.nc", engine="h5netcdf")
         section_figure(pts, orbit.y_orbit, stage / "poincare.png", section_label=label,
@@ -243,15 +255,28 @@ def lyapunov_cli(args) -> int:
         raise _user_error(f"the orbit ended before the window was averaged: {b.status}")
     k = b.exponents.size
     flagged = chk.flagged if checks else np.zeros(k, bool)
+    per_s = "1/s"
     data = {
-        "exponents": (("exponent",), b.exponents), "error": (("exponent",), b.error),
-        "running": (("time", "exponent"), b.spectrum.running),
-        "flagged": (("exponent",), flagged.astype(np.int8)),
-        "delta": (("exponent",), chk.delta if checks else np.zeros(k)),
+        "exponents": (("exponent",), b.exponents,
+                      {"long_name": "Lyapunov exponents, largest first", "units": per_s}),
+        "error": (("exponent",), b.error,
+                  {"long_name": "error estimate of each exponent", "units": per_s}),
+        "running": (("time", "exponent"), b.spectrum.running,
+                    {"long_name": "running estimate of each exponent", "units": per_s}),
+        "flagged": (("exponent",), flagged.astype(np.int8),
+                    {"long_name": "exponent moved by more than its error under the "
+                                  "convergence reruns (1: flagged)", "units": "1"}),
+        "delta": (("exponent",), chk.delta if checks else np.zeros(k),
+                  {"long_name": "largest change of each exponent under the reruns",
+                   "units": per_s}),
     }
     for name, res in chk.checks.items():
-        data[f"exponents_{name}"] = (("exponent",), res.exponents)
-        data[f"error_{name}"] = (("exponent",), res.error)
+        data[f"exponents_{name}"] = (("exponent",), res.exponents,
+                                     {"long_name": f"exponents of the rerun '{name}'",
+                                      "units": per_s})
+        data[f"error_{name}"] = (("exponent",), res.error,
+                                 {"long_name": f"error of the rerun '{name}'",
+                                  "units": per_s})
     kd = chk.kaplan_yorke
     attrs = {**_common_attrs(sc, args.backend), "kaplan_yorke": kd if math.isfinite(kd) else -1.0,
              "sum": b.spectrum.sum, "trace_average": b.trace_average,
@@ -260,8 +285,15 @@ def lyapunov_cli(args) -> int:
              "wall_s": b.wall_s}
     unsettled = unconverged_exponents(b.exponents, b.error)
     attrs["unconverged_exponents"] = ",".join(str(i + 1) for i in unsettled) or "none"
-    ds = xr.Dataset(data, coords={"time": b.spectrum.times + b.t_start,
-                                  "exponent": np.arange(1, k + 1)}, attrs=attrs)
+    ds = xr.Dataset(data, coords={
+        "time": ("time", b.spectrum.times + b.t_start,
+                 {"long_name": "time (end of each averaging step)", "units": "s"}),
+        "exponent": ("exponent", np.arange(1, k + 1),
+                     {"long_name": "exponent index, 1 the largest", "units": "1"})},
+        attrs=attrs)
+    from pendulab.netcdf_meta import check_metadata
+
+    check_metadata(ds, "lyapunov.nc")
     with staged_output(Path(args.output)) as stage:
         ds.to_netcdf(stage / "lyapunov.nc", engine="h5netcdf")
         lyapunov_plot(b.spectrum.times, b.spectrum.running, stage / "lyapunov.png",
@@ -285,6 +317,10 @@ def lyapunov_cli(args) -> int:
               f"({window:.1f} s) is too short for converged exponents, and D_KY = {kd:.3f} is "
               "not reliable (lengthen sweep.periods - sweep.record_from)", file=sys.stderr)
     return 0
+
+
+#: the units of the state vector [l1, l2, phi1, phi2, l1', l2', phi1', phi2'] (per state_var)
+STATE_UNITS = "m, m, rad, rad, m/s, m/s, rad/s, rad/s"
 
 
 def unconverged_exponents(exponents: np.ndarray, error: np.ndarray) -> np.ndarray:

@@ -117,6 +117,35 @@ def periods_across_chains(values: Sequence[float], periods: Sequence[int]) -> di
     return {v: (ps.pop() if len(ps) == 1 else 0) for v, ps in found.items()}
 
 
+#: long_name and units of what :func:`orbit_point` stores, as :func:`.sweep.collect` gathers it
+POINT_VARIABLES: dict[str, tuple[str, str]] = {
+    "l1": ("l1 at the stroboscopic samples t0 + n T (recorded periods)", "m"),
+    "l1_count": ("number of recorded stroboscopic samples", "1"),
+    "state": ("state [l1, l2, phi1, phi2, rates] at the stroboscopic samples",
+              "m, m, rad, rad, m/s, m/s, rad/s, rad/s"),
+    "status": ("why the point's run stopped", "1"),
+    "gap": ("the run ended at an l1 bound before the recorded periods (1: gap)", "1"),
+    "periods_done": ("forcing periods run", "1"),
+    "t_final": ("time the run ended at", "s"),
+    "start": ("fresh start or continued from the previous point", "1"),
+    "period": ("detected period in forcing periods (0: none found, -1: gap)", "1"),
+    "n_rhs": ("right-hand-side evaluations", "1"),
+    "wall_s_orbit": ("wall time of the stroboscopic run", "s"),
+    "wall_s": ("wall time of the point", "s"),
+    "wall_s_lyapunov": ("wall time of the Lyapunov exponents", "s"),
+    "lyapunov": ("Lyapunov exponents, largest first", "1/s"),
+    "lyapunov_error": ("error estimate of each exponent", "1/s"),
+    "lyapunov_delta": ("change of each exponent under the convergence rerun", "1/s"),
+    "lyapunov_flagged": ("exponent moved by more than its error under the rerun (1: "
+                         "flagged)", "1"),
+    "lyapunov_status": ("why the exponents' run stopped", "1"),
+    "lyapunov_converged": ("every exponent within its error under the rerun (1: yes)", "1"),
+    "kaplan_yorke": ("Kaplan-Yorke dimension from the exponents", "1"),
+    "lyapunov_sum": ("sum of the exponents", "1/s"),
+    "trace_average": ("time average of the trace of the Jacobian", "1/s"),
+}
+
+
 def _tolerances(sc: Scenario, ctx: OrbitContext) -> tuple[float | None, float | None]:
     """(rtol, atol) of the reference integrator; an engine's error is its step's (None)."""
     if ctx.backend != "reference":

@@ -171,7 +171,7 @@ def main() -> None:
         print(f"diagram + lambda1: {wall:.1f} s; lambda1 > 0 at {np.sum(lam > 0)} of "
               f"{np.sum(np.isfinite(lam))} omegas", flush=True)
         summary["diagram_lyapunov_s"] = wall
-        om = ds["excitation.omega"].values
+        om = ds["excitation_omega"].values
         for name, target in (("omega_62", 8.168), ("omega_230", 8.908)):
             i = int(np.argmin(np.abs(om - target)))
             summary[name] = {"omega": float(om[i]), "lambda1": float(lam[i]),

@@ -100,9 +100,12 @@ def video_round_trip(scenario, outdir: Path, seconds: float) -> dict:
     _say(f"video {video} ({info.get('frames')} frames)")
     calib = video.with_suffix(".calibration.toml")
     tracks = track_video(video, calibration=calib, l20=scenario.rig.l20)
+    # ``outdir`` is the staging folder that is renamed afterwards: the files name the video
+    # relative to the folder they lie in, not by the staging path that no longer exists
+    tracks.attrs["video"] = video.name
     write_tracks(tracks, outdir / "tracks.nc")
     truth_csv = video.with_suffix(".truth.csv")
-    summary: dict = {"video": str(video), "frames": info.get("frames")}
+    summary: dict = {"video": video.name, "frames": info.get("frames")}
     if truth_csv.exists():
         import pandas as pd
 

@@ -32,7 +32,7 @@ from pathlib import Path
 from pendulab.errors import UserError
 
 __all__ = ["OutputError", "atomic_path", "check_output_dir", "check_output_file", "clean_stale",
-           "staged_output", "write_text_atomic"]
+           "current_umask", "staged_output", "write_text_atomic"]
 
 
 class OutputError(UserError):
@@ -41,6 +41,28 @@ class OutputError(UserError):
 
 def _output_error(path: Path, exc: OSError) -> OutputError:
     return OutputError(f"output '{path}': cannot be written ({exc.strerror or exc})")
+
+
+def current_umask() -> int:
+    """The process's umask. Linux shows it in /proc (a read that changes nothing); elsewhere
+    it is set and put back at once (there is no call that only reads it)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):  # pragma: no cover
+        pass
+    mask = os.umask(0o022)  # pragma: no cover
+    os.umask(mask)  # pragma: no cover
+    return mask  # pragma: no cover
+
+
+def _as_created(path: str | Path, mode: int) -> None:
+    """Give a temporary file or folder (mkstemp: 0600, mkdtemp: 0700) the mode a plain
+    ``open``/``mkdir`` would have given it (``mode`` less the umask): outputs stay readable by
+    the group where the user's umask says so."""
+    os.chmod(path, mode & ~current_umask())
 
 
 def _fsync_dir(path: Path) -> None:
@@ -74,9 +96,10 @@ def atomic_path(path: str | Path, *, suffix: str = ".tmp", durable: bool = False
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+        os.close(fd)
+        _as_created(name, 0o666)
     except OSError as exc:
         raise _output_error(path, exc) from None
-    os.close(fd)
     tmp = Path(name)
     try:
         yield tmp
@@ -259,6 +282,7 @@ def staged_output(target: str | Path, *, keep: tuple[str, ...] = (), merge: bool
     try:
         stage = Path(tempfile.mkdtemp(prefix=f"{_stage_prefix(anchor)}{os.getpid()}.",
                                       suffix=_STAGE_SUFFIX, dir=anchor.parent))
+        _as_created(stage, 0o777)  # the folder that becomes the target
     except OSError as exc:
         raise _output_error(target, exc) from None
     carried: list[str] = []

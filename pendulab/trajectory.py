@@ -31,6 +31,32 @@ UNITS = {
     "tension": "N", "friction": "N", "F_em": "N", "energy": "J", "slack": "1",
     "time": "s",
 }
+#: what each variable is (the netCDF ``long_name``); model frame: X along the slider line, Y down
+LONG_NAMES = {
+    "time": "time",
+    "l1": "length of the first pendulum (slider pulley O2 to m1)",
+    "l2": "extension of the m1-m2 link beyond its rest length l20",
+    "phi1": "first pendulum angle from the downward vertical",
+    "phi2": "second pendulum angle from the downward vertical",
+    "l1_dot": "rate of l1", "l2_dot": "rate of l2",
+    "phi1_dot": "angular rate of phi1", "phi2_dot": "angular rate of phi2",
+    "X0": "slider (moving pulley O2) position X along the slider line",
+    "xM": "counterweight M position X", "yM": "counterweight M position Y (down)",
+    "x1": "mass m1 position X", "y1": "mass m1 position Y (down)",
+    "x2": "mass m2 position X", "y2": "mass m2 position Y (down)",
+    "tension": "cable tension at M",
+    "friction": "pulley friction tension jump T_R",
+    "F_em": "solenoid force on M (upward)",
+    "energy": "mechanical energy",
+    "slack": "cable slack (carries no tension)",
+    # what backends add (``extra``)
+    "l1_ddot": "acceleration of l1",
+    "power_friction": "power of the pulley friction",
+    "power_damping": "power of the m1-m2 link damping",
+    "power_em": "power of the solenoid force",
+    "yM_dot": "counterweight M velocity Y (down)",
+    "cable_stretch": "engine cable length minus Ln",
+}
 #: why a run stopped; "budget_exceeded": its wall-clock budget simulation.max_wall_time ran out
 STATUSES = ("completed", "l1_lower_bound", "l1_upper_bound", "diverged", "budget_exceeded")
 
@@ -101,6 +127,8 @@ def make_trajectory(
     for k in ds.variables:
         if k in UNITS:
             ds[k].attrs["units"] = UNITS[k]
+        # an engine's own extra variable without an entry is named by its variable name
+        ds[k].attrs["long_name"] = LONG_NAMES.get(str(k), str(k))
     ds.attrs.update(
         backend=backend,
         engine_version=engine_version,
@@ -144,7 +172,9 @@ def write_trajectory(ds: xr.Dataset, path: str | Path) -> Path:
                     fh.write(f"# {k}: {v}\n")
                 df.to_csv(fh)
         else:
-            out = ds.copy()
+            from pendulab.netcdf_meta import check_metadata
+
+            out = check_metadata(ds.copy(), path.name)
             for k in out.data_vars:
                 if out[k].dtype == bool:
                     out[k] = out[k].astype("u1")

@@ -190,7 +190,8 @@ def track_video(
     for k in names:
         data[f"u_{k}"] = ("time", uv[k][:, 0], {"units": "px", "long_name": f"{k} column"})
         data[f"v_{k}"] = ("time", uv[k][:, 1], {"units": "px", "long_name": f"{k} row"})
-        data[f"found_{k}"] = ("time", found[k], {"long_name": f"{k} detected in this frame"})
+        data[f"found_{k}"] = ("time", found[k], {"long_name": f"{k} detected in this frame",
+                                                 "units": "1"})
         data[f"area_{k}"] = (
             "time",
             np.array([r[2] for r in rows[k]], float),
@@ -232,7 +233,7 @@ def track_video(
         coords={"time": ("time", time, {"units": "s", "long_name": "frame time, i / fps"})},
         attrs=attrs,
     )
-    ds["frame"] = ("time", np.arange(n), {"long_name": "frame index"})
+    ds["frame"] = ("time", np.arange(n), {"long_name": "frame index", "units": "1"})
     return ds
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from pendulab.netcdf_meta import key_units
 from pendulab.output import write_text_atomic
 from pendulab.trajectory import COORDINATES, RATES
 
@@ -16,15 +17,11 @@ from .rig import RigContinuation
 
 __all__ = ["branch_dataset", "write_bifurcations", "parameter_units"]
 
-# units of the keys one usually continues in; the others are SI as docs/scenarios.md lists them
-_KEY_UNITS = {"excitation.omega": "rad/s", "excitation.f0": "m", "excitation.theta": "rad",
-              "rig.k": "N/m", "rig.c": "N s/m", "rig.M": "kg", "rig.m1": "kg", "rig.m2": "kg",
-              "rig.s": "m", "rig.Ln": "m", "rig.l20": "m", "friction.eps": "m/s"}
-
 
 def parameter_units(key: str) -> str:
-    """The units of a scenario key (SI)."""
-    return _KEY_UNITS.get(key, "SI (docs/scenarios.md)")
+    """The units of a scenario key (SI): :func:`pendulab.netcdf_meta.key_units`."""
+    return key_units(key)
+
 
 def branch_dataset(run: RigContinuation, *, scenario_name: str,
                    scenario_hash: str) -> xr.Dataset:
@@ -51,9 +48,12 @@ def branch_dataset(run: RigContinuation, *, scenario_name: str,
              "period_multiple": b.period, "status": b.status, "message": b.message,
              "seed": run.seed, "rtol": run.rtol, "atol": run.atol, "wall_s": run.wall_s,
              "n_rhs": run.n_rhs}
-    return xr.Dataset(data, coords={"point": np.arange(b.p.size),
-                                    "multiplier": np.arange(b.multipliers.shape[1])},
-                      attrs=attrs)
+    coords = {"point": ("point", np.arange(b.p.size),
+                        {"long_name": "orbit index along the branch", "units": "1"}),
+              "multiplier": ("multiplier", np.arange(b.multipliers.shape[1]),
+                             {"long_name": "multiplier index, by decreasing modulus",
+                              "units": "1"})}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 def write_bifurcations(run: RigContinuation, path: Path) -> Path:

@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pendulab.netcdf_meta import coordinate_name, key_coordinate  # noqa: E402
+
 from .arclength import Branch  # noqa: E402
 
 __all__ = ["branch_plot"]
@@ -34,8 +36,8 @@ def branch_plot(branch: Branch, path: str | Path, *, param: str, diagram=None,
     ``orbit_diagram.nc`` Dataset of ``pendulab sweep`` drawn underneath."""
     fig, (ax, ax_mu) = plt.subplots(2, 1, figsize=(9, 7), sharex=True,
                                     gridspec_kw={"height_ratios": [3, 2]})
-    if diagram is not None and param in diagram:
-        x = np.asarray(diagram[param].values, float)
+    if diagram is not None and (param in diagram or coordinate_name(param) in diagram):
+        x = np.asarray(key_coordinate(diagram, param).values, float)
         l1 = np.asarray(diagram["l1"].values, float)
         ax.plot(np.repeat(x, l1.shape[1]), l1.ravel(), ".", ms=0.8, mew=0, color="0.6",
                 rasterized=True, label="brute-force orbit diagram")

@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from pendulab.netcdf_meta import coordinate_name, parameter_attrs
+
 from .errors import SweepError
 from .store import MANIFEST_NAME, STORE_FORMAT, AttrValue, PointStore
 
@@ -64,10 +66,13 @@ def collect(store: str | os.PathLike[str]) -> xr.Dataset:
     """Gather the finished points of a store into a Dataset along ``point`` (sweep index order).
 
     Coordinates: ``point`` (sweep index), ``chain``, ``step`` (position in its chain) and each
-    parameter. Variables: each data array (ragged ones NaN-padded, with ``{key}_count``, the
+    parameter, named without dots (``excitation.omega`` -> ``excitation_omega``, the key in
+    its ``scenario_key`` attribute, see :mod:`pendulab.netcdf_meta`), with long_name and
+    units. Variables: each data array (ragged ones NaN-padded, with ``{key}_count``, the
     length of its first axis, and ``{key}_shape`` when later axes are ragged too), each attr
-    (missing: NaN or ""), and ``final_state``. ``attrs["n_points_total"]`` tells a partial
-    store from a complete one.
+    (missing: NaN or ""), and ``final_state``; the point function's caller gives these their
+    long_name and units (:func:`pendulab.netcdf_meta.annotate`). ``attrs["n_points_total"]``
+    tells a partial store from a complete one.
     """
     import xarray as xr
 
@@ -80,12 +85,17 @@ def collect(store: str | os.PathLike[str]) -> xr.Dataset:
     param_names: list[str] = manifest["param_names"]
 
     coords: dict[str, Any] = {
-        "point": ("point", np.array([p.index for p in points], dtype=np.int64)),
-        "chain": ("point", np.array([p.chain for p in points], dtype=np.int64)),
-        "step": ("point", np.array([p.step for p in points], dtype=np.int64)),
+        "point": ("point", np.array([p.index for p in points], dtype=np.int64),
+                  {"long_name": "sweep point index", "units": "1"}),
+        "chain": ("point", np.array([p.chain for p in points], dtype=np.int64),
+                  {"long_name": "continuation chain (e.g. the up and down passes)",
+                   "units": "1"}),
+        "step": ("point", np.array([p.step for p in points], dtype=np.int64),
+                 {"long_name": "position of the point in its chain", "units": "1"}),
     }
     for name in param_names:
-        coords[name] = ("point", np.array([p.params[name] for p in points]))
+        coords[coordinate_name(name)] = ("point", np.array([p.params[name] for p in points]),
+                                         parameter_attrs(name))
     variables: dict[str, Any] = {}
 
     def put(name: str, value: Any) -> None:
@@ -101,15 +111,20 @@ def collect(store: str | os.PathLike[str]) -> xr.Dataset:
         dims = named or tuple(f"{key}_dim_{j}" for j in range(stacked.ndim - 1))
         put(key, (("point", *dims), stacked))
         if count is not None:
-            put(f"{key}_count", ("point", count))
+            put(f"{key}_count", ("point", count, {"long_name": f"length of {key} along its "
+                                                  "first axis (the rest is NaN padding)",
+                                                  "units": "1"}))
         if shapes is not None:
-            put(f"{key}_shape", (("point", f"{key}_axis"), shapes))
+            put(f"{key}_shape", (("point", f"{key}_axis"), shapes,
+                                 {"long_name": f"shape of {key} at each point", "units": "1"}))
     for key in sorted({k for p in points for k in p.result.attrs}):
         put(key, ("point", _attr_column([p.result.attrs.get(key) for p in points])))
     if any(p.result.final_state is not None for p in points):
         stacked, _, _ = _stack([p.result.final_state for p in points], "final_state")
         dims = tuple(f"state_dim_{j}" for j in range(stacked.ndim - 1))
-        put("final_state", (("point", *dims), stacked))
+        put("final_state", (("point", *dims), stacked,
+                             {"long_name": "state at the end of the point's run (the next "
+                                           "point's start)", "units": "SI (per state)"}))
 
     attrs = {
         "sweep_format": STORE_FORMAT,
