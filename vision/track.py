@@ -287,12 +287,17 @@ def track_main(
     l20: float | None = None,
     progress: bool = False,
 ) -> int:
-    """``pendulab track`` body: track, write ``output``, print the summary; returns 0.
+    """``pendulab track`` body: track, write ``output`` and its figure beside it (against
+    the video's ground truth where ``VIDEO.truth.csv`` exists), print the summary; returns 0.
 
     Raises :class:`VisionError` for user errors (the CLI maps it to exit code 2).
     """
+    from .track_plot import write_track_figure
+
     ds = track_video(video, markers, calibration, l20=l20, progress=progress)
     write_tracks(ds, output)
+    figure = write_track_figure(ds, output, video)
     print(summarize(ds))
     print(f"wrote: {output}")
+    print(f"wrote: {figure}")
     return 0
