@@ -18,8 +18,8 @@ from pendulab.analysis.plots import (  # noqa: E402
     converged_range,
     lyapunov_figure,
     orbit_diagram_figure,
-    point_style,
     poincare_figure,
+    point_style,
 )
 from pendulab.netcdf_meta import parameter_attrs  # noqa: E402
 from pendulab.vision.track_plot import tracking_figure  # noqa: E402
