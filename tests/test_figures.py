@@ -150,8 +150,7 @@ def _tracks(calibrated: bool) -> xr.Dataset:
         data[f"u_{k}"] = ("time", u0 + 10 * np.sin(t))
         data[f"v_{k}"] = ("time", 100.0 + u0 / 3 + 5 * np.cos(t))
     if calibrated:
-        for k, (xn, yn) in {"slider": ("x_slider", "y_slider"), "m1": ("x1", "y1"),
-                            "m2": ("x2", "y2")}.items():
+        for xn, yn in (("x_slider", "y_slider"), ("x1", "y1"), ("x2", "y2")):
             data[xn] = ("time", 0.01 * np.sin(t))
             data[yn] = ("time", 0.5 + 0.01 * np.cos(t))
     return xr.Dataset(data, coords={"time": t},
