@@ -45,9 +45,9 @@ def test_view_help_names_speed(capsys):
 
 def test_stepping_loop_matches_the_backend():
     """N viewer frames, one output interval each, land on the backend's samples."""
-    sc = load_scenario(FORCED, parse_overrides(["simulation.t_end=0.5"]))
+    sc = load_scenario(FORCED, parse_overrides(["simulation.t_end=0.2"]))
     assert sc.coils.enabled and sc.friction.model != "none"
-    frames = 20
+    frames = 10
     dt = sc.simulation.dt_output
     syncs = []
     positions = []

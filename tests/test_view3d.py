@@ -12,18 +12,32 @@ import pytest
 from devtools import Page
 
 from pendulab.cli import main
-from pendulab.registry import get_backend
-from pendulab.scenario import load_scenario, parse_overrides
 from pendulab.trajectory import write_trajectory
 from pendulab.view3d import scene_frames, write_view3d
 
 FPS = 30.0
 
 
+DURATION = 0.4  # s
+
+
 @pytest.fixture(scope="module")
-def runs():
-    sc = load_scenario("engine_agreement:quick", parse_overrides(["simulation.t_end=0.6"]))
-    return {name: get_backend(name).simulate(sc) for name in ("reference", "mujoco")}
+def validation():
+    """A validation run of the reference and MuJoCo: its trajectories are what the report's
+    3-D view overlays, and what the other tests view."""
+    from pendulab.validation.suite import run_validation
+
+    return run_validation(["engine_agreement:quick"], "reference,mujoco",
+                          {"simulation.t_end": DURATION}, verbose=False)
+
+
+@pytest.fixture(scope="module")
+def runs(validation):
+    from pendulab.validation.report import scenario_views
+
+    views = scenario_views(validation)
+    assert list(views) == ["engine_agreement:quick"]
+    return views["engine_agreement:quick"]
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +55,7 @@ def test_one_self_contained_file(page_file):
 def test_frames_hold_the_last_sample_of_a_shorter_run(runs):
     short = runs["mujoco"].isel(time=slice(0, 20))
     times, frames = scene_frames({"reference": runs["reference"], "mujoco": short}, FPS)
-    assert times[0] == 0.0 and times[-1] == pytest.approx(0.6)
+    assert times[0] == 0.0 and times[-1] == pytest.approx(DURATION)
     m1 = frames["mujoco"]["m1"]
     np.testing.assert_allclose(m1[-1], [short.x1.values[-1], 0.0, -short.y1.values[-1]])
 
@@ -84,16 +98,16 @@ def test_plays_and_the_time_slider_moves_the_scene(page_file, runs):
         page.open(page_file)
         page.wait_for("typeof viewer !== 'undefined' && viewer.animator.duration > 0")
         duration = page.eval("viewer.animator.duration")
-        assert duration == pytest.approx(0.6, abs=1 / FPS)
+        assert duration == pytest.approx(DURATION, abs=1 / FPS)
         # it plays on opening, once, and stops at the end
         page.wait_for("viewer.animator.time >= viewer.animator.duration - 1e-6", timeout=30)
         end_m1 = _m1(page, "reference")
         before = page.screenshot()
         left, top, width, height = _time_slider(page)
         page.click(left + 0.25 * width, top + height / 2)  # a quarter of the way along
-        page.wait_for("Math.abs(viewer.animator.time - viewer.animator.duration) > 0.1")
+        page.wait_for("viewer.animator.time < 0.5 * viewer.animator.duration")
         t = page.eval("viewer.animator.time")
-        assert 0.1 < t < 0.3
+        assert 0.15 * duration < t < 0.35 * duration
         time.sleep(0.3)  # the next animation frame renders the moved scene
         after = page.screenshot()
         assert _differs(before, after) > 1e-4  # the scene on the screen changed
@@ -130,13 +144,10 @@ def test_cli_refuses_a_file_that_is_no_trajectory(tmp_path, capsys):
     assert not (tmp_path / "v.html").exists()
 
 
-def test_report_links_the_engines_overlaid_view(tmp_path):
+def test_report_links_the_engines_overlaid_view(validation, tmp_path):
     from pendulab.validation.report import write_report
-    from pendulab.validation.suite import run_validation
 
-    res = run_validation(["engine_agreement:quick"], "reference,mujoco",
-                         {"simulation.t_end": 0.3}, verbose=False)
-    report = write_report(res, tmp_path / "report.html", views=True)
+    report = write_report(validation, tmp_path / "report.html", views=True)
     links = re.findall(r"<a href='([^']+)'>interactive 3-D view</a>", report.read_text())
     assert links == ["report_3d_engine_agreement_quick.html"]
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([report.name, *links])
