@@ -324,7 +324,8 @@ def cmd_view3d(args) -> int:
     from pendulab.view3d import view3d_cli
 
     _output_file(args.output)
-    return view3d_cli(args)
+    print_written([view3d_cli(args)])
+    return 0
 
 
 def cmd_validate(args) -> int:

@@ -150,7 +150,7 @@ def run_demo(outdir: Path, quick: bool = False) -> int:
                 "settings": settings[k]} for k, v in runs.items()}}
         summary["vision"] = video_round_trip(sc, stage, seconds=1.0 if quick else 3.0)
         baselines = load_baselines()
-        write_report(results, stage / "report.html", baselines=baselines)
+        write_report(results, stage / "report.html", baselines=baselines, views=True)
         verdicts = report_verdicts(results, baselines)
         summary["verdict"] = {b: v.status for b, v in verdicts.items()}
         (stage / "summary.json").write_text(json.dumps(summary, indent=2, default=str))

@@ -40,6 +40,14 @@ MIN_FPS, MAX_FPS = 1.0, 240.0
 MAX_FRAMES = 20_000  # per trajectory: a file a browser opens in seconds
 
 
+def check_fps(fps: float) -> float:
+    """``fps`` when it is a usable animation rate, else a UserError naming ``--fps``."""
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise UserError(f"--fps {fps!r}: must lie in [{MIN_FPS:g}, {MAX_FPS:g}] frames per "
+                        "second")
+    return fps
+
+
 def _hex(color: str) -> int:
     return int(color.lstrip("#"), 16)
 
@@ -74,9 +82,7 @@ def scene_frames(trajectories: Mapping[str, object], fps: float
     sample after a trajectory that ended early)."""
     if not trajectories:
         raise UserError("view3d: no trajectory to show")
-    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
-        raise UserError(f"--fps {fps!r}: must lie in [{MIN_FPS:g}, {MAX_FPS:g}] frames per "
-                        "second")
+    check_fps(fps)
     t0 = min(float(ds["time"].values[0]) for ds in trajectories.values())
     t1 = max(float(ds["time"].values[-1]) for ds in trajectories.values())
     n = int(math.floor((t1 - t0) * fps + 1e-9)) + 1
@@ -227,12 +233,12 @@ def _labels(datasets: list[tuple[str, object]]) -> dict[str, object]:
     return out
 
 
-def view3d_cli(args) -> int:
-    """``pendulab view3d``: trajectory files or a scenario's runs -> one HTML file."""
-    from pendulab.cli import print_written
-
+def view3d_cli(args) -> Path:
+    """``pendulab view3d``: trajectory files or a scenario's runs -> one HTML file, whose
+    path it returns."""
     if bool(args.trajectories) == bool(args.scenario):
         raise UserError("view3d: give trajectory files or --scenario, not both nor neither")
+    check_fps(args.fps)  # before any run
     datasets: list[tuple[str, object]] = []
     if args.scenario:
         from pendulab.registry import backend_names, get_backend
@@ -257,6 +263,4 @@ def view3d_cli(args) -> int:
                 raise UserError(f"trajectory '{file}': not a pendulab trajectory (no "
                                 f"{', '.join(missing)})")
             datasets.append((str(ds.attrs.get("backend", Path(file).stem)), ds))
-    out = write_view3d(_labels(datasets), args.output, fps=args.fps)
-    print_written([out])
-    return 0
+    return write_view3d(_labels(datasets), args.output, fps=args.fps)
