@@ -1,9 +1,9 @@
 #!/bin/sh
-# System packages the project needs beyond PyPI: Mesa's EGL for MuJoCo's off-screen renderer
-# and Chromium for the report test. Installed only when missing (needs root, as in CI).
+# System packages the project needs beyond PyPI: Mesa's EGL for MuJoCo's off-screen renderer,
+# Chromium for the report and 3-D view tests, Xvfb for the (slow) test of MuJoCo's viewer. Installed only when missing (needs root, as in CI).
 set -e
 need=""
-for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri chromium; do
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri chromium xvfb xauth; do
     dpkg -s "$pkg" 2>/dev/null | grep -q '^Status: install ok installed' || need="$need $pkg"
 done
 if [ -n "$need" ]; then

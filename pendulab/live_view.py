@@ -138,10 +138,12 @@ def drive(live: LiveRun, *, sync: Callable[[], None], is_running: Callable[[], b
     return stepped
 
 
-def view(scenario, *, speed: float = 1.0) -> str:
+def view(scenario, *, speed: float = 1.0, frames: int | None = None) -> str:
     """Open MuJoCo's viewer on ``scenario`` with pendulab's forces and run it at ``speed``
-    times real time until the window is closed; returns the run's final status. Raises
-    :class:`NoDisplayError` where no window can open."""
+    times real time until the window is closed (or, with ``frames``, for that many frames
+    of :data:`FRAME_DT` x ``speed`` s, then close it); returns the run's status then
+    ("running" when closed before the scenario's end). Raises :class:`NoDisplayError` where
+    no window can open."""
     if not display_available():
         raise NoDisplayError("no display to open MuJoCo's viewer on (DISPLAY and "
                              "WAYLAND_DISPLAY are unset): run it on a desktop, or use "
@@ -162,7 +164,7 @@ def view(scenario, *, speed: float = 1.0) -> str:
                                  f"({type(exc).__name__}: {exc})") from None
         with handle:
             drive(live, sync=handle.sync, is_running=handle.is_running,
-                  frame_dt=FRAME_DT * speed, speed=speed)
+                  frame_dt=FRAME_DT * speed, speed=speed, frames=frames)
     return live.status
 
 

@@ -79,3 +79,25 @@ def test_stepping_stops_at_the_scenario_end():
         assert live.status == "completed"
         assert live.time == pytest.approx(sc.simulation.t_end, abs=1e-12)
     assert n == 3  # 0.03, 0.06, 0.09; the last step to 0.1 ends the run
+
+
+@pytest.mark.slow  # a fresh interpreter with MuJoCo's viewer: ~20 s on 2 shared cores
+def test_the_viewer_opens_on_a_virtual_display():
+    """Under Xvfb (.ci/system-deps.sh installs it) the real viewer window opens, runs 30
+    frames with pendulab's forces and closes."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    if shutil.which("xvfb-run") is None:
+        if os.environ.get("CI"):
+            pytest.fail("xvfb-run is not installed (.ci/system-deps.sh installs it)")
+        pytest.skip("xvfb-run is not installed (apt-get install -y xvfb xauth)")
+    script = ("from pendulab.live_view import view; from pendulab.scenario import "
+              f"load_scenario; print('status', view(load_scenario('{FORCED}'), frames=30))")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-c",
+                        script], capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "status running" in r.stdout  # 30 frames of 1/60 s: before the scenario's end
