@@ -71,7 +71,9 @@ def family(scenario: Scenario, backend: str, outdir: Path) -> list[Path]:
         exact.append(sc.friction.model == "stick_slip" and backend == "reference")
     combined = xr.concat([ds for _, ds in runs], dim="member", join="outer",
                          combine_attrs="drop_conflicts")
-    combined = combined.assign_coords(member=np.arange(len(runs)))
+    combined = combined.assign_coords(member=("member", np.arange(len(runs)), {
+        "long_name": f"family member: the run at the n-th value of {key} (family_labels)",
+        "units": "1"}))
     combined.attrs["family_key"] = key
     combined.attrs["family_labels"] = "; ".join(labels)
     combined.attrs["member_status"] = "; ".join(ds.attrs["status"] for _, ds in runs)
