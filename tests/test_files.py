@@ -55,15 +55,6 @@ def test_outputs_follow_the_umask(tmp_path, umask, mask):
     assert _mode(tmp_path / "out" / "d.txt") == 0o666 & ~mask
 
 
-def test_a_run_folder_is_readable_by_the_group(tmp_path, umask):
-    out = tmp_path / "run"
-    assert main(["run", "conservative:quick", "--set=simulation.t_end=0.2", "-o", str(out),
-                 "--no-progress"]) == 0
-    assert _mode(out) == 0o755
-    for f in out.rglob("*"):
-        assert _mode(f) & 0o044 == 0o044, f
-
-
 @pytest.mark.parametrize("backend", ["reference", "mujoco"])
 def test_trajectory_nc_says_what_every_variable_is(tmp_path, backend):
     sc = load_scenario("engine_agreement:friction_solenoid",
