@@ -100,9 +100,11 @@ def tracking_figure(ds, truth: dict[str, np.ndarray] | None = None):
                         label=f"{marker}: RMS {np.sqrt(np.nanmean(err ** 2)):.2f} px")
             ax.set_ylabel("tracking error [px]")
             ax.legend(fontsize=7, loc="best")
-    for ax in axes[-1]:
-        if ax.axison:
-            ax.set_xlabel("time [s]")
+    for col in range(2):  # the lowest visible panel of each column carries the time axis
+        shown = [ax for ax in axes[:, col] if ax.axison]
+        if shown:
+            shown[-1].set_xlabel("time [s]")
+            shown[-1].xaxis.set_tick_params(labelbottom=True)
     what = "against the render's ground truth" if truth is not None else "(no ground truth)"
     fig.suptitle(f"{Path(str(ds.attrs.get('video', '?'))).name}: tracked markers {what}",
                  fontsize=10)
