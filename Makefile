@@ -6,7 +6,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.pendulab-installed
 
-.PHONY: demo test install system-deps lint bench clean
+.PHONY: demo test install system-deps lint bench docs gallery rig-picture clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,8 @@ system-deps:
 demo: $(STAMP) system-deps
 	MUJOCO_GL=egl $(BIN)/pendulab demo -o out
 
+# the tests include the docs build (tests/test_docs_site.py: mkdocs build --strict) and the
+# example notebooks (tests/test_notebooks.py)
 test: $(STAMP) system-deps
 	$(BIN)/ruff check .
 	MUJOCO_GL=egl $(BIN)/pytest -q -m "not slow" -p no:cacheprovider
@@ -38,6 +40,18 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/engines_speed.py
 	$(BIN)/python benchmarks/sweep_speed.py
 
+# the documentation site into site/ (mkdocs.yml; a warning is an error)
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# the gallery's figures (docs/gallery/*.png, from the scenarios: minutes) and the README's
+# picture of the rig (docs/images/rig.png, one MuJoCo frame); both are checked in
+gallery: $(STAMP)
+	MUJOCO_GL=egl $(BIN)/python docs/hooks/gallery.py
+
+rig-picture: $(STAMP)
+	MUJOCO_GL=egl $(BIN)/python docs/hooks/rig_picture.py
+
 clean:
-	rm -rf out build *.egg-info .pytest_cache .ruff_cache
+	rm -rf out build site *.egg-info .pytest_cache .ruff_cache
 	find . -path ./$(VENV) -prune -o -name '__pycache__' -type d -print | xargs rm -rf

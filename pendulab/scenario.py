@@ -36,6 +36,8 @@ __all__ = [
     "check_section",
     "did_you_mean",
     "field_choices",
+    "field_unit",
+    "quantity",
     "fraction",
     "within",
     "load_scenario",
@@ -61,20 +63,31 @@ class _Rule:
 
 
 _RULE = "rule"
+#: the metadata key of a field's SI unit (none for a count or a ratio); the docs' scenario
+#: reference and ``pendulab new`` print it
+UNIT = "unit"
 
 
-def _ruled(default: Any, rule: _Rule) -> Any:
-    return field(default=default, metadata={_RULE: rule})
+def _ruled(default: Any, rule: _Rule | None, unit: str = "") -> Any:
+    metadata: dict[str, Any] = {_RULE: rule} if rule is not None else {}
+    if unit:
+        metadata[UNIT] = unit
+    return field(default=default, metadata=metadata)
 
 
-def positive(default: Any) -> Any:
+def quantity(default: Any, unit: str) -> Any:
+    """A field without a rule of its own, in ``unit``."""
+    return _ruled(default, None, unit)
+
+
+def positive(default: Any, unit: str = "") -> Any:
     """A field that must be > 0."""
-    return _ruled(default, _Rule(lambda v: v > 0, "must be > 0"))
+    return _ruled(default, _Rule(lambda v: v > 0, "must be > 0"), unit)
 
 
-def non_negative(default: Any, why: str = "must be >= 0") -> Any:
+def non_negative(default: Any, why: str = "must be >= 0", unit: str = "") -> Any:
     """A field that must be >= 0."""
-    return _ruled(default, _Rule(lambda v: v >= 0, why))
+    return _ruled(default, _Rule(lambda v: v >= 0, why), unit)
 
 
 def within(default: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
@@ -83,7 +96,7 @@ def within(default: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open
     def holds(v: Any) -> bool:
         return (lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi)
     text = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    return _ruled(default, _Rule(holds, f"must lie in {text}{' ' + unit if unit else ''}"))
+    return _ruled(default, _Rule(holds, f"must lie in {text}{' ' + unit if unit else ''}"), unit)
 
 
 def tolerance(default: float) -> Any:
@@ -94,6 +107,12 @@ def tolerance(default: float) -> Any:
 def fraction(default: float) -> Any:
     """A field that must lie in (0, 1): a relative or absolute tolerance, a duty cycle."""
     return within(default, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+def field_unit(section: type, name: str) -> str:
+    """The SI unit of a field, e.g. ``field_unit(Rig, "k") == "N/m"`` ("" for none)."""
+    f = next(f for f in dataclasses.fields(section) if f.name == name)
+    return f.metadata.get(UNIT, "")
 
 
 def text(default: str, max_length: int = 200) -> Any:
@@ -188,18 +207,18 @@ class Rig:
     s: float = within(1.0, 0.0, MAX_LENGTH, lo_open=True, unit="m")
     Ln: float = within(12.0, 0.0, MAX_LENGTH, lo_open=True, unit="m")
     l20: float = within(0.5, 0.0, MAX_LENGTH, unit="m")
-    k: float = non_negative(80.0)
-    c: float = non_negative(1.0)
+    k: float = non_negative(80.0, unit="N/m")
+    c: float = non_negative(1.0, unit="N s/m")
     g: float = within(9.81, 0.0, 1.0e3, lo_open=True, unit="m/s^2")
     connection: str = one_of("spring", ("spring", "cable", "none"))
     cable: str = one_of("bilateral", ("bilateral", "unilateral"))
     # stiffness (N/m) of the tension-only m1-m2 rope used when connection = "cable"
-    link_cable_stiffness: float = positive(1.0e5)
+    link_cable_stiffness: float = positive(1.0e5, unit="N/m")
     # m1 hangs below the moving pulley and stops against it at l1 = pulley_radius + m1_radius
     # (m). The paper neglects the pulley's diameter and gives neither size; 15 mm (a 30 mm
     # pulley) and 20 mm (m1 as a 40 mm body) are this project's stated choice (docs/physics.md)
-    pulley_radius: float = non_negative(0.015)
-    m1_radius: float = non_negative(0.020)
+    pulley_radius: float = non_negative(0.015, unit="m")
+    m1_radius: float = non_negative(0.020, unit="m")
 
     @property
     def l1_min(self) -> float:
@@ -219,16 +238,16 @@ class Crank:
     (:class:`pendulab.models.actuators.crank.CrankDrive`), checked with the whole scenario.
     """
 
-    crank: float = positive(0.16)
-    rod: float = positive(0.18)
-    x0: float = -0.1
-    y0: float = 0.08
+    crank: float = positive(0.16, unit="m")
+    rod: float = positive(0.18, unit="m")
+    x0: float = quantity(-0.1, "m")
+    y0: float = quantity(0.08, "m")
     # 0.0903 m puts the crank at alpha = 0 with the slider at x2 = 0 (the stand's alpha(0) = 0)
-    y2: float = 0.090334
+    y2: float = quantity(0.090334, "m")
     mode: str = one_of("slider_sine", ("slider_sine", "servo_sine"))
     # servo_sine: alpha(t) = alpha_mid + alpha_amp sin(omega t + theta) (rad)
-    alpha_mid: float = 0.0
-    alpha_amp: float = 0.5
+    alpha_mid: float = quantity(0.0, "rad")
+    alpha_amp: float = quantity(0.5, "rad")
 
 
 @dataclass(frozen=True)
@@ -236,9 +255,9 @@ class Excitation:
     """Slider motion X0(t) = f0 sin(omega t + theta): f0 in m, omega in rad/s, theta in rad."""
 
     kind: str = one_of("sine", ("sine", "crank", "none"))
-    f0: float = non_negative(0.046)
-    omega: float = non_negative(8.168)
-    theta: float = 0.0873
+    f0: float = non_negative(0.046, unit="m")
+    omega: float = non_negative(8.168, unit="rad/s")
+    theta: float = quantity(0.0873, "rad")
     crank: Crank = field(default_factory=Crank)
 
 
@@ -247,12 +266,12 @@ class Coil:
     """One of the two identical coils: length, radii (m), turns, resistance (ohm), inductance
     (H)."""
 
-    length: float = positive(0.040)
-    inner_radius: float = positive(0.015)
-    outer_radius: float = positive(0.030)
+    length: float = positive(0.040, unit="m")
+    inner_radius: float = positive(0.015, unit="m")
+    outer_radius: float = positive(0.030, unit="m")
     turns: float = positive(700.0)
-    resistance: float = positive(3.4)
-    inductance: float = positive(0.0121)
+    resistance: float = positive(3.4, unit="ohm")
+    inductance: float = positive(0.0121, unit="H")
 
     def _check(self, prefix: str) -> None:
         if self.inner_radius >= self.outer_radius:
@@ -264,10 +283,10 @@ class Coil:
 class Magnet:
     """The ring-magnet plunger: remanence (T), diameters and length (m)."""
 
-    remanence: float = positive(1.2)
-    inner_diameter: float = non_negative(0.008)
-    outer_diameter: float = positive(0.022)
-    length: float = positive(0.040)
+    remanence: float = positive(1.2, unit="T")
+    inner_diameter: float = non_negative(0.008, unit="m")
+    outer_diameter: float = positive(0.022, unit="m")
+    length: float = positive(0.040, unit="m")
 
     def _check(self, prefix: str) -> None:
         if self.inner_diameter >= self.outer_diameter:
@@ -280,12 +299,12 @@ class Coils:
     """The solenoid pair acting on M. ``center`` is the pair's centre as a yM value (m)."""
 
     enabled: bool = False
-    current: float = non_negative(3.0, "must be >= 0 (use coils.sign for the polarity)")
-    distance: float = positive(0.083)
-    center: float = 0.0
+    current: float = non_negative(3.0, "must be >= 0 (use coils.sign for the polarity)", "A")
+    distance: float = positive(0.083, unit="m")
+    center: float = quantity(0.0, "m")
     model: str = one_of("on_axis", ("on_axis", "corrected", "exact"))
     switching: str = one_of("none", ("none", "square"))
-    period: float = positive(1.0)
+    period: float = positive(1.0, unit="s")
     duty: float = fraction(0.5)
     sign: float = 1.0
     coil: Coil = field(default_factory=Coil)
@@ -309,15 +328,15 @@ class Friction:
 
     model: str = one_of("none", ("none", "coulomb_viscous", "stick_slip", "lugre"))
     mu: tuple[float, float] = non_negative((0.0, 0.0))
-    d: tuple[float, float] = non_negative((0.0, 0.0))
-    eps: float = positive(1.0e-4)
+    d: tuple[float, float] = non_negative((0.0, 0.0), unit="N s/m")
+    eps: float = positive(1.0e-4, unit="m/s")
     normal_tension: str = one_of("dynamic", ("dynamic", "quasi_static"))
     cable_speed: str = one_of("per_pulley", ("per_pulley", "paper"))
     # LuGre bristles: stiffness sigma0 (1/m), damping sigma1 (s/m), Stribeck speed (m/s); the
     # defaults give a 10 um presliding displacement at mu = 0.01 (models/friction/lugre.py)
-    sigma0: float = positive(1.0e3)
-    sigma1: float = non_negative(7.0)
-    stribeck_speed: float = positive(1.0e-3)
+    sigma0: float = positive(1.0e3, unit="1/m")
+    sigma1: float = non_negative(7.0, unit="s/m")
+    stribeck_speed: float = positive(1.0e-3, unit="m/s")
     static_ratio: float = non_negative(1.0)
 
     def _check(self, prefix: str) -> None:
@@ -335,7 +354,7 @@ class Initial:
     Its bounds depend on the rig and the excitation: :meth:`Scenario._check` holds them.
     """
 
-    l1: float = 0.49
+    l1: float = quantity(0.49, "m")
     l2: float = within(0.1, -MAX_LENGTH, MAX_LENGTH, unit="m")
     # angles of a few hundred turns at most, rates far beyond what the rig can reach
     phi1: float = within(0.5236, -MAX_ANGLE, MAX_ANGLE, unit="rad")
@@ -359,14 +378,15 @@ class Simulation:
 
     t_start: float = within(0.0, -MAX_TIME, MAX_TIME, unit="s")
     t_end: float = within(60.0, -MAX_TIME, MAX_TIME, unit="s")
-    dt_output: float = positive(0.01)
+    dt_output: float = positive(0.01, unit="s")
     rtol: float = tolerance(1.5e-6)
     atol: float = tolerance(1.5e-6)
     integrator: str = one_of("dopri5", ("dopri5", "dop853", "scipy", "scipy_dop853",
                                         "scipy_lsoda"))
     # accepted integrator steps (engines: fixed steps) a run may take
     max_steps: int = within(50_000_000, 1, MAX_STEPS)
-    horizon: float = non_negative(0.0)  # comparison horizon for validation (s); 0: the whole run
+    # comparison horizon for validation (s); 0: the whole run
+    horizon: float = non_negative(0.0, unit="s")
     # wall-clock budget of one run (s): a run still going then stops with "budget_exceeded"
     max_wall_time: float = within(600.0, 0.0, 86_400.0, lo_open=True, unit="s")
 
@@ -417,7 +437,7 @@ class Sweep:
 class Lyapunov:
     """QR Lyapunov spectrum settings: re-orthonormalisation step and transient (s)."""
 
-    dt: float = positive(0.1)
+    dt: float = positive(0.1, unit="s")
     transient: float = within(500.0, 0.0, MAX_TIME, unit="s")
     n_exponents: int = _ruled(8, _Rule(lambda v: 1 <= v <= 8,
                                        "must be in 1..8 (the rig's state has 8 components)"))

@@ -1,6 +1,6 @@
 """How a friction law is added, checked against the code: no plugin group that nothing loads,
-named law codes, the compiled laws in models/friction/ below the kernel, and a README that
-states that path."""
+named law codes, the compiled laws in models/friction/ below the kernel, and a design document
+(docs/design.md) that states that path."""
 
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ MODELS = ROOT / "models"
 
 
 def _readme_bullet() -> str:
-    """The README's "Where a change goes" bullet on friction laws and actuators."""
-    text = (ROOT / "README.md").read_text()
+    """The "Where a change goes" bullet on friction laws and actuators (docs/design.md)."""
+    text = (ROOT / "docs" / "design.md").read_text()
     start = text.index("- **A new friction law or actuator**")
     end = text.index("\n- **", start + 1)
     return text[start:end]

@@ -147,8 +147,7 @@ def test_variants_describe_themselves(capsys):
     sc = load_scenario("engine_agreement:friction_solenoid")
     base = load_scenario("engine_agreement")
     assert sc.description != base.description
-    assert sc.description.startswith("variant of engine_agreement: ")
-    assert "friction.model" in sc.description
+    assert sc.description.startswith("Engine agreement with quasi-static Coulomb")
     assert main(["list"]) == 0
     line = next(line for line in capsys.readouterr().out.splitlines()
                 if line.strip().startswith("engine_agreement:friction_solenoid "))
@@ -162,6 +161,13 @@ def test_a_variant_description_key_is_its_description_not_an_override(tmp_path):
     sc = load_scenario(f"{path}:slow")
     assert sc.description == "slower" and sc.excitation.omega == 7.0
     assert load_scenario(path).description == "the base"
+
+
+def test_a_variant_without_a_description_names_its_overrides(tmp_path):
+    path = tmp_path / "v.toml"
+    path.write_text('description = "the base"\n[variants.slow.excitation]\nomega = 7.0\n')
+    assert load_scenario(f"{path}:slow").description == \
+        "variant of v: excitation.omega = 7.0"
 
 
 def test_a_partial_table_completes_the_fields_own_default(tmp_path):
