@@ -53,5 +53,5 @@ rig-picture: $(STAMP)
 	MUJOCO_GL=egl $(BIN)/python docs/hooks/rig_picture.py
 
 clean:
-	rm -rf out build site *.egg-info .pytest_cache .ruff_cache
+	rm -rf out build site .cache *.egg-info .pytest_cache .ruff_cache
 	find . -path ./$(VENV) -prune -o -name '__pycache__' -type d -print | xargs rm -rf

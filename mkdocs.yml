@@ -55,6 +55,9 @@ plugins:
           # the package laid out by module name (docs/hooks/site.py, api_tree)
           paths: [build/api-tree]
           options:
+            # Sphinx roles in the docstrings as inline code (docs/hooks/sphinx_roles.py)
+            extensions:
+              - docs/hooks/sphinx_roles.py:SphinxRoles
             docstring_style: sphinx
             show_source: false
             show_root_heading: true

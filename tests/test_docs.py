@@ -16,7 +16,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SUFFIXES = {".py", ".toml", ".md", ".json", ".cfg"}
-SKIP_DIRS = {".git", ".venv", "build", "out", "__pycache__", ".pytest_cache", ".ruff_cache",
+SKIP_DIRS = {".git", ".venv", "build", "site", ".cache", "out", "__pycache__", ".pytest_cache",
+             ".ruff_cache",
              ".hypothesis"}
 
 #: a file name ending in .md (a path is allowed); URLs are removed before matching

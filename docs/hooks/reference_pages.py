@@ -115,9 +115,13 @@ def scenario_keys_page() -> str:
 _NAMED_CHECKS = {"positive": "> 0", "non_negative": ">= 0", "fraction": "in (0, 1)"}
 
 
-def _check_text(check: Any) -> str:
+#: a value of each type that no option accepts: what a check says about it is its rule
+_FAILING = {str: "", list: [], float: -1.0e300, int: -(2**31)}
+
+
+def _check_text(check: Any, type_: type) -> str:
     """An option's check in words: a shared check by name, a check factory's bounds (read
-    from its closure), else the first line of the check's docstring."""
+    from its closure), else the check's own message for a value it rejects."""
     if check is None:
         return ""
     name = getattr(check, "__qualname__", "").split(".<locals>")[0]
@@ -132,8 +136,12 @@ def _check_text(check: Any) -> str:
     if name == "number_list":
         return (f"{bounds['min_len']} to {bounds['max_len']} numbers in "
                 f"[{bounds['lo']:g}, {bounds['hi']:g}]")
-    doc = inspect.getdoc(check) or ""
-    return doc.split("\n\n", 1)[0].replace("\n", " ") or f"`{name}`"
+    if type_ in _FAILING:
+        try:
+            return check(_FAILING[type_]) or ""
+        except Exception:  # noqa: BLE001 - a check that cannot take the probe states nothing
+            return ""
+    return ""
 
 
 def _option_row(key: str, option: Option) -> str:
@@ -141,7 +149,7 @@ def _option_row(key: str, option: Option) -> str:
         else f"`{_cell(_value(option.default))}`"
     type_name = "any" if option.type is Any else _type_name(option.type)
     return (f"| `{key}` | {type_name} | {default} | {_cell(option.help)} | "
-            f"{_cell(_check_text(option.check))} |")
+            f"{_cell(_check_text(option.check, option.type))} |")
 
 
 def engine_options_page() -> str:
