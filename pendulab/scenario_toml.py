@@ -15,7 +15,7 @@ from typing import Any
 
 import tomli_w
 
-from pendulab.scenario import _RULE, Scenario, to_dict
+from pendulab.scenario import _RULE, UNIT, Scenario, to_dict
 
 __all__ = ["scenario_toml", "scenario_template"]
 
@@ -75,14 +75,14 @@ def _section_doc(cls: type) -> str:
 
 def _field_note(f: dataclasses.Field, default: Any, comment: str) -> str:
     """The default, unit, rule and source comment of one field, for its line."""
-    parts = [f"default {_value(default)}"]
-    unit = f.metadata.get("unit")
-    if unit:
-        parts.append(str(unit))
+    unit = f.metadata.get(UNIT, "")
+    rule = f.metadata.get(_RULE)
+    # the unit once: after the default, unless the rule's interval already ends with it
+    stated = rule is not None and unit and rule.why.endswith(f" {unit}")
+    parts = [f"default {_value(default)}" + (f" {unit}" if unit and not stated else "")]
     doc = f.metadata.get("doc")
     if doc:
         parts.append(str(doc))
-    rule = f.metadata.get(_RULE)
     if rule is not None:
         parts.append(rule.why)
     if comment:

@@ -8,6 +8,7 @@ document must have a heading with that title.
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import subprocess
 from pathlib import Path
@@ -15,6 +16,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+HOOKS = DOCS / "hooks"
 SUFFIXES = {".py", ".toml", ".md", ".json", ".cfg"}
 SKIP_DIRS = {".git", ".venv", "build", "site", ".cache", "out", "__pycache__", ".pytest_cache",
              ".ruff_cache",
@@ -41,10 +44,27 @@ def tracked_files() -> list[Path]:
     return sorted(p for p in paths if p.suffix in SUFFIXES and p.is_file())
 
 
+def _generated_pages() -> set[Path]:
+    """The docs site's pages that its hook writes at build time (not files in the tree)."""
+    spec = importlib.util.spec_from_file_location("generated_pages", HOOKS / "generated_pages.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return {(DOCS / page).resolve() for page in module.GENERATED_PAGES}
+
+
+GENERATED = _generated_pages()
+
+
 def resolve(name: str, referrer: Path) -> Path | None:
-    for base in (referrer.parent, ROOT):
+    """The document ``name`` refers to: a file beside the referrer or from the root, or a
+    generated page of the site. The hooks write pages of docs/ and docs/reference/, so their
+    references are read from there too."""
+    bases = [referrer.parent, ROOT]
+    if referrer.is_relative_to(HOOKS):
+        bases += [DOCS, DOCS / "reference"]
+    for base in bases:
         candidate = (base / name).resolve()
-        if candidate.is_file() and candidate.is_relative_to(ROOT):
+        if candidate.is_relative_to(ROOT) and (candidate.is_file() or candidate in GENERATED):
             return candidate
     return None
 
@@ -82,6 +102,6 @@ def test_every_md_reference_resolves(path):
                         f"{missing}"
     for name, title in SECTION.findall(URL.sub("", text)):
         document = resolve(name, path)
-        if document is not None and document.suffix == ".md":
+        if document is not None and document.suffix == ".md" and document.is_file():
             assert title in headings(document), \
                 f"{path.relative_to(ROOT)}: {name} has no section {title!r}"

@@ -25,7 +25,7 @@ MODELS = ROOT / "models"
 
 def _readme_bullet() -> str:
     """The "Where a change goes" bullet on friction laws and actuators (docs/design.md)."""
-    text = (ROOT / "docs" / "design.md").read_text()
+    text = (ROOT / "docs/design.md").read_text()
     start = text.index("- **A new friction law or actuator**")
     end = text.index("\n- **", start + 1)
     return text[start:end]

@@ -1,10 +1,10 @@
 """mkdocs hook (``mkdocs.yml``, ``hooks:``): adds the generated pages and the example
 notebooks to the site at build time, so that none of them is a checked-in copy.
 
-- ``reference/scenario-keys.md``, ``reference/engine-options.md``, ``reference/scenarios.md``
-  from the code (``reference_pages.py``);
-- ``gallery.md`` from the gallery's list of figures (``gallery.py``; its images are
-  ``docs/gallery/*.png``, which ``make gallery`` regenerates);
+- the scenario keys, the engine options and the list of bundled scenarios, from the code
+  (``reference_pages.py``), and the gallery, from its list of figures (``gallery.py``; its
+  images are ``docs/gallery/*.png``, which ``make gallery`` redraws); their paths in the
+  site are ``generated_pages.py``'s;
 - ``examples/*.ipynb`` from the repository's ``examples/`` folder, rendered by mkdocs-jupyter
   (which is why this hook runs before the plugins' own ``on_files``);
 - ``build/api-tree``: the package as its module names lay it out, for the API page (below).
@@ -16,6 +16,7 @@ import shutil
 import tomllib
 from pathlib import Path
 
+import generated_pages as pages
 from gallery import gallery_page
 from mkdocs.config.defaults import MkDocsConfig
 from mkdocs.plugins import event_priority
@@ -29,11 +30,12 @@ API_TREE = ROOT / "build" / "api-tree"
 
 #: generated page (path inside the site) -> the function that writes its markdown
 PAGES = {
-    "reference/scenario-keys.md": scenario_keys_page,
-    "reference/engine-options.md": engine_options_page,
-    "reference/scenarios.md": scenario_list_page,
-    "gallery.md": gallery_page,
+    pages.SCENARIO_KEYS: scenario_keys_page,
+    pages.ENGINE_OPTIONS: engine_options_page,
+    pages.SCENARIO_LIST: scenario_list_page,
+    pages.GALLERY: gallery_page,
 }
+assert set(PAGES) == set(pages.GENERATED_PAGES)
 
 
 def api_tree(tree: Path = API_TREE) -> Path:
