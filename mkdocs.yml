@@ -76,6 +76,7 @@ validation:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Results: results.md
   - Gallery: gallery.md
   - Examples:
       - Two engines on one scenario: examples/compare_backends.ipynb

@@ -8,5 +8,6 @@ SCENARIO_KEYS = "reference/scenario-keys.md"
 ENGINE_OPTIONS = "reference/engine-options.md"
 SCENARIO_LIST = "reference/scenarios.md"
 GALLERY = "gallery.md"
+RESULTS = "results.md"
 
-GENERATED_PAGES = (SCENARIO_KEYS, ENGINE_OPTIONS, SCENARIO_LIST, GALLERY)
+GENERATED_PAGES = (SCENARIO_KEYS, ENGINE_OPTIONS, SCENARIO_LIST, GALLERY, RESULTS)

@@ -5,6 +5,7 @@ notebooks to the site at build time, so that none of them is a checked-in copy.
   (``reference_pages.py``), and the gallery, from its list of figures (``gallery.py``; its
   images are ``docs/gallery/*.png``, which ``make gallery`` redraws); their paths in the
   site are ``generated_pages.py``'s;
+- the results page, the README's results sections (``readme_results.py``);
 - ``examples/*.ipynb`` from the repository's ``examples/`` folder, rendered by mkdocs-jupyter
   (which is why this hook runs before the plugins' own ``on_files``);
 - ``build/api-tree``: the package as its module names lay it out, for the API page (below).
@@ -21,6 +22,7 @@ from gallery import gallery_page
 from mkdocs.config.defaults import MkDocsConfig
 from mkdocs.plugins import event_priority
 from mkdocs.structure.files import File, Files
+from readme_results import results_page
 from reference_pages import engine_options_page, scenario_keys_page, scenario_list_page
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -34,6 +36,7 @@ PAGES = {
     pages.ENGINE_OPTIONS: engine_options_page,
     pages.SCENARIO_LIST: scenario_list_page,
     pages.GALLERY: gallery_page,
+    pages.RESULTS: results_page,
 }
 assert set(PAGES) == set(pages.GENERATED_PAGES)
 
