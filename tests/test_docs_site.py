@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from pendulab.registry import backend_names, get_backend
-from pendulab.scenario import UNIT, Scenario, scenario_dir
+from pendulab.scenario import UNIT, Rig, Scenario, field_unit, scenario_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 HOOKS = ROOT / "docs" / "hooks"
@@ -74,7 +74,8 @@ def test_the_scenario_reference_holds_every_key_with_its_unit_and_default():
     # the rules: a one_of field lists its choices, a bounded one its interval
     assert "`stick_slip`" in rows["friction.model"][5]
     assert "must lie in (0, 1e+06] kg" in rows["rig.M"][5]
-    assert rows["rig.k"][3].strip() == "N/m" and rows["rig.k"][4].strip() == "`80.0`"
+    assert rows["rig.k"][3].strip() == field_unit(Rig, "k") == "N/m"
+    assert rows["rig.k"][4].strip() == "`80.0`"
 
 
 def test_every_number_key_states_its_unit_or_is_a_ratio_or_a_count():
