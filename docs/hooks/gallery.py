@@ -61,10 +61,10 @@ GALLERY = (
            ("run", "fig08_friction:viscous"), "family_l1.png", "fig08b_friction_d.png", ""),
     Figure("9", "the orbit diagram l1(omega): 250 stroboscopic projections over omega = "
                 "7.9 ... 8.996 rad/s, with the largest Lyapunov exponent lambda1(omega)",
-           ("sweep", "fig09_bifurcation:quick", "--lyapunov"), "orbit_diagram.png",
-           "fig09_orbit_diagram.png",
-           "the quick variant (20 omegas, 300 periods) drawn here; the full diagram is `pendulab "
-           "sweep fig09_bifurcation --lyapunov` (minutes). The agreement is qualitative: "
+           ("sweep", "fig09_bifurcation"), "orbit_diagram.png", "fig09_orbit_diagram.png",
+           "the paper's 250 omegas and 8000 periods, recorded from 6000; lambda1 for every "
+           "omega is `--lyapunov` (the README's speeds: 81 s without, 555 s with, on 2 "
+           "cores). The agreement is qualitative: "
            "README, Fig. 9 comparison"),
     Figure("10a", "a whale-shaped quasi-periodic Poincare map phi1'(phi1) on the phase-space "
                   "projection, at omega_62 = 8.168 rad/s",
