@@ -115,13 +115,27 @@ def test_unsupported_friction_is_refused_before_start(model):
 
 
 def test_diverging_run_reports_diverged():
-    # the slider's PD term at 1e6 rad/s is far outside RK4's stability region at dt = 1e-3
-    sc = pendulab.load_scenario("engine_agreement:quick", {
+    # the crank's PD term at 1e6 rad/s is far outside RK4's stability region at dt = 1e-3
+    sc = pendulab.load_scenario("engine_agreement:crank", {
+        "simulation.t_end": 1.0,
         "backends.mujoco.timestep": 1e-3, "backends.mujoco.tracking_frequency": 1e6})
     mj = MujocoBackend().simulate(sc)
     assert mj.attrs["status"] == "diverged"
     assert mj.time.size < 101
     assert np.all(np.isfinite(mj.l1.values))
+
+
+def test_frictionless_sine_run_is_mujoco_alone():
+    # no callback: the slider is MuJoCo's joint spring started on the sine, and follows it
+    from pendulab.backends.mujoco.backend import prepare
+
+    sc = pendulab.load_scenario("engine_agreement:quick")
+    assert prepare(sc).callback is None
+    assert prepare(sc.replace(**{"coils.enabled": True})).callback is not None
+    mj = _mujoco(sc)
+    e = sc.excitation
+    X0 = e.f0 * np.sin(e.omega * mj.time.values + e.theta)
+    assert np.max(np.abs(mj.X0.values - X0)) < 1e-10
 
 
 def test_control_callback_is_restored():

@@ -4,15 +4,18 @@ What MuJoCo represents natively: the point masses M, m1, m2 on planar slide join
 the cable as one spatial tendon M -> O1 -> O2 -> m1 through sites (zero-radius frictionless
 pulleys) whose upper length limit makes it tension-only (it goes slack and re-tensions with a
 stiff, critically damped constraint), the m1-m2 link as a tendon spring-damper (``spring``) or
-a limited tendon (``cable``, a tension-only rope), the crank-slider as a closed chain (crank
-and rod hinges, ``connect`` equality), RK4 integration and the constraint forces. What pendulab
-adds on top, in the control callback at every RK4 stage: the slider's computed force
-(feed-forward X0'' of the shared excitation plus a stiff PD term on a heavily armatured slide
-joint; in crank mode the same on the crank hinge, tracking the servo angle of the shared
-``CrankDrive``), the solenoid force on M and the tension-dependent pulley friction (the shared
-kernels; MuJoCo's own tendon ``frictionloss`` is a constant), and the mapping of the engine's
-world positions back to (l1, l2, phi1, phi2). The cable is always tension-only: bilateral
-scenarios run, and samples where the engine cable went slack are marked ``slack``.
+a limited tendon (``cable``, a tension-only rope), the sine-driven slider as a heavy undamped
+joint spring of natural frequency omega started on the sine (``rig.SLIDER_OSCILLATOR_ARMATURE``),
+the crank-slider as a closed chain (crank and rod hinges, ``connect`` equality), RK4
+integration and the constraint forces. A frictionless run without coils and without the crank
+is MuJoCo alone: ``mj_step`` runs its steps between two output times in C, with no callback.
+What pendulab adds otherwise, in the control callback at every RK4 stage: in crank mode the
+crank hinge's computed force (feed-forward plus a stiff PD term on its heavy armature, tracking
+the servo angle of the shared ``CrankDrive``), the solenoid force on M and the
+tension-dependent pulley friction (the shared kernels; MuJoCo's own tendon ``frictionloss`` is
+a constant), and the mapping of the engine's world positions back to (l1, l2, phi1, phi2). The
+cable is always tension-only: bilateral scenarios run, and samples where the engine cable went
+slack are marked ``slack``.
 
 The cable tension is the force of the tendon-limit row of ``efc_force``, read after
 ``mj_forward`` at each output time (after ``mj_step`` the constraint forces belong to RK4's
@@ -47,11 +50,12 @@ from .rig import build_spec, compile_spec
 
 
 class _Forces:
-    """The scalar control callback: slider/crank computed force, solenoid, pulley friction.
+    """The scalar control callback: crank computed force, solenoid, pulley friction.
 
-    Installed as ``mujoco.mjcb_control`` for the duration of a run; MuJoCo calls it at every
-    RK4 stage with the stage's time and state. The MjData arrays are cached views (their
-    buffers never move), so each call is plain scalar arithmetic.
+    Installed as ``mujoco.mjcb_control`` for the duration of a run that needs it
+    (:attr:`needed`); MuJoCo calls it at every RK4 stage with the stage's time and state. The
+    MjData arrays are cached views (their buffers never move), so each call is plain scalar
+    arithmetic.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
@@ -65,6 +69,8 @@ class _Forces:
         self.solenoid = bool(scenario.coils.enabled)
         self.friction = scenario.friction.model != "none"
         self.quasi_static = scenario.friction.normal_tension == "quasi_static"
+        #: whether pendulab adds any force: otherwise the run is MuJoCo's alone
+        self.needed = self.crank or self.solenoid or self.friction
 
         def dof(name: str) -> int:
             return int(model.jnt_dofadr[model.joint(name).id])
@@ -85,9 +91,6 @@ class _Forces:
             self.q_c, self.v_c = qadr("crank_angle"), dof("crank_angle")
             self.inertia = float(model.dof_armature[self.v_c])
             self._table: tuple[list[float], ...] = ([], [], [])
-        else:
-            self.inertia = float(model.dof_armature[self.v_s] +
-                                 model.body_mass[model.body("slider").id])
         self.qpos, self.qvel = data.qpos, data.qvel
         self.qacc, self.qfrc = data.qacc, data.qfrc_applied
         self.t_base = 0.0
@@ -111,6 +114,8 @@ class _Forces:
     def __call__(self, m, d) -> None:
         t = d.time
         qpos, qvel, qfrc = self.qpos, self.qvel, self.qfrc
+        X0 = self.xs0 + qpos[self.q_s]
+        X0d = qvel[self.v_s]
         if self.crank:
             k = int(round((t - self.t_base) / self.half))
             if 0 <= k < len(self._table[0]) and abs(t - self.t_base - k * self.half) < 1e-9:
@@ -120,13 +125,8 @@ class _Forces:
             e = al - qpos[self.q_c]
             ed = ald - qvel[self.v_c]
             qfrc[self.v_c] = self.inertia * (aldd + self.kp * e + self.kd * ed)
-            X0 = self.xs0 + qpos[self.q_s]
-            X0d = qvel[self.v_s]
-        else:
-            Xr, Xrd, Xrdd = self.act.excitation(t)
-            X0 = self.xs0 + qpos[self.q_s]
-            X0d = qvel[self.v_s]
-            qfrc[self.v_s] = self.inertia * (Xrdd + self.kp * (Xr - X0) + self.kd * (Xrd - X0d))
+        if not (self.solenoid or self.friction):
+            return
         yM = -(self.zM0 + qpos[self.q_M])
         F = self.act.solenoid_force(t, yM) if self.solenoid else 0.0
         qfrc[self.v_M] = F  # upward on M = world +z
@@ -162,6 +162,12 @@ class Run:
     forces: _Forces
     timestep: float
 
+    @property
+    def callback(self) -> _Forces | None:
+        """What to install as ``mujoco.mjcb_control`` for this run: None when pendulab adds
+        no force (MuJoCo then steps in C from one output time to the next)."""
+        return self.forces if self.forces.needed else None
+
     def advance(self, t_target: float) -> None:
         """Step to ``t_target`` (s) exactly: n equal steps no longer than the timestep."""
         m, d = self.model, self.data
@@ -179,22 +185,32 @@ class Run:
         mujoco.mj_forward(m, d)
 
     def diverged(self) -> bool:
-        d = self.data
-        bad = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-               mujoco.mjtWarning.mjWARN_BADQVEL)
-        if any(d.warning[int(w)].number > 0 for w in bad):
-            return True
-        return not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        # MuJoCo checks every step for a non-finite or huge (> mjMAXVAL) position, velocity
+        # or acceleration, resets the state and counts a warning: the counts tell
+        warning = self.data.warning
+        return any(warning[w].number > 0 for w in _BAD_WARNINGS)
+
+
+_BAD_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC,
+                                       mujoco.mjtWarning.mjWARN_BADQPOS,
+                                       mujoco.mjtWarning.mjWARN_BADQVEL))
 
 
 def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_state=None,
             t0: float | None = None, offscreen: tuple[int, int] | None = None,
-            aspect: float = 4.0 / 3.0) -> Run:
-    """Build the model for ``scenario`` and set its initial state (keyframe ``initial``)."""
+            aspect: float = 4.0 / 3.0, physics_only: bool = False) -> Run:
+    """Build the model for ``scenario`` and set its initial state (keyframe ``initial``).
+
+    ``physics_only`` drops what only draws (geoms, cameras, lights: MuJoCo places every geom
+    at every RK4 stage; nothing collides and the bodies carry explicit inertials, so the
+    dynamics is the same)."""
     if opts is None:
         opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, initial_state=initial_state, t0=t0, offscreen=offscreen,
                       aspect=aspect, **spec_options(opts))
+    if physics_only:
+        for element in [*spec.geoms, *spec.cameras, *spec.lights]:
+            spec.delete(element)
     spec.option.iterations = int(opts["iterations"])
     spec.option.tolerance = float(opts["tolerance"])
     model = compile_spec(spec)
@@ -225,13 +241,60 @@ def read_world(run: Run) -> dict[str, float | None]:
     return out
 
 
+class _Sampler:
+    """Reads the logged quantities at output times from ``xpos``/``qvel`` by precomputed
+    flat indices: one numpy gather per sample instead of a name lookup per field."""
+
+    def __init__(self, run: Run):
+        m = run.model
+        f = run.forces
+        b = {name: m.body(name).id for name in ("M", "slider", "m1")}
+        # rows of (x, y, vx, vy)-like columns: xpos flat index or qvel index, sign
+        pos = [3 * b["slider"], 3 * b["M"], 3 * b["M"] + 2, 3 * b["m1"], 3 * b["m1"] + 2]
+        vel = [f.v_s, f.v_M, f.v_x1, f.v_z1]
+        self.m2 = run.scenario.rig.connection != "none"
+        if self.m2:
+            b2 = m.body("m2").id
+            pos += [3 * b2, 3 * b2 + 2]
+            vel += [int(m.jnt_dofadr[m.joint("m2_x").id]),
+                    int(m.jnt_dofadr[m.joint("m2_z").id])]
+        self.pos = np.array(pos)
+        self.vel = np.array(vel)
+        self.xpos = run.data.xpos.reshape(-1)
+        self.qvel = run.data.qvel
+        self.tendon = m.tendon("cable").id
+
+    def columns(self, rows: list[np.ndarray]) -> dict[str, np.ndarray | None]:
+        """The WorldState fields (model frame) from the stacked samples of :meth:`read`."""
+        a = np.asarray(rows).reshape(len(rows), -1)
+        n_pos = self.pos.size
+        p, v = a[:, :n_pos], a[:, n_pos:]
+        out: dict[str, np.ndarray | None] = {
+            "X0": p[:, 0], "X0_dot": v[:, 0], "xM": p[:, 1], "yM": -p[:, 2],
+            "yM_dot": -v[:, 1], "x1": p[:, 3], "y1": -p[:, 4], "vx1": v[:, 2], "vy1": -v[:, 3],
+            "x2": None, "y2": None, "vx2": None, "vy2": None}
+        if self.m2:
+            out.update(x2=p[:, 5], y2=-p[:, 6], vx2=v[:, 4], vy2=-v[:, 5])
+        return out
+
+    def read(self) -> np.ndarray:
+        """The current positions and velocities as one flat array (engine frame)."""
+        return np.concatenate((self.xpos[self.pos], self.qvel[self.vel]))
+
+
 def cable_tension(m: mujoco.MjModel, d: mujoco.MjData) -> float:
     """Tension (N) of the cable: the force of its tendon-limit row (0 while slack)."""
     tid = m.tendon("cable").id
     n = d.nefc
-    rows = np.flatnonzero((d.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON)
-                          & (d.efc_id[:n] == tid))
-    return float(d.efc_force[rows[0]]) if rows.size else 0.0
+    # a handful of rows (cable limit, rope limit, crank closure): a plain loop is cheapest
+    types, ids = d.efc_type, d.efc_id
+    for i in range(n):
+        if types[i] == _LIMIT_TENDON and ids[i] == tid:
+            return float(d.efc_force[i])
+    return 0.0
+
+
+_LIMIT_TENDON = int(mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON)
 
 
 class MujocoBackend(EngineBackend):
@@ -249,14 +312,15 @@ class MujocoBackend(EngineBackend):
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
         r = scenario.rig
-        run = prepare(scenario, opts, initial_state=y0, t0=float(times[0]))
-        rows: list[dict[str, float | None]] = []
+        run = prepare(scenario, opts, initial_state=y0, t0=float(times[0]), physics_only=True)
+        sampler = _Sampler(run)
+        rows: list[np.ndarray] = []
         tension: list[float] = []
         F_em: list[float] = []
         T_R: list[float] = []
         status = "completed"
         previous = mujoco.get_mjcb_control()
-        mujoco.set_mjcb_control(run.forces)
+        mujoco.set_mjcb_control(run.callback)
         try:
             mujoco.mj_forward(run.model, run.data)
             for k, t in enumerate(times):
@@ -268,22 +332,25 @@ class MujocoBackend(EngineBackend):
                 if run.diverged():
                     status = "diverged"
                     break
-                w = read_world(run)
+                row = sampler.read()
                 T = cable_tension(run.model, run.data)
                 # stop stepping at a bound: the model ends there, with the bound's status
-                why = l1_bound(math.hypot(w["x1"] - w["X0"], w["y1"]), w["yM"], w["X0"],
+                # (row: X0, xM, zM, x1, z1, ...: model Y = -z)
+                why = l1_bound(math.hypot(row[3] - row[0], row[4]), -row[2], row[0],
                                not T > 0.0, r)
                 if why:
                     status = why
                     break
-                rows.append(w)
+                rows.append(row)
                 tension.append(T)
                 F_em.append(run.forces.F_em)
                 T_R.append(run.forces.T_R)
         finally:
             mujoco.set_mjcb_control(previous)
         n = len(rows)
-        world = WorldState.from_rows(rows, r.connection != "none")
+        has_m2 = r.connection != "none"
+        world = (WorldState(**{k: v for k, v in sampler.columns(rows).items() if v is not None})
+                 if n else WorldState.empty(has_m2))
         tension_a = np.asarray(tension, dtype=float)
         return EngineRun(
             times[:n], world, tension_a, np.asarray(T_R, dtype=float),

@@ -42,7 +42,8 @@ OPTIONS = {
                      "[dmin, dmax, width (m)] impedance of the same constraints"),
     "tracking_frequency": Option(float, 1000.0, positive,
                                  "natural frequency (rad/s) of the critically damped PD term of "
-                                 "the slider (sine) or crank (crank mode) computed force"),
+                                 "the crank's computed force (crank mode; the sine-driven "
+                                 "slider is a joint spring)"),
     "iterations": Option(int, 50, positive, "constraint solver iterations"),
     "tolerance": Option(float, 1e-12, positive, "constraint solver tolerance"),
 }

@@ -272,7 +272,7 @@ def render_video(scenario: Scenario | str, path: str | Path, fps: float = 30.0,
     truth_rows: list[list[float]] = []
     status = "completed"
     previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(run.forces)
+    mujoco.set_mjcb_control(run.callback)
     t_sim = t_render = 0.0
     written = 0
     try:
@@ -366,7 +366,7 @@ def body_pixel_extents(scenario: Scenario | str, size: tuple[int, int] = (640, 4
     ext = {k: [math.inf, -math.inf, math.inf, -math.inf] for k in geoms}
     ts = output_times(sc) if times is None else np.asarray(times, dtype=float)
     previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(run.forces)
+    mujoco.set_mjcb_control(run.callback)
     try:
         for t in ts:
             run.advance(float(t))

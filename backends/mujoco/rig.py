@@ -37,8 +37,15 @@ SOLIMP = (0.99, 0.9999, 0.001)
 DRIVE_DEPTH = 0.08
 #: rotational inertia (kg m^2) added to the crank hinge: the servo is a stiff, heavy drive
 CRANK_ARMATURE = 1000.0
-#: inertia (kg) added to the slider joint in sine mode: the computed force tracks X0(t)
+#: inertia (kg) of the exported slider joint, under its position servo (export_spec)
 SLIDER_ARMATURE = 1000.0
+#: inertia (kg) of the slider joint in sine and none mode: the slider is MuJoCo's own
+#: undamped joint spring at the forcing frequency, so it is a harmonic oscillator that moves
+#: as X0(t) = f0 sin(omega t + theta) from its initial state without any callback. The cable's
+#: pull (|F| <~ 30 N) displaces it by about F t / (2 A omega) at most: measured 4e-11 m after
+#: 5 s on engine_agreement (tests/test_mujoco.py). 1e11 and above stall the constraint
+#: solver at single samples (cable tension off by 3e-3 ... 0.1 N)
+SLIDER_OSCILLATOR_ARMATURE = 1.0e10
 #: activation margin of the cable limit (m); shifts the taut length by as much
 CABLE_MARGIN = 1e-9
 #: vertical field of view of the fixed cameras (degrees)
@@ -465,7 +472,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     else:
         spec.delete(spec.equality("rod_slider"))
         spec.delete(spec.body("crank"))
-        spec.joint("slider_x").armature = SLIDER_ARMATURE
+        _slider_oscillator(spec, scenario, ic)
 
     video = offscreen is not None
     ext = run_extent(scenario) if video else _initial_extent(scenario)
@@ -499,6 +506,22 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     key.qpos = model.qpos0.tolist()
     key.qvel = qvel.tolist()
     return spec
+
+
+def _slider_oscillator(spec: mujoco.MjSpec, scenario: Scenario,
+                      ic: InitialConfiguration) -> None:
+    """The slider as a heavy undamped joint spring of natural frequency omega centred on
+    X0 = 0 (sine mode), or a heavy free slide at rest (kind "none"): started at X0(t0),
+    X0'(t0) (the keyframe), it follows the excitation exactly up to RK4's phase error and
+    the cable's pull divided by SLIDER_OSCILLATOR_ARMATURE."""
+    joint = spec.joint("slider_x")
+    joint.armature = SLIDER_OSCILLATOR_ARMATURE
+    ex = scenario.excitation
+    if ex.kind == "sine":
+        inertia = SLIDER_OSCILLATOR_ARMATURE + float(spec.body("slider").mass)
+        joint.stiffness = [inertia * float(ex.omega) ** 2, 0.0, 0.0]
+        # qpos 0 is the initial position X0(t0): the spring's centre X0 = 0 sits at -X0(t0)
+        joint.springref = -float(ic.X0)
 
 
 def _place_crank(spec: mujoco.MjSpec, scenario: Scenario, ic: InitialConfiguration,
@@ -621,7 +644,8 @@ def _export_header(scenario: Scenario) -> str:
                  f"{SERVO_KP:g} N/m, kv {SERVO_KV:g} N s/m); MuJoCo cannot evaluate a sine, so "
                  "pendulab sets its control each step to X0(t) = f0 sin(omega t + theta), "
                  f"f0 = {ex.f0:g} m, omega = {ex.omega:g} rad/s, theta = {ex.theta:g} rad "
-                 "(pendulab itself drives the slider by a computed force, not by this servo).")
+                 "(pendulab itself runs the slider as a heavy joint spring of natural frequency "
+                 "omega started on the sine, not by this servo).")
     friction = ("none in this scenario" if fr.model == "none" else
                 f"model {fr.model!r}, mu = {list(fr.mu)}, d = {list(fr.d)} N s/m (pulleys O1, "
                 "O2): forces on the bodies computed from the cable tension and speed each step")
@@ -657,6 +681,11 @@ def export_spec(scenario: Scenario) -> mujoco.MjSpec:
     slider.ref = float(ic.X0)
     slider.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     slider.range = [-half, half]
+    if ex.kind != "crank":
+        # stand-alone, the servo drives the slider: no oscillator spring under it
+        slider.armature = SLIDER_ARMATURE
+        slider.stiffness = [0.0, 0.0, 0.0]
+        slider.springref = 0.0
     act = spec.add_actuator()
     if ex.kind == "crank":
         act.name = "crank_servo"
