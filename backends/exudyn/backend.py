@@ -120,6 +120,13 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     next_out = [min(1, t_out.size - 1)]
 
     def bounds(mbs_, t):
+        # once per output interval, as the other engines: a Python call per step that only
+        # compares two numbers costs nothing next to the step (benchmarks/engines_speed.py);
+        # the node reads below would cost 40 % of it every step. The samples past a bound
+        # are cut after the run from the stored step data.
+        if t < t_out[next_out[0]]:
+            return True
+        next_out[0] = min(next_out[0] + 1, t_out.size - 1)
         # the reference model ends when m1 reaches its pulley or M reaches its pulley
         p1 = mbs_.GetNodeOutput(n1, Position)
         pS = mbs_.GetNodeOutput(nS, Position)
@@ -130,11 +137,8 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             stop.append("l1_upper_bound")
         elif not (math.isfinite(p1[0]) and math.isfinite(pM[1])):
             stop.append("diverged")
-        elif progress is not None and t >= t_out[next_out[0]]:
-            # once per output interval, as the other engines
-            next_out[0] = min(next_out[0] + 1, t_out.size - 1)
-            if progress(t):
-                stop.append("budget_exceeded")
+        elif progress is not None and progress(t):
+            stop.append("budget_exceeded")
         return not stop
 
     mbs.SetPreStepUserFunction(bounds)
