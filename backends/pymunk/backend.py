@@ -92,10 +92,11 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
                      cable_damping=opts["cable_damping"], iterations=opts["iterations"])
     space, slider, cable = sc.space, sc.slider, sc.cable
     step = space.step
-    # the property's setter itself: ``slider.velocity = v`` would first pass through pymunk's
-    # per-attribute __setattr__ hook, which costs more than the step's own arithmetic
-    set_velocity = pymunk.Body.velocity.fset
-    excitation = sc.excitation
+    # nothing in the space acts through the kinematic slider (the cable element takes X0 and
+    # X0' as numbers): it stands still between samples and is placed at every sample, for
+    # drawing and for the state a caller reads
+    slider.velocity = (0.0, 0.0)
+    excitation, excitation_many = sc.excitation, sc.excitation_many
     n_out = t_out.size
     z = np.full((n_out, len(_LOG)), np.nan)
     slack = np.zeros(n_out, dtype=bool)
@@ -115,26 +116,28 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         hk = span / n
         cable.slack_seen = False
         cable.peak_tension = 0.0
-        for i in range(1, n + 1):
-            # times from the interval start, not accumulated: no drift over 1e6 steps
-            t1 = ta + i * hk if i < n else float(t_out[k])
-            X0n, X0dn = excitation(t1)
-            # pymunk moves the kinematic slider by its velocity times the step, which lands
-            # it on X0(t1); the cable element takes the same X0(t1) and X0'(t1) as numbers,
-            # so the pulley O2 it pulls over is exactly the shared excitation's
-            set_velocity(slider, ((X0n - X0) / hk, 0.0))
+        # the step end times from the interval start (not accumulated: no drift over 1e6
+        # steps) and the excitation there, for the whole interval in one call
+        ts = ta + hk * np.arange(1, n + 1)
+        ts[-1] = float(t_out[k])
+        X0s, X0ds = excitation_many(ts)
+        i = 0
+        for t1, X0n, X0dn in zip(ts.tolist(), X0s.tolist(), X0ds.tolist(), strict=True):
+            # the cable element takes X0(t1) and X0'(t1) of the step's end as numbers, so the
+            # pulley O2 it pulls over is exactly the shared excitation's
             cable.t = t1
             cable.X0 = X0n
             cable.X0_dot = X0dn
             step(hk)
-            X0 = X0n
+            i += 1
             if cable.stop:
                 break
+        X0 = X0n
         n_steps += i
         if cable.stop != STOP_NONE:
             status = "l1_lower_bound" if cable.stop == STOP_L1_LOWER else "l1_upper_bound"
             break
-        # remove the rounding drift of the slider's integrated position once per sample
+        # the slider at the sample (it stands still between samples)
         slider.position = (X0n, 0.0)
         X0d = X0dn
         row = _sample(sc, float(t_out[k]), X0, X0d)

@@ -29,6 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
+# pymunk's own cffi module: the cable reads and sets body state through Chipmunk's C
+# accessors (cpBodyGetPosition ...) and runs as a plain C callback, without pymunk's
+# per-call Vec2d objects, __setattr__ hook and callback dispatch (about 4 us of the 7 us a
+# step cost through the public API; benchmarks/engines_speed.py)
+from pymunk._chipmunk_cffi import ffi, lib
+
 from pendulab.models import geometry
 from pendulab.models import parameters as P
 from pendulab.models.actuators.shared import ActuatorSet
@@ -61,7 +67,7 @@ class CableOverPulleys:
 
     __slots__ = ("M_body", "m1_body", "s", "Ln", "kc", "cc", "act", "friction_on",
                  "coils_on", "quasi_static", "Mg", "t", "X0", "X0_dot", "stop", "slack_seen",
-                 "tension", "friction", "peak_tension", "ex", "ey")
+                 "tension", "friction", "peak_tension", "ex", "ey", "_M", "_m1", "_c_callback")
 
     def __init__(self, M_body: pymunk.Body, m1_body: pymunk.Body, scenario: Scenario,
                  act: ActuatorSet, kc: float, cc: float) -> None:
@@ -87,18 +93,29 @@ class CableOverPulleys:
         self.peak_tension = 0.0
         self.ex = 0.0
         self.ey = 0.0
+        self._M = M_body._body
+        self._m1 = m1_body._body
+        self._c_callback = None
 
-    def pre_solve(self, constraint: pymunk.Constraint, space: pymunk.Space) -> None:
-        """Set the cable forces on M and m1 for this step (pymunk pre-solve callback)."""
-        # scalar math only: this runs once per step (about 1e5 times per simulated second)
-        M_body = self.M_body
-        m1_body = self.m1_body
+    def install(self, constraint: pymunk.Constraint) -> None:
+        """Run :meth:`pre_solve` as ``constraint``'s C pre-solve function (kept alive here)."""
+        self._c_callback = ffi.callback("cpConstraintPreSolveFunc", self.pre_solve)
+        lib.cpConstraintSetPreSolveFunc(constraint._constraint, self._c_callback)
+
+    def pre_solve(self, constraint: object = None, space: object = None) -> None:
+        """Set the cable forces on M and m1 for this step (pre-solve callback; the
+        arguments, the C constraint and space, are unused)."""
+        # scalar math through Chipmunk's C accessors: this runs once per step (about 1e5
+        # times per simulated second)
+        M, m1 = self._M, self._m1
         X0 = self.X0
         X0d = self.X0_dot
-        yM = M_body.position.y
-        vyM = M_body.velocity.y
-        x1, y1 = m1_body.position
-        vx1, vy1 = m1_body.velocity
+        yM = lib.cpBodyGetPosition(M).y
+        vyM = lib.cpBodyGetVelocity(M).y
+        p1 = lib.cpBodyGetPosition(m1)
+        v1 = lib.cpBodyGetVelocity(m1)
+        x1, y1 = p1.x, p1.y
+        vx1, vy1 = v1.x, v1.y
         dx = x1 - X0
         l1 = math.hypot(dx, y1)
         if l1 <= 0.0:
@@ -140,10 +157,10 @@ class CableOverPulleys:
         self.tension = T
         self.friction = T_R
         # Y down: the cable and the solenoid (F_em > 0 upward) pull M towards -Y. Chipmunk
-        # zeroes body forces after each step and nothing else applies any, so adding them
-        # sets them; the method avoids pymunk's per-attribute __setattr__ hook (2 us a call)
-        M_body.apply_force_at_local_point((0.0, -T - F_em))
-        m1_body.apply_force_at_local_point((-T2 * ex, -T2 * ey))
+        # zeroes body forces after each step and nothing else applies any: set them (world
+        # frame, at the centre of mass)
+        lib.cpBodySetForce(M, (0.0, -T - F_em))
+        lib.cpBodySetForce(m1, (-T2 * ex, -T2 * ey))
 
 
 @dataclass
@@ -169,6 +186,16 @@ class RigScene:
             return f0 * math.sin(ph), f0 * w * math.cos(ph)
         X0, X0d, _ = self.act.excitation(t)
         return X0, X0d
+
+    def excitation_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(X0, X0') (m, m/s) at the times ``t`` (s), vectorised."""
+        if self.sine is not None:
+            f0, w, th = self.sine
+            ph = w * t + th
+            return f0 * np.sin(ph), f0 * w * np.cos(ph)
+        ex = [self.act.excitation(float(v)) for v in t]
+        return (np.array([e[0] for e in ex], dtype=float),
+                np.array([e[1] for e in ex], dtype=float))
 
 
 def initial_cable_stretch(scenario: Scenario, t0: float, y0: np.ndarray, kc: float) -> float:
@@ -232,7 +259,7 @@ def build_scene(scenario: Scenario, y0: np.ndarray, t0: float, *, cable_stiffnes
     groove = pymunk.GrooveJoint(space.static_body, M, (-r.s, -reach), (-r.s, reach), (0, 0))
     cable = CableOverPulleys(M, m1, scenario, act, cable_stiffness, cable_damping)
     cable.t, cable.X0, cable.X0_dot = t0, float(X0), float(X0d)
-    groove.pre_solve = cable.pre_solve
+    cable.install(groove)
     constraints: list[pymunk.Constraint] = [groove]
     link: pymunk.Constraint | None = None
     if r.connection == "spring":
