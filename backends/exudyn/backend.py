@@ -42,7 +42,7 @@ from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Prog
 from pendulab.models import geometry
 from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.models.geometry import WorldState
-from pendulab.options import Option, non_negative, positive, within
+from pendulab.options import Option, non_negative, positive, resolve_options, within
 from pendulab.scenario import Scenario
 
 from .model import build_rig
@@ -69,6 +69,11 @@ def _fraction(v: float) -> str | None:
     return None if 0.0 <= v <= 1.0 else "must be in [0, 1]"
 
 
+
+
+def link_stiffness(scenario: Scenario, opts: dict[str, Any]) -> float:
+    """Stiffness (N/m) of the tension-only m1-m2 rope: the option, else the rig's."""
+    return float(opts.get("link_stiffness") or scenario.rig.link_cable_stiffness)
 
 
 def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
@@ -256,14 +261,21 @@ class ExudynBackend(EngineBackend):
         "regularization_force": Option(float, 0.01, positive,
                                        "reeving regularization force F_reg (N): compression is "
                                        "limited to about -F_reg"),
+        "link_stiffness": Option(float, 0.0, non_negative,
+                                 "stiffness (N/m) of the tension-only m1-m2 rope (connection "
+                                 "'cable'); 0: the rig's rig.link_cable_stiffness"),
         "link_cable_damping_ratio": Option(float, 0.05, non_negative,
                                            "damping ratio of the tension-only m1-m2 rope "
                                            "(connection 'cable')"),
     }
 
     # Measured to meet the agreement targets (position error < 1e-5 m on engine_agreement).
+    # The rope link (connection "cable") at 1e8 N/m: 3.9e-6 m against the reference's rigid
+    # link on engine_agreement with connection = "cable" (1e7: 1.3e-5 m, the rig's 1e5:
+    # 1.0e-3 m; docs/engines.md)
     ACCURATE_OPTIONS = {"timestep": 1e-4, "cable_stiffness": 1e8,
-                        "cable_damping": 4.0e4, "regularization_force": 0.01}
+                        "cable_damping": 4.0e4, "regularization_force": 0.01,
+                        "link_stiffness": 1e8}
     #: timesteps (s) of the refinement study
     TIMESTEPS = (4e-4, 2e-4, 1e-4, 5e-5)
 
@@ -273,7 +285,7 @@ class ExudynBackend(EngineBackend):
     def rope_stiffness(self, scenario: Scenario) -> float:
         # the m1-m2 rope is a spring-damper user force: its elastic energy is the rig's
         # (the cable's own, T^2 L / 2 EA below 1e-5 J, is not counted, as in the reference)
-        return scenario.rig.link_cable_stiffness
+        return link_stiffness(scenario, resolve_options(scenario, self.name, self.OPTIONS))
 
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:

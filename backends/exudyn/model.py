@@ -11,7 +11,8 @@ Model frame (X right, Y down) to Exudyn: x = X, y = -Y; gravity is (0, -g). Item
 - the cable M -> O1 -> O2 -> m1 as one ``ReevingSystemSprings`` (zero sheave radii, reference
   length Ln, axial stiffness EA and damping DA per length, a regularization force);
 - the m1-m2 link as a ``SpringDamper`` (k, c, free length l20), or for connection "cable" a
-  ``SpringDamper`` whose user function is tension-only (``rig.link_cable_stiffness``);
+  ``SpringDamper`` whose user function is tension-only (option ``link_stiffness``, else
+  ``rig.link_cable_stiffness``);
 - the solenoid force on M as a ``CoordinateSpringDamper`` user force on M's y coordinate, and
   the pulley friction jump T_R as a ``SpringDamper`` user force between the slider and m1 (along
   O2 -> m1, positive = tension): both evaluate the shared compiled actuator kernels at every
@@ -190,7 +191,8 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
                 markerNumbers=[mk_1p, mk_2], stiffness=r.k, damping=r.c, referenceLength=r.l20,
                 visualization=ii.VSpringDamper(show=False)))
         else:
-            kc = r.link_cable_stiffness
+            # the backend's option link_stiffness, else the rig's (backend.link_stiffness)
+            kc = float(opts.get("link_stiffness") or r.link_cable_stiffness)
             # critical-ish damping of the stiff rope against the lighter body, only while taut
             cc = opts["link_cable_damping_ratio"] * 2.0 * math.sqrt(kc * r.m2)
 

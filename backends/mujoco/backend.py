@@ -359,6 +359,7 @@ class MujocoBackend(EngineBackend):
                                    "tension, also for cable = 'bilateral')",
                    "timestep": float(opts["timestep"]), "integrator": opts["integrator"],
                    "solref": list(spec_options(opts)["solref"]),
+                   "link_solref": list(spec_options(opts)["link_solref"]),
                    "solimp": list(opts["solimp"]),
                    "tracking_frequency": float(opts["tracking_frequency"]),
                    "normal_tension_lag": ("half an RK4 step (M's acceleration of the previous "

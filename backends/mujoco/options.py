@@ -38,6 +38,10 @@ OPTIONS = {
     "solref": Option(list, [0.0, 1.0], _check_solref,
                      "[time constant (s), damping ratio] of the cable limit, the rope link and "
                      "the crank closure; time constant 0: 5 timesteps (docs/engines.md)"),
+    "link_solref": Option(list, [0.0, 1.0], _check_solref,
+                          "[time constant (s), damping ratio] of the m1-m2 rope (connection "
+                          "'cable'); time constant 0: 2 timesteps, MuJoCo's stability floor "
+                          "(docs/engines.md)"),
     "solimp": Option(list, [0.99, 0.9999, 0.001], _check_solimp,
                      "[dmin, dmax, width (m)] impedance of the same constraints"),
     "tracking_frequency": Option(float, 1000.0, positive,
@@ -60,6 +64,8 @@ def spec_options(opts: dict[str, Any]) -> dict[str, Any]:
     """The keyword arguments of :func:`.rig.build_spec` from resolved options."""
     dt = opts["timestep"]
     tc = opts["solref"][0] or 5.0 * dt
+    tc_link = opts["link_solref"][0] or 2.0 * dt
     return {"timestep": dt, "integrator": opts["integrator"],
             "solref": (float(tc), float(opts["solref"][1])),
+            "link_solref": (float(tc_link), float(opts["link_solref"][1])),
             "solimp": tuple(float(v) for v in opts["solimp"])}

@@ -388,6 +388,7 @@ def _dress(spec: mujoco.MjSpec, scenario: Scenario, ext: RunExtent, view: Camera
 
 def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = "RK4",
                solref: tuple[float, float] | None = None,
+               link_solref: tuple[float, float] | None = None,
                solimp: tuple[float, float, float] = SOLIMP,
                initial_state=None, t0: float | None = None,
                offscreen: tuple[int, int] | None = None,
@@ -395,13 +396,17 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
     """The scenario's rig as an :class:`mujoco.MjSpec` (not compiled).
 
     ``solref`` = (time constant s, damping ratio) of the cable limit, the rope link and the
-    crank closure; default (5 timestep, 1), the docs/engines.md recipe. ``offscreen`` = (width,
-    height) px raises the off-screen buffer for rendering.
+    crank closure; default (5 timestep, 1), the docs/engines.md recipe; ``link_solref`` that
+    of the m1-m2 rope (connection "cable"), default (2 timestep, 1): its stretch under the
+    link's tension is the rope's error against the reference's rigid link. ``offscreen`` =
+    (width, height) px raises the off-screen buffer for rendering.
     """
     r = scenario.rig
     ex = scenario.excitation
     if solref is None:
         solref = (5.0 * timestep, 1.0)
+    if link_solref is None:
+        link_solref = (2.0 * timestep, 1.0)
     spec = mujoco.MjSpec.from_file(str(RIG_XML))
     spec.modelname = f"pendulab_{scenario.full_name}".replace(":", "_")
     spec.option.timestep = float(timestep)
@@ -455,7 +460,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
             link.damping = [0.0, 0.0, 0.0]
             link.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             link.range = [0.0, float(r.l20)]
-            link.solref_limit = [float(solref[0]), float(solref[1])]
+            link.solref_limit = [float(link_solref[0]), float(link_solref[1])]
             link.solimp_limit = [float(v) for v in solimp] + [0.5, 2.0]
 
     qvel_key: dict[str, float] = {
