@@ -47,6 +47,7 @@ from pendulab.scenario import Scenario
 
 from .options import ACCURATE_OPTIONS, OPTIONS, TIMESTEPS, spec_options
 from .rig import build_spec, compile_spec
+from .stage_forces import stage_forces
 
 
 class _Forces:
@@ -95,8 +96,24 @@ class _Forces:
         self.qacc, self.qfrc = data.qacc, data.qfrc_applied
         self.t_base = 0.0
         self.half = 1.0
-        self.F_em = 0.0
-        self.T_R = 0.0
+        self.loads = self.solenoid or self.friction
+        self.idx = np.array([self.q_M, self.v_M, self.q_s, self.v_s, self.q_x1, self.v_x1,
+                             self.q_z1, self.v_z1], dtype=np.int64)
+        self.geo = np.array([self.zM0, self.xs0, self.x10, self.z10, self.M, self.g,
+                             self.solenoid, self.friction, self.quasi_static], dtype=float)
+        self.p = np.ascontiguousarray(self.act.p, dtype=float)
+        #: [F_em (N), T_R (N)] of the last stage
+        self.out = np.zeros(2)
+
+    @property
+    def F_em(self) -> float:
+        """Solenoid force on M (N, upward) of the last stage."""
+        return float(self.out[0])
+
+    @property
+    def T_R(self) -> float:
+        """Friction tension jump (N) of the last stage."""
+        return float(self.out[1])
 
     def set_interval(self, t_start: float, h: float, n: int) -> None:
         """Tabulate the servo's target at the RK4 stage times of n steps of h (s) from t_start.
@@ -114,8 +131,6 @@ class _Forces:
     def __call__(self, m, d) -> None:
         t = d.time
         qpos, qvel, qfrc = self.qpos, self.qvel, self.qfrc
-        X0 = self.xs0 + qpos[self.q_s]
-        X0d = qvel[self.v_s]
         if self.crank:
             k = int(round((t - self.t_base) / self.half))
             if 0 <= k < len(self._table[0]) and abs(t - self.t_base - k * self.half) < 1e-9:
@@ -125,30 +140,9 @@ class _Forces:
             e = al - qpos[self.q_c]
             ed = ald - qvel[self.v_c]
             qfrc[self.v_c] = self.inertia * (aldd + self.kp * e + self.kd * ed)
-        if not (self.solenoid or self.friction):
-            return
-        yM = -(self.zM0 + qpos[self.q_M])
-        F = self.act.solenoid_force(t, yM) if self.solenoid else 0.0
-        qfrc[self.v_M] = F  # upward on M = world +z
-        self.F_em = F
-        if self.friction:
-            dx = self.x10 + qpos[self.q_x1] - X0
-            dy = -(self.z10 + qpos[self.q_z1])  # model Y of m1 below the slider line
-            l1 = math.hypot(dx, dy)
-            vx, vy = qvel[self.v_x1] - X0d, -qvel[self.v_z1]
-            l1d = (dx * vx + dy * vy) / l1
-            phi1 = math.atan2(dx, dy)
-            if self.quasi_static:
-                T0 = self.M * self.g - F
-            else:
-                # M z'' = T - M g + F_em, with z'' of the previous RK4 stage (half-step lag)
-                T0 = self.M * (self.qacc[self.v_M] + self.g) - F
-            T_R = self.act.friction_jump(phi1, l1d, X0d, T0)
-            # T_R more tension on m1's side: a pull on m1 towards O2 along the cable
-            ux, uz = dx / l1, -dy / l1
-            qfrc[self.v_x1] = -T_R * ux
-            qfrc[self.v_z1] = -T_R * uz
-            self.T_R = T_R
+        if self.loads:
+            stage_forces(t, qpos, self.qvel, self.qacc, qfrc, self.idx, self.geo, self.p,
+                         self.out)
 
 
 @dataclass
