@@ -232,16 +232,16 @@ def _select_initial_step(rhs, t0, y0, p, mode, f0, t_bound, max_step, order, rto
 def _stage_state(K, A, s, y, h, out):
     # out = y + (K[:s]^T A[s, :s]) * h, summed in stage order like np.dot; zero coefficients are
     # skipped, which also keeps a non-finite unused stage from poisoning the sum (0 * inf).
+    # one component at a time, the sum in a register: the same additions in the same order as
+    # accumulating whole rows into out, without storing and reloading out per stage
     n = y.size
     for j in range(n):
-        out[j] = 0.0
-    for m in range(s):
-        a = A[s, m]
-        if a != 0.0:
-            for j in range(n):
-                out[j] += a * K[m, j]
-    for j in range(n):
-        out[j] = y[j] + out[j] * h
+        acc = 0.0
+        for m in range(s):
+            a = A[s, m]
+            if a != 0.0:
+                acc += a * K[m, j]
+        out[j] = y[j] + acc * h
 
 
 @njit(cache=True, error_model="numpy")

@@ -79,8 +79,8 @@ def rig_equations(scenario, section=None, *, analysis: bool = False, tangents: i
         f = rhs
     else:
         # kernel.rhs would reach rhs_analysis through its branches; handing it over directly
-        # saves 15-20 % of every call
-        f = K.rhs_analysis if p[P.ANALYSIS_PATH] == 1.0 else K.rhs
+        # saves 15-20 % of every call, and its scenario class's own compiled form ~10 % more
+        f = K.analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else K.rhs
     return RigEquations(f, K.events, K.jump, p, directions, packed.n_state)
 
 

@@ -32,6 +32,8 @@ event. The hot path of
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -55,6 +57,7 @@ from pendulab.models.generated.equations import (
 )
 from pendulab.models.linalg import (
     lu_factor_inplace,
+    lu_solve4,
     lu_solve_inplace,
     solve_spd_inplace,
     solve_sym2,
@@ -142,21 +145,8 @@ def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
 
 
 @njit(cache=True, error_model="numpy")
-def rhs_analysis(t, y, p, mode, dydt):
-    """:func:`rhs` on the analysis path: taut cable, smooth friction, one pivoted LU.
-
-    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
-    (``linalg.solve_sym4``, the reference trajectories, the faster one) and, where
-    ``p[ANALYSIS_PATH] = 1`` (set by ``pendulab.integrator.rig`` for the analyses of a
-    smooth-friction, bilateral-cable rig), this pivoted LU of the array form (orbit diagrams,
-    sections, Lyapunov spectra). They agree to round-off, but the Fig. 9 orbits amplify one ulp
-    of the start into 8 mm - 0.3 m of the stroboscopic samples within 300 periods (omega = 8.1
-    / 8.9), so each keeps the arithmetic its recorded numbers were computed with. :func:`rhs`
-    comes here when the flag is set (``mode`` is 0 on this path); ``pendulab.integrator.rig``
-    hands this function to the integrator itself, since the general rhs's branches in front of
-    it cost 15-20 % of a call through the integrator's function pointer
-    (``benchmarks/kernel_cost.py``).
-    """
+def _rhs_analysis_arrays(t, y, p, dydt):
+    """:func:`rhs_analysis` of the reduced connections: the pivoted LU on arrays."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
@@ -177,6 +167,109 @@ def rhs_analysis(t, y, p, mode, dydt):
         q = ACTIVE_TABLE[conn, j]
         dydt[q] = y[4 + q]
         dydt[4 + q] = b[j]
+
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_analysis_spring(t, y, p, dydt):
+    """:func:`rhs_analysis` of the spring link without arrays: the scalar generated equations
+    and ``linalg.lu_solve4``, the same operations as the array form (the full matrix with its
+    structural zeros, the same pivots), so the same numbers to the last bit."""
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    M = p[P.M]
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
+     b0, b1, b2, b3) = eom_spring_scalars(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+        p[P.ND], p[P.CS])
+    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33, b0, b1, b2, b3)
+    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
+        for i in range(8):
+            dydt[i] = np.nan
+    else:
+        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
+    for i in range(8, y.size):
+        dydt[i] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_analysis_sine_tanh(t, y, p, mode, dydt):
+    """:func:`rhs_analysis` of one scenario class compiled on its own: spring link, sine
+    slider, coils off, tanh Coulomb + viscous friction, taut bilateral cable (the Fig. 8 / 9
+    rig, every point of their sweeps). The same operations as the general function, bit for
+    bit (``tests/test_kernel_speed.py``), without the branches on the excitation kind, the
+    coils and the friction law, whose calls through the integrator's function pointer cost
+    ~10 % (``benchmarks/kernel_cost.py``). :func:`analysis_rhs` picks it."""
+    f0, w = p[P.EXC_PRM], p[P.EXC_PRM + 1]
+    ph = w * t + p[P.EXC_PRM + 2]
+    X0d = f0 * w * math.cos(ph)
+    X0dd = -f0 * w * w * math.sin(ph)
+    eps, mu1, mu2 = p[P.EPS], p[P.MU1], p[P.MU2]
+    f1 = mu1 * math.tanh((p[P.CS] * X0d + y[4]) / eps)
+    f2 = mu2 * math.tanh(y[4] / eps)
+    M = p[P.M]
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
+     b0, b1, b2, b3) = eom_spring_scalars(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, 0.0, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+        p[P.ND], p[P.CS])
+    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33, b0, b1, b2, b3)
+    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
+        for i in range(8):
+            dydt[i] = np.nan
+    else:
+        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
+    for i in range(8, y.size):
+        dydt[i] = 0.0
+
+
+def analysis_rhs(p: np.ndarray):
+    """The compiled analysis-path right-hand side for the parameter vector ``p``: the
+    specialised :func:`rhs_analysis_sine_tanh` where its scenario class holds, else the
+    general :func:`rhs_analysis` (the same numbers either way)."""
+    if (p[P.CONNECTION] == 0.0 and int(p[P.EXC_KIND]) == 1 and p[P.COILS_ON] == 0.0
+            and p[P.FRICTION] == P.FRICTION_COULOMB_VISCOUS):
+        return rhs_analysis_sine_tanh
+    return rhs_analysis
+
+
+@njit(cache=True, error_model="numpy")
+def slider_position(t, p):
+    """X0(t) (m) alone: what the bound events need, without the rates' trigonometry."""
+    if int(p[P.EXC_KIND]) == 1:
+        return p[P.EXC_PRM] * math.sin(p[P.EXC_PRM + 1] * t + p[P.EXC_PRM + 2])
+    X0, _, _ = excitation(t, p)
+    return X0
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_analysis(t, y, p, mode, dydt):
+    """:func:`rhs` on the analysis path: taut cable, smooth friction, one pivoted LU.
+
+    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
+    (``linalg.solve_sym4``, the reference trajectories, the faster one) and, where
+    ``p[ANALYSIS_PATH] = 1`` (set by ``pendulab.integrator.rig`` for the analyses of a
+    smooth-friction, bilateral-cable rig), this pivoted LU of the array form (orbit diagrams,
+    sections, Lyapunov spectra). They agree to round-off, but the Fig. 9 orbits amplify one ulp
+    of the start into 8 mm - 0.3 m of the stroboscopic samples within 300 periods (omega = 8.1
+    / 8.9), so each keeps the arithmetic its recorded numbers were computed with. :func:`rhs`
+    comes here when the flag is set (``mode`` is 0 on this path); ``pendulab.integrator.rig``
+    hands this function to the integrator itself, since the general rhs's branches in front of
+    it cost 15-20 % of a call through the integrator's function pointer
+    (``benchmarks/kernel_cost.py``).
+    """
+    if p[P.CONNECTION] == 0.0:
+        _rhs_analysis_spring(t, y, p, dydt)
+    else:
+        _rhs_analysis_arrays(t, y, p, dydt)
 
 
 @njit(cache=True, error_model="numpy")
@@ -316,7 +409,7 @@ def section_value(y, p):
 
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
-    X0, X0d, X0dd = excitation(t, p)
+    X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]

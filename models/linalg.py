@@ -198,3 +198,83 @@ def lu_solve_inplace(A, n, piv, x):
         for j in range(i + 1, n):
             acc -= A[i, j] * x[j]
         x[i] = acc / A[i, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _lu_pivot(c, r0, r1, r2, r3):
+    """Rows (5-tuples: 4 coefficients and the right-hand side) with the partial pivot of
+    column c moved to row c, as :func:`lu_factor_inplace` chooses it (the first largest
+    |A[i, c]|, i >= c); the last value is that |pivot|."""
+    rows = (r0, r1, r2, r3)
+    r = c
+    big = abs(rows[c][c])
+    for i in range(c + 1, 4):
+        if abs(rows[i][c]) > big:
+            big = abs(rows[i][c])
+            r = i
+    if r == c:
+        return r0, r1, r2, r3, big
+    if c == 0:
+        if r == 1:
+            return r1, r0, r2, r3, big
+        if r == 2:
+            return r2, r1, r0, r3, big
+        return r3, r1, r2, r0, big
+    if c == 1:
+        if r == 2:
+            return r0, r2, r1, r3, big
+        return r0, r3, r2, r1, big
+    return r0, r1, r3, r2, big
+
+
+@njit(cache=True, error_model="numpy")
+def _lu_eliminate(c, pr, row):
+    """``row`` after the elimination of column c by the pivot row ``pr``: the update of
+    :func:`lu_factor_inplace` (skipped for a zero multiplier, as there) and the forward
+    substitution of :func:`lu_solve_inplace` on the right-hand side (never skipped, as there).
+    Entries left of c + 1 are no longer read."""
+    f = row[c] * (1.0 / pr[c])
+    a1, a2, a3 = row[1], row[2], row[3]
+    if f != 0.0:
+        if c < 1:
+            a1 = a1 - f * pr[1]
+        if c < 2:
+            a2 = a2 - f * pr[2]
+        a3 = a3 - f * pr[3]
+    return (row[0], a1, a2, a3, row[4] - f * pr[4])
+
+
+@njit(cache=True, error_model="numpy")
+def lu_solve4(a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33,
+              b0, b1, b2, b3):
+    """x with A x = b (4 x 4, any A) in scalars: the same floating-point operations in the
+    same order as :func:`lu_factor_inplace` + :func:`lu_solve_inplace` (bit-identical
+    results, ``tests/test_linalg.py``), without their arrays: no allocation per call.
+    NaN where a pivot is zero."""
+    r0 = (a00, a01, a02, a03, b0)
+    r1 = (a10, a11, a12, a13, b1)
+    r2 = (a20, a21, a22, a23, b2)
+    r3 = (a30, a31, a32, a33, b3)
+    # written out per column: constant column indices let the compiler keep all in registers
+    r0, r1, r2, r3, big = _lu_pivot(0, r0, r1, r2, r3)
+    if big == 0.0:
+        return np.nan, np.nan, np.nan, np.nan
+    r1 = _lu_eliminate(0, r0, r1)
+    r2 = _lu_eliminate(0, r0, r2)
+    r3 = _lu_eliminate(0, r0, r3)
+    r0, r1, r2, r3, big = _lu_pivot(1, r0, r1, r2, r3)
+    if big == 0.0:
+        return np.nan, np.nan, np.nan, np.nan
+    r2 = _lu_eliminate(1, r1, r2)
+    r3 = _lu_eliminate(1, r1, r3)
+    r0, r1, r2, r3, big = _lu_pivot(2, r0, r1, r2, r3)
+    if big == 0.0:
+        return np.nan, np.nan, np.nan, np.nan
+    r3 = _lu_eliminate(2, r2, r3)
+    if abs(r3[3]) == 0.0:
+        return np.nan, np.nan, np.nan, np.nan
+    x3 = r3[4] / r3[3]
+    x2 = (r2[4] - r2[3] * x3) / r2[2]
+    x1 = ((r1[4] - r1[2] * x2) - r1[3] * x3) / r1[1]
+    x0 = (((r0[4] - r0[1] * x1) - r0[2] * x2) - r0[3] * x3) / r0[0]
+    return x0, x1, x2, x3
