@@ -1,0 +1,91 @@
+"""The fast forms of the analysis path compute the same numbers as the array form, bit for bit.
+
+The Fig. 9 orbits amplify one ulp into centimetres within a few hundred periods
+(``kernel.rhs_analysis``), so a speed change of this path must not move a single bit:
+``linalg.lu_solve4`` against ``lu_factor_inplace`` + ``lu_solve_inplace``, the scalar spring
+form and the scenario-class form against the array form, at random states and over a whole
+stroboscopic run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+
+from pendulab import load_scenario
+from pendulab.integrator.rig import integrate_rig, rig_equations
+from pendulab.models import kernel as K
+from pendulab.models import linalg as L
+from pendulab.models import parameters as P
+from pendulab.models.parameters import pack
+
+
+def test_scalar_lu_is_bit_identical_to_the_array_lu():
+    rng = np.random.default_rng(0)
+    for trial in range(3000):
+        A = rng.standard_normal((4, 4))
+        if trial % 3 == 0:  # the mass matrix's structural zeros
+            A[0, 2] = A[1, 3] = A[2, 0] = A[3, 1] = 0.0
+        if trial % 5 == 0:  # zero multipliers and ties in the pivot search
+            A[rng.integers(4), rng.integers(4)] = 0.0
+            A[rng.integers(4), 0] = A[0, 0]
+        b = rng.standard_normal(4)
+        LU, x, piv = A.copy(), b.copy(), np.empty(4, dtype=np.int64)
+        assert L.lu_factor_inplace(LU, 4, piv)
+        L.lu_solve_inplace(LU, 4, piv, x)
+        np.testing.assert_array_equal(np.array(L.lu_solve4(*A.ravel(), *b)), x)
+
+
+def test_scalar_lu_of_a_singular_matrix_is_nan():
+    A = np.eye(4)
+    A[2, 2] = 0.0
+    assert np.all(np.isnan(L.lu_solve4(*A.ravel(), 1.0, 1.0, 1.0, 1.0)))
+
+
+@pytest.mark.parametrize("friction", ["coulomb_viscous", "none"])
+def test_fast_analysis_rhs_is_bit_identical_to_the_array_form(friction):
+    sc = load_scenario("fig09_bifurcation", {"friction.model": friction})
+    p = pack(sc).p
+    p[P.ANALYSIS_PATH] = 1.0
+    fast = K.analysis_rhs(p)
+    assert (fast is K.rhs_analysis_sine_tanh) == (friction == "coulomb_viscous")
+    rng = np.random.default_rng(1)
+    y0 = np.array(sc.initial_state(), dtype=float)
+    for _ in range(2000):
+        y = y0 + 0.3 * rng.standard_normal(8)
+        t = float(rng.uniform(0.0, 100.0))
+        ref, got, spring = np.empty(8), np.empty(8), np.empty(8)
+        K._rhs_analysis_arrays(t, y, p, ref)
+        fast(t, y, p, 0, got)
+        K.rhs_analysis(t, y, p, 0, spring)
+        np.testing.assert_array_equal(got, ref)
+        np.testing.assert_array_equal(spring, ref)
+
+
+@njit(cache=True, error_model="numpy")
+def _array_form(t, y, p, mode, dydt):
+    K._rhs_analysis_arrays(t, y, p, dydt)
+
+
+def test_stroboscopic_run_takes_the_same_steps_as_the_array_form():
+    sc = load_scenario("fig09_bifurcation", {"excitation.omega": 8.168})
+    eq = rig_equations(sc, analysis=True)
+    assert eq.rhs is K.rhs_analysis_sine_tanh
+    t_eval = np.arange(1, 201) * (2.0 * math.pi / 8.168)
+    fast = integrate_rig(sc, t_eval, land_on_eval=True, analysis=True)
+    ref = integrate_rig(sc, t_eval, land_on_eval=True, analysis=True, rhs=_array_form)
+    assert (fast.n_accepted, fast.n_rejected, fast.n_rhs) == (
+        ref.n_accepted, ref.n_rejected, ref.n_rhs)
+    np.testing.assert_array_equal(fast.y, ref.y)
+
+
+@pytest.mark.parametrize("name", ["fig09_bifurcation", "fig07_crank_kinematics"])
+def test_bound_events_see_the_slider_position_of_the_excitation(name):
+    from pendulab.models.rig_terms import excitation
+
+    p = pack(load_scenario(name)).p
+    for t in (0.0, 0.37, 12.5):
+        assert K.slider_position(t, p) == excitation(t, p)[0]
