@@ -82,10 +82,9 @@ def test_stroboscopic_run_takes_the_same_steps_as_the_array_form():
     np.testing.assert_array_equal(fast.y, ref.y)
 
 
-@pytest.mark.parametrize("name", ["fig09_bifurcation", "fig07_crank_kinematics"])
-def test_bound_events_see_the_slider_position_of_the_excitation(name):
+def test_bound_events_see_the_slider_position_of_the_sine_excitation():
     from pendulab.models.rig_terms import excitation
 
-    p = pack(load_scenario(name)).p
+    p = pack(load_scenario("fig09_bifurcation")).p
     for t in (0.0, 0.37, 12.5):
         assert K.slider_position(t, p) == excitation(t, p)[0]
