@@ -486,6 +486,14 @@ def jump(t, y, p, mode, k):
 def jacobian(t, y, p, J):
     """d f / d y (8 x 8) of the taut rig with smooth friction, from the generated derivatives:
     one LU of the mass matrix serves the accelerations and all columns."""
+    _jacobian_and_qdd(t, y, p, J, np.empty(4))
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_and_qdd(t, y, p, J, qdd_out):
+    """:func:`jacobian` into J, and q'' of the active coordinates into qdd_out (4,): the
+    solve the Jacobian needs anyway is the analysis path's right-hand side (the same matrix,
+    the same pivoted LU), so the tangent equations need not solve a second time."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
@@ -503,10 +511,13 @@ def jacobian(t, y, p, J):
         for i in range(8):
             for j in range(8):
                 J[i, j] = np.nan
+        for j in range(4):
+            qdd_out[j] = np.nan
         return
     qdd = b.copy()
     lu_solve_inplace(A, n, piv, qdd)
     for j in range(n):
+        qdd_out[j] = qdd[j]
         J[idx[j], 4 + idx[j]] = 1.0
     col_rhs = np.empty(n)
     # d qdd / d x_m = A^-1 (db/dx_m - dA/dx_m qdd): the chain rule of A qdd = b; reduced state
@@ -544,12 +555,25 @@ def rhs_tangent(t, Y, p, mode, dYdt):
     phase-space contraction rate, so the sum of the exponents can be checked against it
     (Liouville) to integration accuracy. Taut rig, smooth friction (as :func:`jacobian`)."""
     k = (Y.size - 9) // 8
+    J = np.empty((8, 8))
     if p[P.ANALYSIS_PATH] == 1.0:
-        rhs_analysis(t, Y[:8], p, mode, dYdt[:8])
+        # the Jacobian's LU is rhs_analysis's: its q'' are the state's rates, bit for bit
+        conn = int(p[P.CONNECTION])
+        qdd = np.empty(4)
+        _jacobian_and_qdd(t, Y[:8], p, J, qdd)
+        for i in range(8):
+            dYdt[i] = 0.0
+        if np.isnan(J[0, 0]):  # a zero pivot, as rhs_analysis
+            for i in range(8):
+                dYdt[i] = np.nan
+        else:
+            for j in range(N_ACTIVE[conn]):
+                q = ACTIVE_TABLE[conn, j]
+                dYdt[q] = Y[4 + q]
+                dYdt[4 + q] = qdd[j]
     else:
         rhs(t, Y[:8], p, mode, dYdt[:8])
-    J = np.empty((8, 8))
-    jacobian(t, Y[:8], p, J)
+        jacobian(t, Y[:8], p, J)
     tr = 0.0
     for i in range(8):
         tr += J[i, i]

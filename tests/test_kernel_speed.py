@@ -88,3 +88,23 @@ def test_bound_events_see_the_slider_position_of_the_sine_excitation():
     p = pack(load_scenario("fig09_bifurcation")).p
     for t in (0.0, 0.37, 12.5):
         assert K.slider_position(t, p) == excitation(t, p)[0]
+
+
+def test_tangent_equations_reuse_the_jacobians_solve_bit_for_bit():
+    sc = load_scenario("fig09_bifurcation")
+    p = pack(sc).p
+    p[P.ANALYSIS_PATH] = 1.0
+    rng = np.random.default_rng(2)
+    k = 3
+    for _ in range(200):
+        Y = np.zeros(K.tangent_size(k))
+        Y[:8] = np.array(sc.initial_state(), dtype=float) + 0.3 * rng.standard_normal(8)
+        Y[8:8 + 8 * k] = rng.standard_normal(8 * k)
+        t = float(rng.uniform(0.0, 100.0))
+        got = np.empty(Y.size)
+        K.rhs_tangent(t, Y, p, 0, got)
+        f, J = np.empty(8), np.empty((8, 8))
+        K.rhs_analysis(t, Y[:8], p, 0, f)
+        K.jacobian(t, Y[:8], p, J)
+        np.testing.assert_array_equal(got[:8], f)
+        assert got[-1] == sum(J[i, i] for i in range(8))
