@@ -1,6 +1,7 @@
 """Speed of the Fig. 9 orbit diagram on this machine, and the scipy baseline.
 
     .venv/bin/python benchmarks/sweep_speed.py [--quick] [--no-lyapunov] [--no-scipy]
+                                               [--up-down] [--spectrum] [--project N]
                                                [--scipy-periods N]
 
 ``--quick --no-lyapunov --no-scipy`` is the short before/after measurement of a kernel change:
@@ -21,6 +22,16 @@ not count other processes' share of the cores.
    ``.py_func``, ``numpy.linalg.solve``, tanh friction; checked against
    ``pendulab.models.kernel.rhs`` first) on 2 omega values, against the compiled stroboscopic
    map on the same omegas and periods in this process: the ratio (target >= 50x).
+
+4. the kernel's right-hand-side evaluations per second against the limit, a minimal compiled
+   DOPRI5 loop over the same generated equations (``benchmarks/limit_loop.py``), both timed in
+   this process (thread CPU time) on the same omegas;
+5. ``--up-down``: the user's ``pendulab sweep fig09_bifurcation`` (the up and the down pass);
+   ``--spectrum``: the diagram with the full 8-exponent spectrum and Kaplan-Yorke dimension;
+6. ``--project N``: thread CPU time of one point (the diagram point alone, + lambda1, + the
+   full spectrum) at N omegas spread over the 250, in this process, projected to the whole
+   diagram on ``--workers`` cores: what the diagram costs on a quiet machine, measured on a
+   loaded one (other processes' share of the cores is not in the thread's CPU time).
 
 Prints one line per measurement and a JSON summary (``--json PATH`` writes it too).
 """
@@ -86,9 +97,10 @@ def check_python_rhs(scenario) -> float:
     return worst
 
 
-def timed_sweep(values, lyapunov: int, workers: int) -> tuple[float, object]:
+def timed_sweep(values, lyapunov: int, workers: int,
+                both_directions: bool = False) -> tuple[float, object]:
     ctx = OrbitContext(load_scenario(SCENARIO), lyapunov=lyapunov, lyapunov_checks=())
-    chains = continuation_chains("excitation.omega", values, both_directions=False,
+    chains = continuation_chains("excitation.omega", values, both_directions=both_directions,
                                  n_chunks=2 * workers)  # 2 chains per core: balance
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -126,6 +138,60 @@ def scipy_vs_compiled(omegas, periods: int) -> list[dict]:
     return rows
 
 
+def kernel_vs_limit(omegas, periods: int) -> dict:
+    """RHS evaluations per thread-CPU second of the kernel's stroboscopic map and of the limit
+    loop over the same omegas and periods, in this process."""
+    from limit_loop import evals_per_second
+
+    stroboscopic_map(load_scenario(SCENARIO), periods=2, record_from=0)  # load the caches
+    n_kernel = cpu_kernel = 0.0
+    n_limit = cpu_limit = 0.0
+    for om in omegas:
+        sc = load_scenario(SCENARIO, {"excitation.omega": float(om)})
+        t0 = time.thread_time()
+        res = stroboscopic_map(sc, periods=periods, record_from=0)
+        cpu_kernel += time.thread_time() - t0
+        n_kernel += res.n_rhs
+        t_eval = np.arange(1, periods + 1) * (2 * math.pi / float(om))
+        rate, _, n = evals_per_second(pack(sc).p, np.array(sc.initial_state(), dtype=float),
+                                      t_eval, sc.simulation.rtol, sc.simulation.atol, 1e-3)
+        n_limit += n
+        cpu_limit += n / rate
+    out = {"kernel_evals_per_s": n_kernel / cpu_kernel, "limit_evals_per_s": n_limit / cpu_limit}
+    out["kernel_over_limit"] = out["kernel_evals_per_s"] / out["limit_evals_per_s"]
+    print(f"RHS evaluations per CPU second, {len(omegas)} omegas x {periods} periods: kernel "
+          f"{out['kernel_evals_per_s'] / 1e6:.2f} M/s, limit loop "
+          f"{out['limit_evals_per_s'] / 1e6:.2f} M/s ({100 * out['kernel_over_limit']:.0f} % "
+          "of the limit)", flush=True)
+    return out
+
+
+def projected(values, n: int, workers: int) -> dict:
+    """Thread CPU s of one fresh diagram point at ``n`` omegas spread over ``values`` without
+    exponents, with lambda1 and with all 8, projected to every omega on ``workers`` cores."""
+
+    picks = values[np.linspace(0, values.size - 1, n).round().astype(int)]
+    orbit_point({"excitation.omega": float(picks[0])}, None,
+                OrbitContext(load_scenario(SCENARIO, {"sweep.periods": 20,
+                                                      "sweep.record_from": 10}),
+                             lyapunov=8, lyapunov_checks=()))  # load the caches
+    out = {}
+    for label, k in (("diagram", 0), ("lambda1", 1), ("spectrum", 8)):
+        ctx = OrbitContext(load_scenario(SCENARIO), lyapunov=k, lyapunov_checks=())
+        cpu = 0.0
+        for om in picks:
+            t0 = time.thread_time()
+            orbit_point({"excitation.omega": float(om)}, None, ctx)
+            cpu += time.thread_time() - t0
+        per_point = cpu / n
+        out[label] = {"cpu_per_point_s": per_point,
+                      "projected_s": per_point * values.size / workers}
+        print(f"projected one pass, {label}: {per_point:.2f} s CPU per omega ({n} omegas) -> "
+              f"{per_point * values.size / workers:.0f} s for {values.size} omegas on "
+              f"{workers} cores", flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20 omegas instead of 250")
@@ -134,6 +200,13 @@ def main() -> None:
     ap.add_argument("--no-scipy", action="store_true", help="skip the solve_ivp comparison")
     ap.add_argument("--cpu", type=int, default=0, metavar="N",
                     help="CPU time of the stroboscopic map at N omegas, in this process")
+    ap.add_argument("--up-down", action="store_true", help="also time the up and down pass")
+    ap.add_argument("--spectrum", action="store_true",
+                    help="also time the diagram with the full 8-exponent spectrum")
+    ap.add_argument("--project", type=int, default=0, metavar="N",
+                    help="CPU time per point at N omegas, projected to the whole diagram")
+    ap.add_argument("--limit-omegas", type=int, default=4, metavar="N",
+                    help="omegas of the kernel vs limit-loop comparison (0: skip)")
     ap.add_argument("--scipy-periods", type=int, default=8000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", default=None)
@@ -154,6 +227,15 @@ def main() -> None:
               f"({n_gap} gaps)", flush=True)
         summary["diagram_s"] = wall
         summary["diagram_gaps"] = n_gap
+    if args.limit_omegas:
+        picks = values[np.linspace(0, values.size - 1, args.limit_omegas).round().astype(int)]
+        summary["limit"] = kernel_vs_limit(picks, sc.sweep.periods)
+    if args.up_down and not args.no_diagram:
+        wall, _ = timed_sweep(list(values), 0, args.workers, both_directions=True)
+        print(f"diagram up and down: {2 * values.size} points: {wall:.1f} s", flush=True)
+        summary["diagram_up_down_s"] = wall
+    if args.project:
+        summary["projected"] = projected(values, args.project, args.workers)
     if args.cpu:
         stroboscopic_map(load_scenario(SCENARIO), periods=2, record_from=0)  # load the caches
         cpu = 0.0
@@ -176,6 +258,12 @@ def main() -> None:
             i = int(np.argmin(np.abs(om - target)))
             summary[name] = {"omega": float(om[i]), "lambda1": float(lam[i]),
                              "error": float(ds["lyapunov_error"].values[i, 0])}
+    if args.spectrum:
+        wall, ds = timed_sweep(list(values), 8, args.workers)
+        ky = ds["kaplan_yorke"].values if "kaplan_yorke" in ds else np.full(1, np.nan)
+        print(f"diagram + full spectrum: {wall:.1f} s; Kaplan-Yorke dimension "
+              f"{np.nanmin(ky):.3f} .. {np.nanmax(ky):.3f}", flush=True)
+        summary["diagram_spectrum_s"] = wall
     if not args.no_scipy:
         rows = scipy_vs_compiled([8.168, 8.908], args.scipy_periods)
         summary["scipy"] = rows
