@@ -56,8 +56,10 @@ from pendulab.models.generated.equations import (
     pulley_tensions,
 )
 from pendulab.models.linalg import (
+    lu_factor4,
     lu_factor_inplace,
     lu_solve4,
+    lu_solve4_factored,
     lu_solve_inplace,
     solve_spd_inplace,
     solve_sym2,
@@ -494,6 +496,69 @@ def _jacobian_and_qdd(t, y, p, J, qdd_out):
     """:func:`jacobian` into J, and q'' of the active coordinates into qdd_out (4,): the
     solve the Jacobian needs anyway is the analysis path's right-hand side (the same matrix,
     the same pivoted LU), so the tangent equations need not solve a second time."""
+    if p[P.CONNECTION] == 0.0:
+        _jacobian_spring(t, y, p, J, qdd_out)
+    else:
+        _jacobian_arrays(t, y, p, J, qdd_out)
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_spring(t, y, p, J, qdd_out):
+    """:func:`_jacobian_arrays` of the spring link with the mass matrix, its factors and the
+    nine solves in scalars (``linalg.lu_factor4``: the same operations): five temporary
+    arrays fewer per call of the tangent equations."""
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
+    M = p[P.M]
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
+     b0, b1, b2, b3) = eom_spring_scalars(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+        p[P.ND], p[P.CS])
+    dA_dy, db_dy, dA_df, db_df, db_dF = _jac(0, y, X0d, X0dd, Fem, f1, f2, p)
+    for i in range(8):
+        for j in range(8):
+            J[i, j] = 0.0
+    ok, rows, piv = lu_factor4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33)
+    if not ok:  # a singular A: NaN, as in rhs_analysis
+        for i in range(8):
+            for j in range(8):
+                J[i, j] = np.nan
+        for j in range(4):
+            qdd_out[j] = np.nan
+        return
+    q0, q1, q2, q3 = lu_solve4_factored(rows, piv, b0, b1, b2, b3)
+    qdd_out[0], qdd_out[1], qdd_out[2], qdd_out[3] = q0, q1, q2, q3
+    for j in range(4):
+        J[j, 4 + j] = 1.0
+    c = np.empty(4)
+    # column m: A^-1 (db/dx_m - dA/dx_m qdd), summed as in _jacobian_arrays
+    for m in range(8):
+        for i in range(4):
+            c[i] = (((db_dy[i, m] - dA_dy[i, 0, m] * q0) - dA_dy[i, 1, m] * q1)
+                    - dA_dy[i, 2, m] * q2) - dA_dy[i, 3, m] * q3
+        if m == 4:  # l1' column: the friction coefficients depend on the cable speeds
+            for i in range(4):
+                acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
+                acc = acc - (dA_df[i, 0, 0] * df1 + dA_df[i, 0, 1] * df2) * q0
+                acc = acc - (dA_df[i, 1, 0] * df1 + dA_df[i, 1, 1] * df2) * q1
+                acc = acc - (dA_df[i, 2, 0] * df1 + dA_df[i, 2, 1] * df2) * q2
+                acc = acc - (dA_df[i, 3, 0] * df1 + dA_df[i, 3, 1] * df2) * q3
+                c[i] += acc
+        if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
+            for i in range(4):
+                c[i] += db_dF[i] * (-dF_dyM)
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[0], c[1], c[2], c[3])
+        J[4, m], J[5, m], J[6, m], J[7, m] = x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_arrays(t, y, p, J, qdd_out):
+    """The Jacobian and q'' on arrays: the reduced connections (and the reference the scalar
+    spring form is tested against)."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)

@@ -204,7 +204,7 @@ def lu_solve_inplace(A, n, piv, x):
 def _lu_pivot(c, r0, r1, r2, r3):
     """Rows (5-tuples: 4 coefficients and the right-hand side) with the partial pivot of
     column c moved to row c, as :func:`lu_factor_inplace` chooses it (the first largest
-    |A[i, c]|, i >= c); the last value is that |pivot|."""
+    |A[i, c]|, i >= c); then that |pivot| and its row before the swap."""
     rows = (r0, r1, r2, r3)
     r = c
     big = abs(rows[c][c])
@@ -213,18 +213,18 @@ def _lu_pivot(c, r0, r1, r2, r3):
             big = abs(rows[i][c])
             r = i
     if r == c:
-        return r0, r1, r2, r3, big
+        return r0, r1, r2, r3, big, r
     if c == 0:
         if r == 1:
-            return r1, r0, r2, r3, big
+            return r1, r0, r2, r3, big, r
         if r == 2:
-            return r2, r1, r0, r3, big
-        return r3, r1, r2, r0, big
+            return r2, r1, r0, r3, big, r
+        return r3, r1, r2, r0, big, r
     if c == 1:
         if r == 2:
-            return r0, r2, r1, r3, big
-        return r0, r3, r2, r1, big
-    return r0, r1, r3, r2, big
+            return r0, r2, r1, r3, big, r
+        return r0, r3, r2, r1, big, r
+    return r0, r1, r3, r2, big, r
 
 
 @njit(cache=True, error_model="numpy")
@@ -256,18 +256,18 @@ def lu_solve4(a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a
     r2 = (a20, a21, a22, a23, b2)
     r3 = (a30, a31, a32, a33, b3)
     # written out per column: constant column indices let the compiler keep all in registers
-    r0, r1, r2, r3, big = _lu_pivot(0, r0, r1, r2, r3)
+    r0, r1, r2, r3, big, _ = _lu_pivot(0, r0, r1, r2, r3)
     if big == 0.0:
         return np.nan, np.nan, np.nan, np.nan
     r1 = _lu_eliminate(0, r0, r1)
     r2 = _lu_eliminate(0, r0, r2)
     r3 = _lu_eliminate(0, r0, r3)
-    r0, r1, r2, r3, big = _lu_pivot(1, r0, r1, r2, r3)
+    r0, r1, r2, r3, big, _ = _lu_pivot(1, r0, r1, r2, r3)
     if big == 0.0:
         return np.nan, np.nan, np.nan, np.nan
     r2 = _lu_eliminate(1, r1, r2)
     r3 = _lu_eliminate(1, r1, r3)
-    r0, r1, r2, r3, big = _lu_pivot(2, r0, r1, r2, r3)
+    r0, r1, r2, r3, big, _ = _lu_pivot(2, r0, r1, r2, r3)
     if big == 0.0:
         return np.nan, np.nan, np.nan, np.nan
     r3 = _lu_eliminate(2, r2, r3)
@@ -277,4 +277,85 @@ def lu_solve4(a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a
     x2 = (r2[4] - r2[3] * x3) / r2[2]
     x1 = ((r1[4] - r1[2] * x2) - r1[3] * x3) / r1[1]
     x0 = (((r0[4] - r0[1] * x1) - r0[2] * x2) - r0[3] * x3) / r0[0]
+    return x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _lu_store(c, pr, row):
+    """:func:`_lu_eliminate` keeping the multiplier in column c (the L factor), as
+    :func:`lu_factor_inplace` stores it; the fifth entry is left as it was."""
+    f = row[c] * (1.0 / pr[c])
+    a1, a2, a3 = row[1], row[2], row[3]
+    if f != 0.0:
+        if c < 1:
+            a1 = a1 - f * pr[1]
+        if c < 2:
+            a2 = a2 - f * pr[2]
+        a3 = a3 - f * pr[3]
+    if c == 0:
+        return (f, a1, a2, a3, row[4])
+    if c == 1:
+        return (row[0], f, a2, a3, row[4])
+    return (row[0], row[1], f, a3, row[4])
+
+
+@njit(cache=True, error_model="numpy")
+def lu_factor4(a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32,
+               a33):
+    """:func:`lu_factor_inplace` of a 4 x 4 matrix in scalars, bit for bit: (ok, rows, piv)
+    with rows the four factored rows (L below the diagonal, U on and above it) and piv the
+    row swaps; for :func:`lu_solve4_factored`, one factorisation and many right-hand sides."""
+    r0 = (a00, a01, a02, a03, 0.0)
+    r1 = (a10, a11, a12, a13, 0.0)
+    r2 = (a20, a21, a22, a23, 0.0)
+    r3 = (a30, a31, a32, a33, 0.0)
+    r0, r1, r2, r3, big0, p0 = _lu_pivot(0, r0, r1, r2, r3)
+    if big0 != 0.0:
+        r1 = _lu_store(0, r0, r1)
+        r2 = _lu_store(0, r0, r2)
+        r3 = _lu_store(0, r0, r3)
+    r0, r1, r2, r3, big1, p1 = _lu_pivot(1, r0, r1, r2, r3)
+    if big1 != 0.0:
+        r2 = _lu_store(1, r1, r2)
+        r3 = _lu_store(1, r1, r3)
+    r0, r1, r2, r3, big2, p2 = _lu_pivot(2, r0, r1, r2, r3)
+    if big2 != 0.0:
+        r3 = _lu_store(2, r2, r3)
+    ok = big0 != 0.0 and big1 != 0.0 and big2 != 0.0 and abs(r3[3]) != 0.0
+    return ok, (r0, r1, r2, r3), (p0, p1, p2)
+
+
+@njit(cache=True, error_model="numpy")
+def _swap_to(c, r, x0, x1, x2, x3):
+    """x with entries c and r exchanged (r >= c)."""
+    if r == c:
+        return x0, x1, x2, x3
+    if c == 0:
+        if r == 1:
+            return x1, x0, x2, x3
+        if r == 2:
+            return x2, x1, x0, x3
+        return x3, x1, x2, x0
+    if c == 1:
+        if r == 2:
+            return x0, x2, x1, x3
+        return x0, x3, x2, x1
+    return x0, x1, x3, x2
+
+
+@njit(cache=True, error_model="numpy")
+def lu_solve4_factored(rows, piv, b0, b1, b2, b3):
+    """:func:`lu_solve_inplace` with the factors of :func:`lu_factor4`, in scalars, bit for
+    bit (the swaps in order, then the forward and the backward substitution)."""
+    r0, r1, r2, r3 = rows
+    x0, x1, x2, x3 = _swap_to(0, piv[0], b0, b1, b2, b3)
+    x0, x1, x2, x3 = _swap_to(1, piv[1], x0, x1, x2, x3)
+    x0, x1, x2, x3 = _swap_to(2, piv[2], x0, x1, x2, x3)
+    x1 = x1 - r1[0] * x0
+    x2 = (x2 - r2[0] * x0) - r2[1] * x1
+    x3 = ((x3 - r3[0] * x0) - r3[1] * x1) - r3[2] * x2
+    x3 = x3 / r3[3]
+    x2 = (x2 - r2[3] * x3) / r2[2]
+    x1 = ((x1 - r1[2] * x2) - r1[3] * x3) / r1[1]
+    x0 = (((x0 - r0[1] * x1) - r0[2] * x2) - r0[3] * x3) / r0[0]
     return x0, x1, x2, x3

@@ -108,3 +108,38 @@ def test_tangent_equations_reuse_the_jacobians_solve_bit_for_bit():
         K.jacobian(t, Y[:8], p, J)
         np.testing.assert_array_equal(got[:8], f)
         assert got[-1] == sum(J[i, i] for i in range(8))
+
+
+def test_scalar_lu_factors_solve_bit_identically_to_the_array_lu():
+    rng = np.random.default_rng(3)
+    for trial in range(2000):
+        A = rng.standard_normal((4, 4))
+        if trial % 3 == 0:
+            A[0, 2] = A[1, 3] = A[2, 0] = A[3, 1] = 0.0
+        if trial % 5 == 0:
+            A[rng.integers(4), 0] = A[0, 0]
+        LU, piv = A.copy(), np.empty(4, dtype=np.int64)
+        assert L.lu_factor_inplace(LU, 4, piv)
+        ok, rows, pv = L.lu_factor4(*A.ravel())
+        assert ok
+        for _ in range(3):
+            b = rng.standard_normal(4)
+            x = b.copy()
+            L.lu_solve_inplace(LU, 4, piv, x)
+            np.testing.assert_array_equal(np.array(L.lu_solve4_factored(rows, pv, *b)), x)
+
+
+def test_scalar_spring_jacobian_is_bit_identical_to_the_array_form():
+    sc = load_scenario("fig09_bifurcation")
+    p = pack(sc).p
+    p[P.ANALYSIS_PATH] = 1.0
+    rng = np.random.default_rng(4)
+    y0 = np.array(sc.initial_state(), dtype=float)
+    for _ in range(1000):
+        y = y0 + 0.3 * rng.standard_normal(8)
+        t = float(rng.uniform(0.0, 100.0))
+        J, Jref, q, qref = np.empty((8, 8)), np.empty((8, 8)), np.empty(4), np.empty(4)
+        K._jacobian_spring(t, y, p, J, q)
+        K._jacobian_arrays(t, y, p, Jref, qref)
+        np.testing.assert_array_equal(J, Jref)
+        np.testing.assert_array_equal(q, qref)
