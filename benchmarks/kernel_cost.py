@@ -15,8 +15,8 @@ numba's Python dispatch nor of other processes' share of the core:
 * ``rhs_tangent``: ``kernel.rhs_tangent`` with 8 tangent vectors.
 
 Two columns for the kernel: its reference path (what ``simulate`` runs) and its analysis path
-(``p[ANALYSIS_PATH] = 1`` and ``kernel.rhs_analysis``: what the orbit diagrams, sections and
-exponents run). A module of the same equations given with ``--compare MODULE`` (a dotted
+(``p[ANALYSIS_PATH] = 1`` and ``kernel.analysis_rhs(p)``: what the orbit diagrams, sections
+and exponents run). A module of the same equations given with ``--compare MODULE`` (a dotted
 name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of the same signatures) is timed
 alongside on the reference parameter vector; that is how the numbers of the former
 ``analysis/rig_system`` were measured before it was folded into the kernel:
@@ -151,7 +151,9 @@ def main() -> int:
         p_analysis = p.copy()
         p_analysis[P.ANALYSIS_PATH] = 1.0
         # what pendulab.integrator.rig hands the integrator on this path
-        funcs = {fn: getattr(K, fn) for fn in names} | {"rhs": K.rhs_analysis}
+        # (the scenario class's own compiled form where the kernel has one)
+        pick = getattr(K, "analysis_rhs", lambda _: K.rhs_analysis)
+        funcs = {fn: getattr(K, fn) for fn in names} | {"rhs": pick(p_analysis)}
         columns.append(("kernel analysis", funcs, p_analysis))
     if args.compare:
         mod = importlib.import_module(args.compare)

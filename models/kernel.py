@@ -27,7 +27,13 @@ event. The hot path of
 :func:`rhs` (taut, smooth friction) computes the accelerations only, not the tensions;
 :func:`jacobian` factors the mass matrix once for the accelerations and all eight columns;
 :func:`rhs_tangent` adds k tangent vectors and the tr J integral (Lyapunov spectra).
-``benchmarks/kernel_cost.py`` measures the cost of each.
+The analysis path of the spring link allocates nothing per call (the scalar generated
+equations and ``linalg.lu_solve4`` / ``lu_factor4``, the array LU's operations in the same
+order: the same bits, ``tests/test_kernel_speed.py``); :func:`analysis_rhs` hands the
+integrator :func:`rhs_analysis_sine_tanh`, the Fig. 8 / 9 scenario class compiled without the
+branches on run-constant parameters, where it applies; the tangent equations take the state's
+rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the cost of each,
+``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
 """
 
 from __future__ import annotations
