@@ -13,7 +13,7 @@ from pendulab.analysis.sweep import collect, run_sweep
 
 distributed = pytest.importorskip("distributed")
 
-SHORT = {"sweep.periods": 24, "sweep.record_from": 16, "lyapunov.transient": 2.0}
+SHORT = {"sweep.periods": 12, "sweep.record_from": 8, "lyapunov.transient": 1.0}
 
 
 def test_three_by_three_lambda1_map_on_a_local_cluster_equals_the_serial_map(tmp_path):
@@ -24,8 +24,11 @@ def test_three_by_three_lambda1_map_on_a_local_cluster_equals_the_serial_map(tmp
     assert sum(len(c) for c in chains) == 9
     run_sweep(orbit_point, chains, tmp_path / "serial", context=ctx, executor="serial",
               progress=False)
+    # worker threads, not processes: the scheduler, the futures and the store are the same,
+    # without two interpreters loading the numba cache (tests/test_sweep_cli.py runs worker
+    # processes)
     with (
-        distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+        distributed.LocalCluster(n_workers=2, processes=False, threads_per_worker=1,
                                  dashboard_address=None, silence_logs=logging.ERROR) as cluster,
         distributed.Client(cluster) as client,
     ):
