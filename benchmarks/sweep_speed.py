@@ -120,21 +120,25 @@ def scipy_vs_compiled(omegas, periods: int) -> list[dict]:
         sc = load_scenario(SCENARIO, {"excitation.omega": om})
         T = 2 * math.pi / om
         t_eval = np.arange(1, periods + 1) * T
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         sol = solve_ivp(python_rhs(sc), (0.0, t_eval[-1]), np.array(sc.initial_state()),
                         method="RK45", t_eval=t_eval, rtol=sc.simulation.rtol,
                         atol=sc.simulation.atol)
-        t_scipy = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t_scipy, cpu_scipy = time.perf_counter() - t0, time.thread_time() - c0
+        t0, c0 = time.perf_counter(), time.thread_time()
         res = stroboscopic_map(sc, periods=periods, record_from=0)
-        t_comp = time.perf_counter() - t0
+        t_comp, cpu_comp = time.perf_counter() - t0, time.thread_time() - c0
+        # both run in this thread: the CPU-time ratio does not count other processes' share
+        # of the cores, which on a loaded machine swings the wall-time ratio by 3x
         rows.append({"omega": om, "periods": periods, "scipy_s": t_scipy,
                      "scipy_nfev": int(sol.nfev), "compiled_s": t_comp,
                      "compiled_nrhs": res.n_rhs, "ratio": t_scipy / t_comp,
+                     "scipy_cpu_s": cpu_scipy, "compiled_cpu_s": cpu_comp,
+                     "cpu_ratio": cpu_scipy / cpu_comp,
                      "l1_last_scipy": float(sol.y[0, -1]), "l1_last_compiled": float(res.y[-1, 0])})
         print(f"omega {om}: scipy RK45 + Python RHS {t_scipy:.1f} s ({sol.nfev} RHS), "
-              f"compiled {t_comp:.2f} s ({res.n_rhs} RHS): ratio {t_scipy / t_comp:.0f}x",
-              flush=True)
+              f"compiled {t_comp:.2f} s ({res.n_rhs} RHS): ratio {t_scipy / t_comp:.0f}x "
+              f"wall, {cpu_scipy / cpu_comp:.0f}x CPU", flush=True)
     return rows
 
 
@@ -268,6 +272,7 @@ def main() -> None:
         rows = scipy_vs_compiled([8.168, 8.908], args.scipy_periods)
         summary["scipy"] = rows
         summary["scipy_ratio_min"] = min(r["ratio"] for r in rows)
+        summary["scipy_cpu_ratio_min"] = min(r["cpu_ratio"] for r in rows)
     summary["load_avg_end"] = os.getloadavg()
     print(json.dumps(summary, indent=1))
     if args.json:
