@@ -540,35 +540,25 @@ def _jacobian_spring(t, y, p, J, qdd_out):
     qdd_out[0], qdd_out[1], qdd_out[2], qdd_out[3] = q0, q1, q2, q3
     for j in range(4):
         J[j, 4 + j] = 1.0
+    c = np.empty(4)
     # column m: A^-1 (db/dx_m - dA/dx_m qdd), summed as in _jacobian_arrays
     for m in range(8):
-        c0 = _column_entry(0, m, db_dy, dA_dy, dA_df, db_df, db_dF, q0, q1, q2, q3, df1, df2,
-                           dF_dyM)
-        c1 = _column_entry(1, m, db_dy, dA_dy, dA_df, db_df, db_dF, q0, q1, q2, q3, df1, df2,
-                           dF_dyM)
-        c2 = _column_entry(2, m, db_dy, dA_dy, dA_df, db_df, db_dF, q0, q1, q2, q3, df1, df2,
-                           dF_dyM)
-        c3 = _column_entry(3, m, db_dy, dA_dy, dA_df, db_df, db_dF, q0, q1, q2, q3, df1, df2,
-                           dF_dyM)
-        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c0, c1, c2, c3)
+        for i in range(4):
+            c[i] = (((db_dy[i, m] - dA_dy[i, 0, m] * q0) - dA_dy[i, 1, m] * q1)
+                    - dA_dy[i, 2, m] * q2) - dA_dy[i, 3, m] * q3
+        if m == 4:  # l1' column: the friction coefficients depend on the cable speeds
+            for i in range(4):
+                acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
+                acc = acc - (dA_df[i, 0, 0] * df1 + dA_df[i, 0, 1] * df2) * q0
+                acc = acc - (dA_df[i, 1, 0] * df1 + dA_df[i, 1, 1] * df2) * q1
+                acc = acc - (dA_df[i, 2, 0] * df1 + dA_df[i, 2, 1] * df2) * q2
+                acc = acc - (dA_df[i, 3, 0] * df1 + dA_df[i, 3, 1] * df2) * q3
+                c[i] += acc
+        if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
+            for i in range(4):
+                c[i] += db_dF[i] * (-dF_dyM)
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[0], c[1], c[2], c[3])
         J[4, m], J[5, m], J[6, m], J[7, m] = x0, x1, x2, x3
-
-
-@njit(cache=True, error_model="numpy")
-def _column_entry(i, m, db_dy, dA_dy, dA_df, db_df, db_dF, q0, q1, q2, q3, df1, df2, dF_dyM):
-    """Row i of db/dx_m - dA/dx_m qdd (spring link), in _jacobian_arrays's order of sums."""
-    c = (((db_dy[i, m] - dA_dy[i, 0, m] * q0) - dA_dy[i, 1, m] * q1)
-         - dA_dy[i, 2, m] * q2) - dA_dy[i, 3, m] * q3
-    if m == 4:  # l1' column: the friction coefficients depend on the cable speeds
-        acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
-        acc = acc - (dA_df[i, 0, 0] * df1 + dA_df[i, 0, 1] * df2) * q0
-        acc = acc - (dA_df[i, 1, 0] * df1 + dA_df[i, 1, 1] * df2) * q1
-        acc = acc - (dA_df[i, 2, 0] * df1 + dA_df[i, 2, 1] * df2) * q2
-        acc = acc - (dA_df[i, 3, 0] * df1 + dA_df[i, 3, 1] * df2) * q3
-        c += acc
-    if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
-        c += db_dF[i] * (-dF_dyM)
-    return c
 
 
 @njit(cache=True, error_model="numpy")
