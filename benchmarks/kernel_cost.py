@@ -14,10 +14,11 @@ numba's Python dispatch nor of other processes' share of the core:
 * ``events``: ``kernel.events`` (every accepted step, every Brent iteration);
 * ``rhs_tangent``: ``kernel.rhs_tangent`` with 8 tangent vectors.
 
-Two columns for the kernel: its reference path (what ``simulate`` runs) and its analysis path
+Three columns for the kernel: its reference path (what ``simulate`` runs), its analysis path
 (``p[ANALYSIS_PATH] = 1`` and ``kernel.analysis_rhs(p)``: what the orbit diagrams, sections
-and exponents run). A module of the same equations given with ``--compare MODULE`` (a dotted
-name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of the same signatures) is timed
+and exponents run) and the analysis path's array form (its former code, kept as the
+reference of ``tests/test_kernel_speed.py``). A module of the same equations given with
+``--compare MODULE`` (a dotted name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of the same signatures) is timed
 alongside on the reference parameter vector; that is how the numbers of the former
 ``analysis/rig_system`` were measured before it was folded into the kernel:
 
@@ -118,6 +119,34 @@ def _loop_tangent(f, ts, ys, p, reps):
     return acc
 
 
+@njit(error_model="numpy")
+def _array_rhs(t, y, p, mode, dydt):
+    K._rhs_analysis_arrays(t, y, p, dydt)
+
+
+@njit(error_model="numpy")
+def _array_jacobian(t, y, p, J):
+    K._jacobian_arrays(t, y, p, J, np.empty(4))
+
+
+@njit(error_model="numpy")
+def _array_tangent(t, Y, p, mode, dYdt):
+    # the tangent equations as they were before the shared solve: rhs, then the Jacobian
+    k = (Y.size - 9) // 8
+    K._rhs_analysis_arrays(t, Y[:8], p, dYdt[:8])
+    J = np.empty((8, 8))
+    K._jacobian_arrays(t, Y[:8], p, J, np.empty(4))
+    tr = 0.0
+    for i in range(8):
+        tr += J[i, i]
+        for c in range(k):
+            acc = 0.0
+            for j in range(8):
+                acc += J[i, j] * Y[8 + j * k + c]
+            dYdt[8 + i * k + c] = acc
+    dYdt[Y.size - 1] = tr
+
+
 LOOPS = {"rhs": _loop_rhs, "jacobian": _loop_jacobian, "events": _loop_events,
          "rhs_tangent": _loop_tangent}
 
@@ -155,6 +184,12 @@ def main() -> int:
         pick = getattr(K, "analysis_rhs", lambda _: K.rhs_analysis)
         funcs = {fn: getattr(K, fn) for fn in names} | {"rhs": pick(p_analysis)}
         columns.append(("kernel analysis", funcs, p_analysis))
+        if hasattr(K, "_rhs_analysis_arrays"):
+            # the analysis path's array form (temporaries per call), kept as the reference
+            # its allocation-free scalar forms are tested against
+            columns.append(("analysis arrays", {"rhs": _array_rhs, "jacobian": _array_jacobian,
+                                                "events": K.events,
+                                                "rhs_tangent": _array_tangent}, p_analysis))
     if args.compare:
         mod = importlib.import_module(args.compare)
         columns.append((args.compare.rsplit(".", 1)[-1],
