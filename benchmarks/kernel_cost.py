@@ -19,8 +19,8 @@ Three columns for the kernel: its reference path (what ``simulate`` runs), its a
 and exponents run) and the analysis path's array form (its former code, kept as the
 reference of ``tests/test_kernel_speed.py``). A module of the same equations given with
 ``--compare MODULE`` (a dotted name with ``rhs``, ``events``, ``jacobian``, ``rhs_tangent`` of
-the same signatures) is timed alongside on the reference parameter vector; that is how the numbers of the former
-``analysis/rig_system`` were measured before it was folded into the kernel:
+the same signatures) is timed alongside on the reference parameter vector; that is how the
+numbers of the former ``analysis/rig_system`` were measured before it was folded into the kernel:
 
     git worktree add --detach ../base 9ce4905   # the last commit with analysis/rig_system.py
     cp benchmarks/kernel_cost.py ../base/benchmarks/   # then, in ../base with its own venv:
