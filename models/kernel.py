@@ -27,10 +27,18 @@ event. The hot path of
 :func:`rhs` (taut, smooth friction) computes the accelerations only, not the tensions;
 :func:`jacobian` factors the mass matrix once for the accelerations and all eight columns;
 :func:`rhs_tangent` adds k tangent vectors and the tr J integral (Lyapunov spectra).
-``benchmarks/kernel_cost.py`` measures the cost of each.
+The analysis path of the spring link allocates nothing per call (the scalar generated
+equations and ``linalg.lu_solve4`` / ``lu_factor4``, the array LU's operations in the same
+order: the same bits, ``tests/test_kernel_speed.py``); :func:`analysis_rhs` hands the
+integrator :func:`rhs_analysis_sine_tanh`, the Fig. 8 / 9 scenario class compiled without the
+branches on run-constant parameters, where it applies; the tangent equations take the state's
+rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the cost of each,
+``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -54,7 +62,10 @@ from pendulab.models.generated.equations import (
     pulley_tensions,
 )
 from pendulab.models.linalg import (
+    lu_factor4,
     lu_factor_inplace,
+    lu_solve4,
+    lu_solve4_factored,
     lu_solve_inplace,
     solve_spd_inplace,
     solve_sym2,
@@ -142,21 +153,8 @@ def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
 
 
 @njit(cache=True, error_model="numpy")
-def rhs_analysis(t, y, p, mode, dydt):
-    """:func:`rhs` on the analysis path: taut cable, smooth friction, one pivoted LU.
-
-    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
-    (``linalg.solve_sym4``, the reference trajectories, the faster one) and, where
-    ``p[ANALYSIS_PATH] = 1`` (set by ``pendulab.integrator.rig`` for the analyses of a
-    smooth-friction, bilateral-cable rig), this pivoted LU of the array form (orbit diagrams,
-    sections, Lyapunov spectra). They agree to round-off, but the Fig. 9 orbits amplify one ulp
-    of the start into 8 mm - 0.3 m of the stroboscopic samples within 300 periods (omega = 8.1
-    / 8.9), so each keeps the arithmetic its recorded numbers were computed with. :func:`rhs`
-    comes here when the flag is set (``mode`` is 0 on this path); ``pendulab.integrator.rig``
-    hands this function to the integrator itself, since the general rhs's branches in front of
-    it cost 15-20 % of a call through the integrator's function pointer
-    (``benchmarks/kernel_cost.py``).
-    """
+def _rhs_analysis_arrays(t, y, p, dydt):
+    """:func:`rhs_analysis` of the reduced connections: the pivoted LU on arrays."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
@@ -177,6 +175,109 @@ def rhs_analysis(t, y, p, mode, dydt):
         q = ACTIVE_TABLE[conn, j]
         dydt[q] = y[4 + q]
         dydt[4 + q] = b[j]
+
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_analysis_spring(t, y, p, dydt):
+    """:func:`rhs_analysis` of the spring link without arrays: the scalar generated equations
+    and ``linalg.lu_solve4``, the same operations as the array form (the full matrix with its
+    structural zeros, the same pivots), so the same numbers to the last bit."""
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    M = p[P.M]
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
+     b0, b1, b2, b3) = eom_spring_scalars(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+        p[P.ND], p[P.CS])
+    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33, b0, b1, b2, b3)
+    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
+        for i in range(8):
+            dydt[i] = np.nan
+    else:
+        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
+    for i in range(8, y.size):
+        dydt[i] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_analysis_sine_tanh(t, y, p, mode, dydt):
+    """:func:`rhs_analysis` of one scenario class compiled on its own: spring link, sine
+    slider, coils off, tanh Coulomb + viscous friction, taut bilateral cable (the Fig. 8 / 9
+    rig, every point of their sweeps). The same operations as the general function, bit for
+    bit (``tests/test_kernel_speed.py``), without the branches on the excitation kind, the
+    coils and the friction law, whose calls through the integrator's function pointer cost
+    ~10 % (``benchmarks/kernel_cost.py``). :func:`analysis_rhs` picks it."""
+    f0, w = p[P.EXC_PRM], p[P.EXC_PRM + 1]
+    ph = w * t + p[P.EXC_PRM + 2]
+    X0d = f0 * w * math.cos(ph)
+    X0dd = -f0 * w * w * math.sin(ph)
+    eps, mu1, mu2 = p[P.EPS], p[P.MU1], p[P.MU2]
+    f1 = mu1 * math.tanh((p[P.CS] * X0d + y[4]) / eps)
+    f2 = mu2 * math.tanh(y[4] / eps)
+    M = p[P.M]
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
+     b0, b1, b2, b3) = eom_spring_scalars(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, 0.0, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+        p[P.ND], p[P.CS])
+    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33, b0, b1, b2, b3)
+    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
+        for i in range(8):
+            dydt[i] = np.nan
+    else:
+        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
+    for i in range(8, y.size):
+        dydt[i] = 0.0
+
+
+def analysis_rhs(p: np.ndarray):
+    """The compiled analysis-path right-hand side for the parameter vector ``p``: the
+    specialised :func:`rhs_analysis_sine_tanh` where its scenario class holds, else the
+    general :func:`rhs_analysis` (the same numbers either way)."""
+    if (p[P.CONNECTION] == 0.0 and int(p[P.EXC_KIND]) == 1 and p[P.COILS_ON] == 0.0
+            and p[P.FRICTION] == P.FRICTION_COULOMB_VISCOUS):
+        return rhs_analysis_sine_tanh
+    return rhs_analysis
+
+
+@njit(cache=True, error_model="numpy")
+def slider_position(t, p):
+    """X0(t) (m) alone: what the bound events need, without the rates' trigonometry."""
+    if int(p[P.EXC_KIND]) == 1:
+        return p[P.EXC_PRM] * math.sin(p[P.EXC_PRM + 1] * t + p[P.EXC_PRM + 2])
+    X0, _, _ = excitation(t, p)
+    return X0
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_analysis(t, y, p, mode, dydt):
+    """:func:`rhs` on the analysis path: taut cable, smooth friction, one pivoted LU.
+
+    One set of equations, two arithmetics: the scalar LDL^T of the symmetric mass matrix
+    (``linalg.solve_sym4``, the reference trajectories, the faster one) and, where
+    ``p[ANALYSIS_PATH] = 1`` (set by ``pendulab.integrator.rig`` for the analyses of a
+    smooth-friction, bilateral-cable rig), this pivoted LU of the array form (orbit diagrams,
+    sections, Lyapunov spectra). They agree to round-off, but the Fig. 9 orbits amplify one ulp
+    of the start into 8 mm - 0.3 m of the stroboscopic samples within 300 periods (omega = 8.1
+    / 8.9), so each keeps the arithmetic its recorded numbers were computed with. :func:`rhs`
+    comes here when the flag is set (``mode`` is 0 on this path); ``pendulab.integrator.rig``
+    hands this function to the integrator itself, since the general rhs's branches in front of
+    it cost 15-20 % of a call through the integrator's function pointer
+    (``benchmarks/kernel_cost.py``).
+    """
+    if p[P.CONNECTION] == 0.0:
+        _rhs_analysis_spring(t, y, p, dydt)
+    else:
+        _rhs_analysis_arrays(t, y, p, dydt)
 
 
 @njit(cache=True, error_model="numpy")
@@ -316,7 +417,7 @@ def section_value(y, p):
 
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
-    X0, X0d, X0dd = excitation(t, p)
+    X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
@@ -393,6 +494,77 @@ def jump(t, y, p, mode, k):
 def jacobian(t, y, p, J):
     """d f / d y (8 x 8) of the taut rig with smooth friction, from the generated derivatives:
     one LU of the mass matrix serves the accelerations and all columns."""
+    _jacobian_and_qdd(t, y, p, J, np.empty(4))
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_and_qdd(t, y, p, J, qdd_out):
+    """:func:`jacobian` into J, and q'' of the active coordinates into qdd_out (4,): the
+    solve the Jacobian needs anyway is the analysis path's right-hand side (the same matrix,
+    the same pivoted LU), so the tangent equations need not solve a second time."""
+    if p[P.CONNECTION] == 0.0:
+        _jacobian_spring(t, y, p, J, qdd_out)
+    else:
+        _jacobian_arrays(t, y, p, J, qdd_out)
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_spring(t, y, p, J, qdd_out):
+    """:func:`_jacobian_arrays` of the spring link with the mass matrix, its factors and the
+    nine solves in scalars (``linalg.lu_factor4``: the same operations): five temporary
+    arrays fewer per call of the tangent equations."""
+    X0, X0d, X0dd = excitation(t, p)
+    Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
+    M = p[P.M]
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
+     b0, b1, b2, b3) = eom_spring_scalars(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+        p[P.ND], p[P.CS])
+    dA_dy, db_dy, dA_df, db_df, db_dF = _jac(0, y, X0d, X0dd, Fem, f1, f2, p)
+    for i in range(8):
+        for j in range(8):
+            J[i, j] = 0.0
+    ok, rows, piv = lu_factor4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33)
+    if not ok:  # a singular A: NaN, as in rhs_analysis
+        for i in range(8):
+            for j in range(8):
+                J[i, j] = np.nan
+        for j in range(4):
+            qdd_out[j] = np.nan
+        return
+    q0, q1, q2, q3 = lu_solve4_factored(rows, piv, b0, b1, b2, b3)
+    qdd_out[0], qdd_out[1], qdd_out[2], qdd_out[3] = q0, q1, q2, q3
+    for j in range(4):
+        J[j, 4 + j] = 1.0
+    c = np.empty(4)
+    # column m: A^-1 (db/dx_m - dA/dx_m qdd), summed as in _jacobian_arrays
+    for m in range(8):
+        for i in range(4):
+            c[i] = (((db_dy[i, m] - dA_dy[i, 0, m] * q0) - dA_dy[i, 1, m] * q1)
+                    - dA_dy[i, 2, m] * q2) - dA_dy[i, 3, m] * q3
+        if m == 4:  # l1' column: the friction coefficients depend on the cable speeds
+            for i in range(4):
+                acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
+                acc = acc - (dA_df[i, 0, 0] * df1 + dA_df[i, 0, 1] * df2) * q0
+                acc = acc - (dA_df[i, 1, 0] * df1 + dA_df[i, 1, 1] * df2) * q1
+                acc = acc - (dA_df[i, 2, 0] * df1 + dA_df[i, 2, 1] * df2) * q2
+                acc = acc - (dA_df[i, 3, 0] * df1 + dA_df[i, 3, 1] * df2) * q3
+                c[i] += acc
+        if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
+            for i in range(4):
+                c[i] += db_dF[i] * (-dF_dyM)
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[0], c[1], c[2], c[3])
+        J[4, m], J[5, m], J[6, m], J[7, m] = x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_arrays(t, y, p, J, qdd_out):
+    """The Jacobian and q'' on arrays: the reduced connections (and the reference the scalar
+    spring form is tested against)."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
@@ -410,10 +582,13 @@ def jacobian(t, y, p, J):
         for i in range(8):
             for j in range(8):
                 J[i, j] = np.nan
+        for j in range(4):
+            qdd_out[j] = np.nan
         return
     qdd = b.copy()
     lu_solve_inplace(A, n, piv, qdd)
     for j in range(n):
+        qdd_out[j] = qdd[j]
         J[idx[j], 4 + idx[j]] = 1.0
     col_rhs = np.empty(n)
     # d qdd / d x_m = A^-1 (db/dx_m - dA/dx_m qdd): the chain rule of A qdd = b; reduced state
@@ -451,12 +626,25 @@ def rhs_tangent(t, Y, p, mode, dYdt):
     phase-space contraction rate, so the sum of the exponents can be checked against it
     (Liouville) to integration accuracy. Taut rig, smooth friction (as :func:`jacobian`)."""
     k = (Y.size - 9) // 8
+    J = np.empty((8, 8))
     if p[P.ANALYSIS_PATH] == 1.0:
-        rhs_analysis(t, Y[:8], p, mode, dYdt[:8])
+        # the Jacobian's LU is rhs_analysis's: its q'' are the state's rates, bit for bit
+        conn = int(p[P.CONNECTION])
+        qdd = np.empty(4)
+        _jacobian_and_qdd(t, Y[:8], p, J, qdd)
+        for i in range(8):
+            dYdt[i] = 0.0
+        if np.isnan(J[0, 0]):  # a zero pivot, as rhs_analysis
+            for i in range(8):
+                dYdt[i] = np.nan
+        else:
+            for j in range(N_ACTIVE[conn]):
+                q = ACTIVE_TABLE[conn, j]
+                dYdt[q] = Y[4 + q]
+                dYdt[4 + q] = qdd[j]
     else:
         rhs(t, Y[:8], p, mode, dYdt[:8])
-    J = np.empty((8, 8))
-    jacobian(t, Y[:8], p, J)
+        jacobian(t, Y[:8], p, J)
     tr = 0.0
     for i in range(8):
         tr += J[i, i]
