@@ -37,9 +37,11 @@ the tangent vectors with ``tangent_control=False``."""
 
 
 def analysis_path(scenario) -> bool:
-    """True where the kernel's analysis path exists: smooth friction, bilateral cable."""
-    return (scenario.friction.model in ("none", "coulomb_viscous")
-            and scenario.rig.cable == "bilateral")
+    """True where the kernel's analysis path exists: smooth friction, bilateral cable, no
+    m1-m2 rope that can go slack."""
+    r = scenario.rig
+    return (scenario.friction.model in ("none", "coulomb_viscous") and r.cable == "bilateral"
+            and not (r.connection == "cable" and r.link == "unilateral"))
 
 
 def rig_equations(scenario, section=None, *, analysis: bool = False, tangents: int = 0,
@@ -61,8 +63,9 @@ def rig_equations(scenario, section=None, *, analysis: bool = False, tangents: i
     if tangents and not analysis_path(scenario):
         raise ScenarioError(
             "the variational equations cover friction.model 'none'/'coulomb_viscous' with "
-            f"rig.cable = 'bilateral'; got friction.model = {scenario.friction.model!r}, "
-            f"rig.cable = {scenario.rig.cable!r}")
+            "rig.cable = 'bilateral' (and rig.link = 'bilateral' for rig.connection = 'cable'); "
+            f"got friction.model = {scenario.friction.model!r}, rig.cable = "
+            f"{scenario.rig.cable!r}, rig.link = {scenario.rig.link!r}")
     if tangents and rhs is not None:
         raise ValueError("tangents are integrated with the kernel's own right-hand side only")
     packed = pack(scenario, section)

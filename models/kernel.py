@@ -53,6 +53,7 @@ from pendulab.models.generated.equations import (
     jac_spring,
     pulley_tensions,
 )
+from pendulab.models.jerk import JERK_CABLE, JERK_LINK, N_JERK, jerk
 from pendulab.models.linalg import (
     lu_factor_inplace,
     lu_solve_inplace,
@@ -67,6 +68,7 @@ from pendulab.models.rig_terms import (
     active_indices,
     cable_speeds,
     excitation,
+    slack_link_scalars,
     solenoid,
     taut_equations,
     taut_yM,
@@ -74,11 +76,14 @@ from pendulab.models.rig_terms import (
 )
 
 SLACK = 1
+# the m1-m2 rope of connection "cable" (p[LINK_UNILATERAL] = 1) is slack: m2 moves freely at the
+# distance l20 + l2 (l2 < 0) from m1, the spring connection's equations with k = c = 0
+LINK_SLACK = 32
 # The stick-slip law's mode bits (STICK1, STICK2, NEG1, NEG2; STICK = STICK1 | STICK2) live in
 # models/friction/stick_slip.py, next to the law.
-N_EVENTS = 6
-EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2 = range(6)
-DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1], dtype=np.int64)
+N_EVENTS = 7
+EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2, EV_LINK = range(7)
+DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1, -1], dtype=np.int64)
 # status codes returned through jump (as negative numbers)
 STATUS_L1_LOWER = 1
 STATUS_L1_UPPER = 2
@@ -248,6 +253,8 @@ def accelerations(t, y, p, mode):
 
     In SLACK mode the cable carries nothing: T0 = T_R = 0 and m1, m2 move as if M = 0.
     """
+    if mode & LINK_SLACK:
+        return _link_slack_accelerations(t, y, p, mode)
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
@@ -276,7 +283,7 @@ def rhs(t, y, p, mode, dydt):
     if p[P.ANALYSIS_PATH] == 1.0:
         rhs_analysis(t, y, p, mode, dydt)
         return
-    if mode & SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+    if mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
         qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
         for i in range(4):
             dydt[4 + i] = qdd[i]
@@ -327,6 +334,8 @@ def events(t, y, p, mode, g):
         g[1] = p[P.LN] - p[P.S] - X0 - y[0]
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
             _ss_events(t, y, p, mode, g)
+        elif mode & LINK_SLACK:
+            g[2] = accelerations(t, y, p, mode)[1]  # T0 with m2 free
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
@@ -339,30 +348,19 @@ def events(t, y, p, mode, g):
         g[4] = 1.0
         g[5] = 1.0
     g[3] = section_value(y, p)
+    g[EV_LINK] = link_event_value(t, y, p, mode)
 
 
 @njit(cache=True, error_model="numpy")
 def retension(t, y, p):
-    """Inelastic jerk that makes the cable inextensible again: y changed in place.
+    """Inelastic jerk that makes the cable inextensible again (m1-m2 link taut): y changed in
+    place.
 
-    Generalized velocities (q', yM') jump by -A^-1 G^T lam so that the cable's rate
-    G (q', yM') + X0' = 0 afterwards; A is block-diag(A_slack(q), M), G = [1, 0, 0, 0, 1].
+    Generalized velocities (q', yM') jump by -A^-1 G^T J so that the cable's rate
+    yM' + X0' + l1' = 0 afterwards; A is block-diag(A_slack(q), M), the impulse J0 on M and
+    P J0 on m1 with the pulleys' impulsive friction ratio P (``models/jerk.py``).
     """
-    conn = int(p[P.CONNECTION])
-    X0, X0d, X0dd = excitation(t, p)
-    A, b = _eom(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0)
-    idx = active_indices(conn)
-    n = idx.size
-    e0 = np.zeros(n)
-    e0[0] = 1.0
-    w = solve(A, e0, y, p)  # A^-1 G_q^T (l1 is the first active coordinate)
-    iy = int(p[P.IDX_YM])
-    M = p[P.M]
-    rate = y[4] + y[iy + 1] + X0d
-    lam = rate / (w[0] + 1.0 / M)
-    for j in range(n):
-        y[4 + idx[j]] -= w[j] * lam
-    y[iy + 1] -= lam / M
+    jerk(t, y, p, True, False, JERK_CABLE, np.empty(N_JERK))
 
 
 @njit(cache=True, error_model="numpy")
@@ -377,7 +375,7 @@ def jump(t, y, p, mode, k):
         X0, X0d, X0dd = excitation(t, p)
         iy = int(p[P.IDX_YM])
         if mode & SLACK:
-            retension(t, y, p)
+            jerk(t, y, p, True, (mode & LINK_SLACK) != 0, JERK_CABLE, np.empty(N_JERK))
             y[iy] = 0.0
             y[iy + 1] = 0.0
             return mode & ~SLACK
@@ -386,6 +384,17 @@ def jump(t, y, p, mode, k):
         return mode | SLACK
     if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == P.FRICTION_STICK_SLIP:
         return _ss_jump(t, y, p, mode, k)
+    if k == EV_LINK and p[P.LINK_UNILATERAL] == 1.0:
+        if mode & LINK_SLACK:
+            jerk(t, y, p, (mode & SLACK) != 0, True, JERK_LINK, np.empty(N_JERK))
+            y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0
+            y[5] = 0.0
+            taut = mode & ~LINK_SLACK
+            qdd, _, _, _, _, _ = accelerations(t, y, p, taut)
+            if link_tension(t, y, p, taut, qdd) < 0.0:
+                return mode  # the rope would have to push: m2 leaves again at once
+            return taut
+        return mode | LINK_SLACK  # l2 = l2' = 0 at the switch: m2 leaves continuously
     return mode
 
 
@@ -478,7 +487,10 @@ def energy(t, y, p, mode):
     m1, m2, l20, k, c, g = p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
     s, Ln, d1, d2, nd, cs = p[P.S], p[P.LN], p[P.D1], p[P.D2], p[P.ND], p[P.CS]
     M = 0.0 if mode & SLACK else p[P.M]
-    if conn == 0:
+    if mode & LINK_SLACK:  # m2 free at the distance l20 + l2: no link energy
+        E = energy_spring(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0, X0d,
+                          M, m1, m2, l20, 0.0, 0.0, g, s, Ln, d1, d2, nd, cs)
+    elif conn == 0:
         E = energy_spring(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0, X0d,
                           M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
     elif conn == 1:
@@ -542,3 +554,84 @@ def friction_jump(phi1, l1d, X0d, T0n, p):
     y[4] = l1d
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
     return tension_jump(phi1, l1d, X0d, f1, f2, T0n, p)
+
+
+# The m1-m2 rope of connection "cable" (rig.link = "unilateral", p[LINK_UNILATERAL] = 1): taut it
+# is the rigid link of the cable connection, slack (mode LINK_SLACK) m2 is free. Event EV_LINK:
+# the rope's tension falls through 0 (taut -> slack), l2 rises through 0, i.e. the distance
+# m1-m2 reaches l20 (slack -> taut, an inelastic jerk: models/jerk.py).
+
+
+@njit(cache=True, error_model="numpy")
+def _link_slack_qdd(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """q'' (4,) into qdd with the m1-m2 rope slack (:func:`rig_terms.slack_link_scalars`); NaN
+    where the mass matrix is singular (l1 = 0 or m2 at m1)."""
+    if y[0] == 0.0 or not np.isfinite(y[0]) or p[P.L20] + y[1] == 0.0:
+        qdd[:] = np.nan
+        return
+    e = slack_link_scalars(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2)
+    x0, x1, x2, x3 = solve_sym4(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8],
+                                e[9], e[10], e[11], e[12], e[13])
+    qdd[0], qdd[1], qdd[2], qdd[3] = x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _link_slack_accelerations(t, y, p, mode):
+    """:func:`accelerations` with the m1-m2 rope slack (smooth friction laws)."""
+    X0, X0d, X0dd = excitation(t, p)
+    qdd = np.zeros(4)
+    if mode & SLACK:
+        Fem, _ = solenoid(t, y[int(p[P.IDX_YM])], p)
+        _link_slack_qdd(y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
+        return qdd, 0.0, 0.0, Fem, 0.0, 0.0
+    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
+    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    _link_slack_qdd(y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
+    M, g = p[P.M], p[P.G]
+    T0 = M * (g + X0dd + qdd[0]) - Fem
+    T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
+    T_R = tension_jump(y[2], y[4], X0d, f1, f2, T0n, p)
+    return qdd, T0, T_R, Fem, f1, f2
+
+
+@njit(cache=True, error_model="numpy")
+def link_tension(t, y, p, mode, qdd):
+    """Tension (N) of the taut m1-m2 link of connection "cable", given the accelerations qdd
+    (4,) of that mode: the constraint force the rigid link carries, from the l2 row of the
+    spring connection's equations at l2 = l2' = 0 (A[1] q'' - b[1] = -T: a tension pulls l2
+    shorter). 0 while the rope is slack."""
+    if mode & LINK_SLACK:
+        return 0.0
+    X0, X0d, X0dd = excitation(t, p)
+    # the l2 row holds no M, no F_em and no friction (they act on l1 only)
+    e = slack_link_scalars(y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0)
+    return e[11] - (e[1] * qdd[0] + e[4] * qdd[1] + e[5] * qdd[2] + e[6] * qdd[3])
+
+
+@njit(cache=True, error_model="numpy")
+def link_event_value(t, y, p, mode):
+    """Event EV_LINK: the taut rope's tension (N), or -l2 (m) while it is slack; 1.0 (never
+    zero) for the spring link, no link or the bilateral rod."""
+    if p[P.LINK_UNILATERAL] != 1.0:
+        return 1.0
+    if mode & LINK_SLACK:
+        return -y[1]
+    qdd, _, _, _, _, _ = accelerations(t, y, p, mode)
+    return link_tension(t, y, p, mode, qdd)
+
+
+@njit(cache=True, error_model="numpy")
+def link_tensions(ts, ys, modes, p, out):
+    """The m1-m2 link's tension (N) per output sample into out (n,): the rigid link's
+    constraint force for connection "cable" (0 while its rope is slack), k l2 + c l2' for the
+    spring link, 0 without m2."""
+    conn = int(p[P.CONNECTION])
+    for i in range(ts.size):
+        y = ys[i]
+        if conn == 0:
+            out[i] = p[P.K] * y[1] + p[P.C] * y[5]
+        elif conn == 1:
+            qdd, _, _, _, _, _ = accelerations(ts[i], y, p, modes[i])
+            out[i] = link_tension(ts[i], y, p, modes[i], qdd)
+        else:
+            out[i] = 0.0

@@ -41,6 +41,9 @@ SS_LINKED = 59
 ANALYSIS_PATH = 60
 # l1's lower bound (m): the moving pulley's radius plus m1's radius (scenario Rig.l1_min)
 L1_MIN = 61
+# 1 when the m1-m2 link of connection "cable" is a rope (rig.link = "unilateral"): it goes slack
+# (mode LINK_SLACK of models.kernel) when its tension falls through 0
+LINK_UNILATERAL = 62
 TABLE = 64  # spline coefficients start here: 4 per interval
 
 CONNECTION_CODES = {"spring": 0, "cable": 1, "none": 2}
@@ -96,6 +99,7 @@ def pack(scenario, section=None) -> Packed:
     head[EPS] = f.eps
     head[LINK_STIFFNESS] = r.link_cable_stiffness
     head[L1_MIN] = r.l1_min
+    head[LINK_UNILATERAL] = 1.0 if (r.connection == "cable" and r.link == "unilateral") else 0.0
     from pendulab.models.actuators.excitation import excitation_from_scenario
 
     kind, prm = excitation_from_scenario(scenario).kernel_params()

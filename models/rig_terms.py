@@ -17,7 +17,13 @@ from numba import njit
 from pendulab.models import parameters as P
 from pendulab.models.actuators.crank import servo_sine_slider
 from pendulab.models.actuators.solenoid import current_fraction
-from pendulab.models.generated.equations import eom_cable, eom_none, eom_spring, pulley_tensions
+from pendulab.models.generated.equations import (
+    eom_cable,
+    eom_none,
+    eom_spring,
+    eom_spring_scalars,
+    pulley_tensions,
+)
 
 
 @njit(cache=True, error_model="numpy")
@@ -109,3 +115,37 @@ def tension_jump(phi1, l1d, X0d, f1, f2, T0n, p):
     normal tension T0n (N), phi1 (rad), l1' and X0' (m/s): the two-pulley law."""
     P1, Q1, P2, Q2 = pulley_tensions(phi1, l1d, X0d, f1, f2, p[P.D1], p[P.D2], p[P.CS])
     return (P2 - 1.0) * T0n + Q2
+
+
+
+@njit(cache=True, error_model="numpy")
+def slack_link_scalars(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2):
+    """The scalar equations (upper triangle of A, then b: 14 values) of the rig whose m1-m2
+    rope is slack: the spring connection's system with k = c = 0, so m2 moves freely at the
+    distance L2 = l20 + l2 (l2 < 0) from m1. M (kg; 0 for a slack main cable) and d1, d2
+    (N s/m) as in :func:`taut_equations`."""
+    m1, m2, l20, g = p[P.M1], p[P.M2], p[P.L20], p[P.G]
+    s, Ln, nd, cs = p[P.S], p[P.LN], p[P.ND], p[P.CS]
+    return eom_spring_scalars(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem,
+                              f1, f2, M, m1, m2, l20, 0.0, 0.0, g, s, Ln, d1, d2, nd, cs)
+
+
+@njit(cache=True, error_model="numpy")
+def impulse_mass_matrix(conn, y, X0d, f1, f2, p, M):
+    """The mass matrix (kg, kg m, kg m^2) of an impulsive event: the active coordinates of
+    ``conn`` (0: the slack-link system of :func:`slack_link_scalars`), with the main cable's
+    friction loop closed for the impulsive tension (nd = 1: M's own momentum balance gives
+    the tension impulse at M, whatever the smooth law's normal tension) and no finite forces.
+    M = 0 for a slack main cable (then f1, f2 do not enter)."""
+    m1, m2, l20, g = p[P.M1], p[P.M2], p[P.L20], p[P.G]
+    s, Ln, cs = p[P.S], p[P.LN], p[P.CS]
+    if conn == 1:
+        A, _ = eom_cable(y[0], y[2], y[3], y[4], y[6], y[7], X0d, 0.0, 0.0, f1, f2,
+                         M, m1, m2, l20, 0.0, 0.0, g, s, Ln, 0.0, 0.0, 1.0, cs)
+    elif conn == 2:
+        A, _ = eom_none(y[0], y[2], y[4], y[6], X0d, 0.0, 0.0, f1, f2,
+                        M, m1, m2, l20, 0.0, 0.0, g, s, Ln, 0.0, 0.0, 1.0, cs)
+    else:
+        A, _ = eom_spring(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, 0.0, 0.0, f1,
+                          f2, M, m1, m2, l20, 0.0, 0.0, g, s, Ln, 0.0, 0.0, 1.0, cs)
+    return A

@@ -64,6 +64,8 @@ def requirements(scenario: Scenario) -> list[Requirement]:
     r, e, c, f = scenario.rig, scenario.excitation, scenario.coils, scenario.friction
     out = [Requirement(f"{r.cable}_cable", "rig.cable", r.cable),
            Requirement(f"connection_{r.connection}", "rig.connection", r.connection)]
+    if r.connection == "cable":
+        out.append(Requirement(f"{r.link}_link", "rig.link", r.link))
     if e.kind == "sine":
         out.append(Requirement("sine", "excitation.kind", e.kind))
     elif e.kind == "crank":
@@ -76,7 +78,11 @@ def requirements(scenario: Scenario) -> list[Requirement]:
         out.append(Requirement(f.model, "friction.model", f.model))
         out.append(Requirement(f"{f.normal_tension}_normal_tension", "friction.normal_tension",
                                f.normal_tension))
-        if f.model == "stick_slip" and r.cable == "unilateral":
+        if f.model == "stick_slip" and r.connection == "cable" and r.link == "unilateral":
+            # nor an m1-m2 rope that goes slack
+            out.append(Requirement("unilateral_stick_slip", "friction.model", f.model,
+                                   "with rig.link = 'unilateral'"))
+        elif f.model == "stick_slip" and r.cable == "unilateral":
             # the stick-slip switching integrator carries a taut cable only
             out.append(Requirement("unilateral_stick_slip", "friction.model", f.model,
                                    "with rig.cable = 'unilateral'"))
@@ -90,7 +96,7 @@ def required_capabilities(scenario: Scenario) -> frozenset[str]:
 
 #: every capability :func:`required_capabilities` can ask for
 CAPABILITIES = frozenset({
-    "bilateral_cable", "unilateral_cable",
+    "bilateral_cable", "unilateral_cable", "unilateral_link", "bilateral_link",
     "connection_spring", "connection_cable", "connection_none",
     "sine", "crank_slider_sine", "crank_servo_sine", "solenoid", "switching",
     "coulomb_viscous", "stick_slip", "lugre", "unilateral_stick_slip",
@@ -98,7 +104,9 @@ CAPABILITIES = frozenset({
 })
 
 #: what the three multibody engines share (each adds pendulab's force elements on top)
-ENGINE_CAPABILITIES = CAPABILITIES - {"stick_slip", "lugre", "unilateral_stick_slip"}
+# (their m1-m2 rope of connection "cable" is tension-only: none has the reference's rigid rod)
+ENGINE_CAPABILITIES = CAPABILITIES - {"stick_slip", "lugre", "unilateral_stick_slip",
+                                      "bilateral_link"}
 
 
 def refusals(scenario: Scenario, backend: str,

@@ -195,6 +195,10 @@ class Rig:
     cable: str = one_of("bilateral", ("bilateral", "unilateral"))
     # stiffness (N/m) of the tension-only m1-m2 rope used when connection = "cable"
     link_cable_stiffness: float = positive(1.0e5)
+    # the m1-m2 link of connection = "cable": a rope that goes slack ("unilateral", m2 free
+    # while the link is shorter than l20) or a rigid rod of length l20 that may push
+    # ("bilateral", the reference only); docs/physics.md, "The m1-m2 cable link"
+    link: str = one_of("unilateral", ("unilateral", "bilateral"))
     # m1 hangs below the moving pulley and stops against it at l1 = pulley_radius + m1_radius
     # (m). The paper neglects the pulley's diameter and gives neither size; 15 mm (a 30 mm
     # pulley) and 20 mm (m1 as a 40 mm body) are this project's stated choice (docs/physics.md)

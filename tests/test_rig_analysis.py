@@ -38,7 +38,7 @@ SMOOTH_BILATERAL = [
     {},
     {"friction.model": "none"},
     {"friction.cable_speed": "paper", "friction.d": [0.05, 0.02]},
-    {"rig.connection": "cable"},
+    {"rig.connection": "cable", "rig.link": "bilateral"},
     {"rig.connection": "none"},
 ]
 

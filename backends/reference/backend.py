@@ -67,8 +67,15 @@ def trajectory_from_raw(scenario: Scenario, raw: RigRun, wall_time: float,
         "power_em": (diag[:, 15], "W"),
         "yM_dot": (diag[:, 12], "m/s"),
     }
+    link = np.zeros(n)
+    if n:
+        K.link_tensions(raw.t, np.ascontiguousarray(raw.y), raw.modes.astype(np.int64), raw.p,
+                        link)
+    extra["link_tension"] = (link, "N")
+    extra["link_slack"] = ((raw.modes & K.LINK_SLACK) != 0, "1")
     kinds = raw.events.kind
     n_slack_events = int(np.sum(kinds == K.EV_CABLE)) if kinds.size else 0
+    n_link_events = int(np.sum(kinds == K.EV_LINK)) if kinds.size else 0
     return make_trajectory(
         scenario, raw.t, raw.y[:, :8], X0=diag[:, 0], tension=diag[:, 3],
         friction=diag[:, 4], F_em=diag[:, 5], energy=diag[:, 6], status=raw.status,
@@ -78,7 +85,7 @@ def trajectory_from_raw(scenario: Scenario, raw: RigRun, wall_time: float,
                "n_rejected": raw.n_rejected, "t_final": raw.t_final,
                "integrator": scenario.simulation.integrator,
                "rtol": scenario.simulation.rtol, "atol": scenario.simulation.atol,
-               "cable_events": n_slack_events,
+               "cable_events": n_slack_events, "link_events": n_link_events,
                "min_tension": float(np.min(diag[:, 3])) if n else float("nan")})
 
 
