@@ -65,7 +65,6 @@ from pendulab.models.linalg import (
 from pendulab.models.rig_terms import (
     ACTIVE_TABLE,
     N_ACTIVE,
-    active_indices,
     cable_speeds,
     excitation,
     slack_link_scalars,

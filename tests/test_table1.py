@@ -61,12 +61,12 @@ def _cable_link_run(n: int, t_end: float):
     """Case n at rtol 1e-12 on a 2.5e-4 s grid that holds every rope switch and the instant
     after it: (scenario, raw run, trajectory)."""
     import numpy as np
+    from test_friction import JUMP_GAP
 
     from pendulab.backend import initial_vector, output_times
     from pendulab.backends.reference.backend import trajectory_from_raw
     from pendulab.integrator.rig import integrate_rig
     from pendulab.models import kernel as K
-    from test_friction import JUMP_GAP
 
     sc = pendulab.load_scenario(f"table1/case{n:02d}", overrides={
         "simulation.t_end": t_end, "simulation.dt_output": 2.5e-4, "simulation.rtol": 1e-12,
@@ -88,6 +88,7 @@ def test_cable_link_goes_slack_never_pushes_and_loses_energy_only_at_its_jerks(n
     E(0) - E + W_in - W_out (slider and solenoid in, friction out) flat between the rope's
     jerks and stepping at each by exactly what the jerk dissipates (models/jerk.py)."""
     import numpy as np
+    from test_friction import _slider_power, _work_across_jumps
 
     from pendulab.models import kernel as K
     from pendulab.models.jerk import (
@@ -98,7 +99,6 @@ def test_cable_link_goes_slack_never_pushes_and_loses_energy_only_at_its_jerks(n
         N_JERK,
         jerk,
     )
-    from test_friction import _slider_power, _work_across_jumps
 
     sc, raw, ds = _cable_link_run(n, CABLE_LINK_CASES[n])
     t, slack = ds["time"].values, ds["link_slack"].values
