@@ -123,7 +123,12 @@ def test_cable_link_goes_slack_never_pushes_and_loses_energy_only_at_its_jerks(n
         losses.append(loss)
         steps[i + 1:] += loss
     assert len(losses) == (2 if n == 4 else 0)
-    assert all(loss > 0.0 for loss in losses)  # each jerk takes energy (0.56 J, 2e-4 J in IV)
+    assert all(loss > 0.0 for loss in losses)  # each jerk takes energy
+    if n == 4:  # the README's Table 1 text states them
+        assert f"{losses[0]:.2f} {losses[1]:.1e}" == "0.56 2.2e-04"
+        assert np.round(switches, 2).tolist() == [1.42, 1.56, 2.96, 3.06]
+    else:
+        assert np.round(switches, 2).tolist() == [1.4]
     E = ds["energy"].values
     W_in = _work_across_jumps(t, _slider_power(raw) + ds["power_em"].values, switches)
     W_out = _work_across_jumps(t, ds["power_friction"].values, switches)
@@ -147,3 +152,17 @@ def test_bilateral_rod_pushes_where_the_rope_goes_slack(n, push, seconds):
     assert ds.attrs["link_events"] == 0 and not ds["link_slack"].values.any()
     assert round(float(T.min()), 1) == push
     assert round(float(np.sum(T < 0.0)) * 1e-3, 2) == seconds
+
+
+@pytest.mark.parametrize("n, status, t_final", [(1, "completed", 30.0),
+                                                (2, "l1_upper_bound", 3.81),
+                                                (3, "completed", 30.0),
+                                                (5, "l1_upper_bound", 7.46)])
+def test_other_cable_link_cases_keep_their_rope_taut(n, status, t_final):
+    """Cases I, II, III and V: the rope never goes slack, so the rod's results stand (the
+    README's Table 1 text)."""
+    sc = pendulab.load_scenario(f"table1/case{n:02d}", overrides={
+        "simulation.rtol": 1e-9, "simulation.atol": 1e-9})
+    ds = pendulab.simulate(sc)
+    assert ds.attrs["status"] == status and round(ds.attrs["t_final"], 2) == t_final
+    assert ds.attrs["link_events"] == 0 and float(ds["link_tension"].min()) > 0.4
