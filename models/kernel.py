@@ -16,9 +16,12 @@ clear: +mu_i). When both pulleys see the same speed (``p[SS_LINKED]``) they stic
 1 l1 at its upper bound Ln - s - X0 (or M at its pulley while slack), 2 the cable goes slack
 (T0 falls through 0) / re-tensions (its path length reaches Ln), 3 an optional Poincare
 hyperplane, 4 / 5 the stick-slip switch of O1 / O2 (slipping: s_i v_i falls through 0; sticking:
-the static capacity margin falls through 0; linked pulleys use event 5 only). Jumps: the bounds
-end the run; re-tensioning is an inelastic jerk along the cable; a stick-slip switch picks the
-next mode (``stick_slip.ss_decide``) and sets the stuck speed exactly to zero.
+the static capacity margin falls through 0; linked pulleys use event 5 only), 6 the m1-m2 rope
+of connection "cable" (``p[P.LINK_UNILATERAL]``) goes slack (its tension falls through 0: mode
+``LINK_SLACK``, m2 free) / re-tensions (l2 rises through 0). Jumps: the bounds end the run;
+re-tensioning either rope is an inelastic jerk with the pulleys' impulsive friction
+(:mod:`pendulab.models.jerk`); a stick-slip switch picks the next mode
+(``stick_slip.ss_decide``) and sets the stuck speed exactly to zero.
 
 The analysis path (``p[ANALYSIS_PATH] = 1``, set by :mod:`pendulab.integrator.rig` for the
 analyses of a smooth-friction, bilateral-cable rig): :func:`rhs` solves by one pivoted LU

@@ -227,3 +227,14 @@ def test_check_section_applies_the_rules_to_a_table_built_in_code():
     check_section(coils, "coils")
     with pytest.raises(ScenarioError, match=r"'coils.magnet.inner_diameter' = 0.03: must be <"):
         check_section(replace(coils, magnet=replace(coils.magnet, inner_diameter=0.03)), "coils")
+
+
+def test_rig_link_is_a_rope_by_default_and_refuses_other_values():
+    from pendulab.errors import UserError
+
+    sc = pendulab.load_scenario("table1/case04")
+    assert sc.rig.link == "unilateral"
+    assert pendulab.load_scenario("table1/case04", {"rig.link": "bilateral"}).rig.link == (
+        "bilateral")
+    with pytest.raises(UserError, match="rig.link"):
+        pendulab.load_scenario("table1/case04", {"rig.link": "elastic"})

@@ -138,8 +138,9 @@ def test_cable_link_goes_slack_never_pushes_and_loses_energy_only_at_its_jerks(n
     assert np.max(np.abs(lost - steps)) < 5e-6
 
 
-@pytest.mark.parametrize("n, push, seconds", [(4, -1.6, 0.10), (6, -7.3, 0.12)])
-def test_bilateral_rod_pushes_where_the_rope_goes_slack(n, push, seconds):
+@pytest.mark.parametrize("n, push, seconds, start", [(4, -1.6, 0.10, 1.42),
+                                                     (6, -7.3, 0.12, 1.40)])
+def test_bilateral_rod_pushes_where_the_rope_goes_slack(n, push, seconds, start):
     """rig.link = "bilateral" keeps the rigid rod: in cases IV and VI it pushes (the README's
     Table 1 text states the minimum tension (N) and how long it stays negative (s))."""
     import numpy as np
@@ -152,6 +153,7 @@ def test_bilateral_rod_pushes_where_the_rope_goes_slack(n, push, seconds):
     assert ds.attrs["link_events"] == 0 and not ds["link_slack"].values.any()
     assert round(float(T.min()), 1) == push
     assert round(float(np.sum(T < 0.0)) * 1e-3, 2) == seconds
+    assert round(float(ds["time"].values[np.argmax(T < 0.0)]), 2) == start
 
 
 @pytest.mark.parametrize("n, status, t_final", [(1, "completed", 30.0),
@@ -165,4 +167,4 @@ def test_other_cable_link_cases_keep_their_rope_taut(n, status, t_final):
         "simulation.rtol": 1e-9, "simulation.atol": 1e-9})
     ds = pendulab.simulate(sc)
     assert ds.attrs["status"] == status and round(ds.attrs["t_final"], 2) == t_final
-    assert ds.attrs["link_events"] == 0 and float(ds["link_tension"].min()) > 0.4
+    assert ds.attrs["link_events"] == 0 and float(ds["link_tension"].min()) > 0.49
