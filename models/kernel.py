@@ -56,7 +56,7 @@ from pendulab.models.generated.equations import (
     jac_spring,
     pulley_tensions,
 )
-from pendulab.models.jerk import JERK_CABLE, JERK_LINK, N_JERK, jerk
+from pendulab.models.jerk import JERK_CABLE, JERK_J0, JERK_LINK, N_JERK, jerk
 from pendulab.models.linalg import (
     lu_factor_inplace,
     lu_solve_inplace,
@@ -388,7 +388,7 @@ def jump(t, y, p, mode, k):
         return _ss_jump(t, y, p, mode, k)
     if k == EV_LINK and p[P.LINK_UNILATERAL] == 1.0:
         if mode & LINK_SLACK:
-            jerk(t, y, p, (mode & SLACK) != 0, True, JERK_LINK, np.empty(N_JERK))
+            mode = _link_jerk(t, y, p, mode)
             y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0
             y[5] = 0.0
             taut = mode & ~LINK_SLACK
@@ -594,6 +594,29 @@ def _link_slack_accelerations(t, y, p, mode):
     T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
     T_R = tension_jump(y[2], y[4], X0d, f1, f2, T0n, p)
     return qdd, T0, T_R, Fem, f1, f2
+
+
+@njit(cache=True, error_model="numpy")
+def _link_jerk(t, y, p, mode):
+    """The rope's re-tension jerk on y; returns the mode after it. A unilateral main cable that
+    the jerk would have to push (J0 < 0: the rope jerks m1 up) goes slack instead, and the jerk
+    moves m1 and m2 alone."""
+    main_slack = (mode & SLACK) != 0
+    if main_slack or p[P.CABLE_UNILATERAL] == 0.0:
+        jerk(t, y, p, main_slack, True, JERK_LINK, np.empty(N_JERK))
+        return mode
+    trial = y.copy()
+    out = np.empty(N_JERK)
+    jerk(t, trial, p, False, True, JERK_LINK, out)
+    if out[JERK_J0] >= 0.0:
+        y[:] = trial
+        return mode
+    X0, X0d, X0dd = excitation(t, p)
+    iy = int(p[P.IDX_YM])
+    y[iy] = taut_yM(y, X0, p)
+    y[iy + 1] = -X0d - y[4]
+    jerk(t, y, p, True, True, JERK_LINK, out)
+    return mode | SLACK
 
 
 @njit(cache=True, error_model="numpy")

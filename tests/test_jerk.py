@@ -121,3 +121,22 @@ def test_frictionless_jerk_applies_one_impulse_on_both_sides():
     dE, W, out, _ = _balance(T_JERK, y, packed.p, K.SLACK, 0, JERK_CABLE)
     assert out[JERK_J2] == out[JERK_J0] and out[JERK_D_FRICTION] == 0.0
     assert abs(dE - W) < ENERGY_CLOSURE
+
+
+def test_rope_jerk_that_would_push_the_unilateral_cable_slackens_it():
+    """m2 above m1: the rope jerks m1 up, which a cable cannot follow by pushing M: the cable goes
+    slack in the jerk and M keeps its speed; the bilateral cable pushes (J0 < 0)."""
+    packed = _rig("unilateral")
+    p = packed.p
+    y = _state(packed, T_JERK, l2_dot=0.9)
+    y[3] = 3.0  # phi2 (rad): m2 nearly straight above m1
+    iy = int(p[P.IDX_YM])
+    X0, X0d, _ = excitation(T_JERK, p)
+    after = y.copy()
+    mode = K.jump(T_JERK, after, p, K.LINK_SLACK, K.EV_LINK)
+    assert mode & K.SLACK and after[5] == 0.0
+    assert after[iy] == taut_yM(y, X0, p) and after[iy + 1] == -(X0d + y[4])  # M unjerked
+    assert after[4] < y[4]  # m1 jerked up: the cable's path shortens, it is slack
+    # the same state with the cable held taut would need J0 < 0
+    _, _, out, _ = _balance(T_JERK, y, _rig("bilateral").p, K.LINK_SLACK, 0, JERK_LINK)
+    assert out[JERK_J0] < 0.0
