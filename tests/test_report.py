@@ -21,7 +21,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pendulab.colors import BACKEND_COLORS, backend_color
-from pendulab.validation.bifurcation import OrbitSettings
+from pendulab.validation.orbit_presets import OrbitSettings
 from pendulab.validation.report import plain_text, report_verdicts, run_settings, write_report
 from pendulab.validation.suite import run_validation
 from pendulab.validation.verdict import (
@@ -40,10 +40,12 @@ WIDTH, FOLD = 1400, 900  # px: the window a colleague opens the report in, and i
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     """A report over every loadable backend: one short scenario, a refinement study, a small
-    orbit diagram (4 omegas x 6 periods: the page, not the physics, is tested here)."""
+    orbit comparison (2 omegas x 2 passes x 5 periods: the page, not the physics, is tested
+    here)."""
     res = run_validation(["engine_agreement:quick", "convergence:engine_agreement:quick",
                           "orbit:engine_agreement"], "all", {},
-                         orbit_settings=OrbitSettings(7.9, 8.996, 4, 6, 3), verbose=False)
+                         orbit_settings=OrbitSettings(8.05, 8.2, 2, 5, 4, settle=50),
+                         verbose=False)
     path = write_report(res, tmp_path_factory.mktemp("rep") / "report.html")
     return res, path
 

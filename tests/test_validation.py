@@ -3,9 +3,7 @@ baselines and the regression gate (which must be able to fail)."""
 
 from __future__ import annotations
 
-import logging
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,13 +11,6 @@ import pytest
 import pendulab
 from pendulab.cli import main
 from pendulab.validation import baselines as B
-from pendulab.validation.bifurcation import (
-    CI,
-    OrbitDiagram,
-    OrbitSettings,
-    compare_orbit_diagrams,
-    orbit_diagram,
-)
 from pendulab.validation.convergence import observed_order, refinement_knob
 from pendulab.validation.horizon import comparison_horizon
 from pendulab.validation.metrics import compare
@@ -126,113 +117,7 @@ def test_refinement_knobs():
 
 
 # ------------------------------------------------------------------------------- orbit
-
-
-def test_ci_orbit_settings_cover_fig9_range():
-    assert CI.num >= 20 and CI.omega_start == 7.9 and CI.omega_stop == 8.996
-    assert CI.record < CI.periods
-
-
-def test_orbit_comparison_reference_against_coarse_reference():
-    sc = pendulab.load_scenario("engine_agreement")
-    st = OrbitSettings(7.9, 8.996, 4, 10, 4)
-    ref = orbit_diagram(sc, "reference", st, workers=2)
-    coarse = orbit_diagram(sc.replace(**{"simulation.rtol": 1e-4, "simulation.atol": 1e-4}),
-                           "reference", st, workers=1)
-    same = compare_orbit_diagrams(ref, ref, "x", st).metrics()
-    assert same["orbit_distance_median"] == 0.0 and same["orbit_gap_mismatch"] == 0
-    worse = compare_orbit_diagrams(ref, coarse, "x", st).metrics()
-    assert 0.0 < worse["orbit_distance_median"] < 0.1
-
-
-def test_orbit_gaps_count_when_one_sided():
-    om = np.array([8.0, 8.1, 8.2])
-    p = np.zeros((4, 4))
-    a = OrbitDiagram("reference", om, [p, p, None], [p[:, 0]] * 2 + [None],
-                     ["completed"] * 2 + ["l1_lower_bound"], np.array([1, 1, -1]), 0.0)
-    b = OrbitDiagram("x", om, [p + 1e-3, None, None], [p[:, 0], None, None],
-                     ["completed", "diverged", "l1_lower_bound"], np.array([1, -1, -1]), 0.0)
-    m = compare_orbit_diagrams(a, b).metrics()
-    assert m["orbit_gap_mismatch"] == 1  # the gap at 8.2 is on both sides
-    assert m["orbit_distance_median"] == pytest.approx(2e-3)
-
-
-SMALL = OrbitSettings(7.9, 8.996, 4, 10, 4)
-
-
-def _point_files(store_root) -> dict[str, tuple[int, int]]:
-    return {str(p): (p.stat().st_ino, p.stat().st_mtime_ns)
-            for p in Path(store_root).rglob("points/*.npz")}
-
-
-def assert_same_diagram(a: OrbitDiagram, b: OrbitDiagram) -> None:
-    np.testing.assert_array_equal(a.periods, b.periods)
-    assert a.statuses == b.statuses
-    for pa, pb in zip(a.points, b.points, strict=True):
-        assert (pa is None) == (pb is None)
-        if pa is not None:
-            assert pa.tobytes() == pb.tobytes()
-
-
-def test_orbit_diagram_resumes_from_its_store(tmp_path):
-    sc = pendulab.load_scenario("engine_agreement")
-    first = orbit_diagram(sc, "reference", SMALL, workers=2, store_root=tmp_path)
-    assert first.n_stored == 0
-    files = _point_files(tmp_path)
-    assert len(files) == SMALL.num
-    again = orbit_diagram(sc, "reference", SMALL, workers=2, store_root=tmp_path, resume=True)
-    assert again.n_stored == SMALL.num and _point_files(tmp_path) == files  # none recomputed
-    assert_same_diagram(again, first)
-    # an interrupted diagram: only the missing omega is computed
-    lost = sorted(files)[-1]
-    Path(lost).unlink()
-    partial = orbit_diagram(sc, "reference", SMALL, workers=1, store_root=tmp_path,
-                            resume=True)
-    assert partial.n_stored == SMALL.num - 1
-    assert {k: v for k, v in _point_files(tmp_path).items() if k != lost} == {
-        k: v for k, v in files.items() if k != lost}
-    assert_same_diagram(partial, first)
-    # another request (settings, scenario) gets its own store and never mixes with this one
-    other = orbit_diagram(sc.replace(**{"rig.M": 1.2}), "reference", SMALL, workers=1,
-                          store_root=tmp_path, resume=True)
-    assert other.n_stored == 0 and len(_point_files(tmp_path)) == 2 * SMALL.num
-    # without resume the stored points are recomputed (validation measures today's code)
-    fresh = orbit_diagram(sc, "reference", SMALL, workers=1, store_root=tmp_path)
-    assert fresh.n_stored == 0
-    assert_same_diagram(fresh, first)
-
-
-def test_orbit_diagram_on_a_dask_cluster_equals_local():
-    distributed = pytest.importorskip("distributed")
-    sc = pendulab.load_scenario("engine_agreement")
-    local = orbit_diagram(sc, "reference", SMALL, workers=2)
-    with (
-        distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                 dashboard_address=None, silence_logs=logging.ERROR) as cluster,
-        distributed.Client(cluster) as client,
-    ):
-        on_dask = orbit_diagram(sc, "reference", SMALL, executor=client)
-    assert_same_diagram(on_dask, local)
-    assert compare_orbit_diagrams(local, on_dask).metrics()["orbit_distance_max"] == 0.0
-
-
-def _orbit_rows(printed: str) -> list[str]:
-    """The orbit rows of the validate table without their wall times."""
-    return [ln.split(", wall")[0] for ln in printed.splitlines() if ln.startswith("orbit ")]
-
-
-def test_validate_cli_resumes_the_orbit_entry(tmp_path, capsys):
-    args = ["--no-progress", "validate", "orbit:engine_agreement", "--backends", "reference",
-            "--store", str(tmp_path), "--executor", "local", "--workers", "2"]
-    assert main(args) == 0
-    first = capsys.readouterr().out
-    files = _point_files(tmp_path)
-    assert len(files) == CI.num and "from the store" not in first
-    assert main([*args, "--resume"]) == 0
-    again = capsys.readouterr().out
-    assert f"{CI.num} of {CI.num} omegas from the store (reference)" in again
-    assert _point_files(tmp_path) == files
-    assert _orbit_rows(again) == _orbit_rows(first)
+# (the orbit-diagram comparison: tests/test_orbit_validation.py)
 
 
 def test_validate_refuses_an_unknown_executor_before_any_work(capsys):

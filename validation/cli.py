@@ -18,6 +18,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from pendulab.validation.suite import OrbitExecution, ValidationResults, fmt, run_validation
 
 __all__ = ["ORBIT_STORE", "validate_cli", "print_table", "print_regressions"]
@@ -49,9 +51,14 @@ def print_table(res: ValidationResults, out=None) -> None:
               f"{'; ' + st.note if st.note else ''}  [{pts}]", file=out)
     for oc in res.orbits:
         m = oc.metrics()
-        print(f"orbit {oc.scenario} {oc.backend:10s} {oc.omegas.size} omegas x "
-              f"{oc.settings.periods} periods: set distance median "
-              f"{fmt(m['orbit_distance_median'])} m, max {fmt(m['orbit_distance_max'])} m, "
+        bad = ", ".join(f"{w:.3f}" for w in oc.disagreeing_omegas())
+        print(f"orbit {oc.scenario} {oc.backend:10s} {oc.settings.name} {oc.omegas.size} omegas "
+              f"x 2 passes x {oc.settings.periods} periods: agree "
+              f"{int(np.count_nonzero(oc.omega_verdicts == 'agree'))}, chaotic-both "
+              f"{int(np.count_nonzero(oc.omega_verdicts == 'chaotic-both'))}, disagree "
+              f"{int(m['orbit_disagree'])}{' (' + bad + ')' if bad else ''}; without period 1 "
+              f"over 8.0-8.2 {fmt(m['orbit_period_one_missing'])}; set distance median "
+              f"{fmt(m['orbit_distance_median'])} m, max {fmt(m['orbit_distance_max'])} m; "
               f"period mismatches {int(m['orbit_period_mismatch'])}, gap mismatches "
               f"{int(m['orbit_gap_mismatch'])}, wall {oc.wall_ref:.1f} s (reference) "
               f"{oc.wall_eng:.1f} s ({oc.backend}){_stored_note(oc)}", file=out)
@@ -60,7 +67,8 @@ def print_table(res: ValidationResults, out=None) -> None:
 
 def _stored_note(oc) -> str:
     n = oc.eng.n_stored if oc.eng is not None else 0
-    return f"; {n} of {oc.omegas.size} omegas from the store ({oc.backend})" if n else ""
+    return (f"; {n} of {2 * oc.omegas.size} points from the store ({oc.backend})" if n
+            else "")
 
 
 def print_regressions(regs, out=None) -> None:
@@ -77,6 +85,7 @@ def validate_cli(args) -> int:
     from pendulab.analysis.sweep import executor_kind
     from pendulab.scenario import parse_overrides
     from pendulab.validation import baselines as B
+    from pendulab.validation.orbit_presets import preset_named
 
     overrides = parse_overrides(getattr(args, "set", None))
     path = getattr(args, "baselines", None)
@@ -88,9 +97,12 @@ def validate_cli(args) -> int:
     execution = OrbitExecution(executor, getattr(args, "workers", None),
                                getattr(args, "store", None) or ORBIT_STORE,
                                bool(getattr(args, "resume", False)))
+    preset = getattr(args, "preset", None)
+    settings = preset_named(preset) if preset else None  # a bad name: exit 2, before work
     res = run_validation(getattr(args, "scenarios", None) or None,
                          getattr(args, "backends", "all") or "all", overrides,
-                         bool(getattr(args, "full", False)), orbit_execution=execution)
+                         bool(getattr(args, "full", False)), orbit_settings=settings,
+                         orbit_execution=execution)
     print_table(res)
     code = 0
     if checking:

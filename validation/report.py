@@ -31,6 +31,7 @@ from typing import Any
 from pendulab.colors import backend_color
 from pendulab.validation import report_figures as figs
 from pendulab.validation.metrics import DEFAULT_THRESHOLD, UNITS
+from pendulab.validation.report_orbits import orbit_section
 from pendulab.validation.settings import EngineSettings, engine_settings
 from pendulab.validation.suite import ValidationResults, fmt
 from pendulab.validation.verdict import FAIL, NO_BASELINE, PASS, EngineVerdict, engine_verdicts
@@ -394,22 +395,6 @@ def _img(data: bytes | None, alt: str) -> str:
             f'alt="{_e(alt)}">')
 
 
-def _is_zero(oc) -> bool:
-    m = oc.metrics()
-    return (m["orbit_distance_max"] == 0.0 and m["orbit_period_mismatch"] == 0
-            and m["orbit_gap_mismatch"] == 0)
-
-
-def _orbit_note(oc) -> str:
-    m = oc.metrics()
-    return (f"<p class=note>{_e(oc.backend)}: median set distance "
-            f"{_e(fmt(m['orbit_distance_median']))} m, largest "
-            f"{_e(fmt(m['orbit_distance_max']))} m; detected period differs at "
-            f"{int(m['orbit_period_mismatch'])} of {oc.omegas.size} omegas; one-sided gaps "
-            f"{int(m['orbit_gap_mismatch'])}; wall time {oc.wall_ref:.1f} s (reference), "
-            f"{oc.wall_eng:.1f} s ({_e(oc.backend)})</p>")
-
-
 def _overlay_caption(sr, res: ValidationResults) -> str:
     worst = max((sr.runs[b].metrics.get("pos_max", math.nan) for b in _engines(res)
                  if b in sr.runs), default=math.nan)
@@ -526,13 +511,7 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
     sa = figs.speed_accuracy(res)
     if sa:
         parts.append("<h2>Speed against accuracy</h2>" + _img(sa, "speed against accuracy"))
-    # the reference's diagram against itself (no test-only override) is exactly zero
-    orbits = [oc for oc in res.orbits if not (oc.backend == "reference" and _is_zero(oc))]
-    if orbits:
-        parts.append("<h2>Orbit diagrams</h2>")
-        for oc in orbits:
-            parts.append(_img(figs.orbit(oc), f"orbit diagram {oc.backend}"))
-            parts.append(_orbit_note(oc))
+    parts.append(orbit_section(res.orbits, _img))
     parts.append(_capability_section(res))
     body = "\n".join(p for p in parts if p)
     title = "pendulab validation: " + ", ".join(

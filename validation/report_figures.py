@@ -17,7 +17,7 @@ from matplotlib.ticker import NullFormatter
 
 from pendulab.colors import backend_color, backend_style
 
-__all__ = ["png", "overlay", "error_curves", "convergence", "speed_accuracy", "orbit"]
+__all__ = ["png", "overlay", "error_curves", "convergence", "speed_accuracy"]
 
 DPI = 90  # px per inch: the figures are sized in inches for a page about 1300 px wide
 
@@ -145,43 +145,4 @@ def speed_accuracy(res) -> bytes | None:
     ax.set_ylabel("position error (m)")
     ax.grid(alpha=0.25, which="both")
     ax.legend(fontsize=7)
-    return png(fig)
-
-
-def orbit(oc) -> bytes:
-    """An engine's orbit diagram over the reference's, and their set distance per omega."""
-    fig = Figure(figsize=(14, 5.6), layout="constrained")
-    a1, a2 = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1.4))
-    dw = 0.12 * (oc.omegas[1] - oc.omegas[0]) if oc.omegas.size > 1 else 0.0
-    # the reference wide and translucent under the engine, each side of the omega it ran at
-    for od, name, off, ms in ((oc.ref, "reference", -dw, 7), (oc.eng, oc.backend, dw, 4)):
-        if od is None:
-            continue
-        xs, ys = [], []
-        for om, l1 in zip(od.omegas, od.l1):
-            if l1 is not None:
-                xs.append(np.full(l1.size, om + off))
-                ys.append(l1)
-        if xs:
-            a1.plot(np.concatenate(xs), np.concatenate(ys), "o", ms=ms, mew=0,
-                    alpha=0.4 if name == "reference" else 0.9, color=backend_color(name),
-                    label=name)
-    gaps = [om for om, gr, ge in zip(oc.omegas, oc.gap_ref, oc.gap_eng) if gr or ge]
-    for om in gaps:
-        a1.axvline(om, color="orange", lw=0.8, alpha=0.6)
-    a1.set_ylabel("l1 at t0 + nT (m)")
-    a1.set_title(f"{oc.scenario}: {oc.backend} against the reference ({oc.settings.periods} "
-                 f"periods, the last {oc.settings.record} recorded"
-                 + ("; orange: a gap on one side" if gaps else "") + ")", fontsize=10)
-    a1.legend(fontsize=8)
-    a1.grid(alpha=0.25)
-    d = np.where(oc.distance_mean > 0, oc.distance_mean, np.nan)
-    if np.any(np.isfinite(d)):
-        a2.semilogy(oc.omegas, d, "o-", ms=3, color=backend_color(oc.backend), label="mean")
-        dh = np.where(oc.distance_hausdorff > 0, oc.distance_hausdorff, np.nan)
-        a2.semilogy(oc.omegas, dh, "x", ms=4, color="gray", label="Hausdorff")
-        a2.legend(fontsize=7)
-    a2.set_ylabel("set distance (m)")
-    a2.set_xlabel("omega (rad/s)")
-    a2.grid(alpha=0.25, which="both")
     return png(fig)

@@ -27,12 +27,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pendulab.scenario import ScenarioError
-from pendulab.validation.bifurcation import CI, FULL, OrbitComparison, OrbitSettings
+from pendulab.validation.bifurcation import OrbitComparison
 from pendulab.validation.convergence import ConvergenceStudy
 from pendulab.validation.horizon import Horizon
+from pendulab.validation.orbit_presets import CI, FULL, OrbitSettings
 from pendulab.validation.settings import validation_overrides
 
-__all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "OrbitExecution",
+__all__ = ["QUICK_SET", "FULL_SET", "BackendRun", "OrbitExecution",
            "ScenarioResult", "ValidationResults", "run_validation", "resolve_backends",
            "split_overrides"]
 
@@ -49,11 +50,6 @@ QUICK_SET = (
     "orbit:engine_agreement",
 )
 FULL_SET = (*QUICK_SET[:-2], "convergence:engine_agreement", "orbit:engine_agreement")
-# In CI the orbit diagram runs for the reference and the first of these engines that loads
-# (cheapest first, by the measured wall time of the CI diagram); --full runs every backend.
-# Measured on the CI orbit diagram's runs (accurate options, 2 shared cores): exudyn 0.41,
-# mujoco 0.54, pymunk 1.0 s of wall time per simulated second.
-ORBIT_CI_PREFERENCE = ("exudyn", "mujoco", "pymunk")
 TEST_ONLY_PREFIXES = ("backends.",)
 TEST_ONLY_KEYS = frozenset({"simulation.rtol", "simulation.atol", "simulation.integrator",
                             "simulation.max_steps"})
@@ -224,28 +220,26 @@ def _convergence_entry(name: str, backends: list[str], phys, test,
 
 
 def _orbit_entry(name: str, backends: list[str], phys, test, settings: OrbitSettings,
-                 full: bool, execution: OrbitExecution) -> list[OrbitComparison]:
+                 execution: OrbitExecution) -> list[OrbitComparison]:
+    """Every backend's orbit diagram against the reference's (:mod:`.bifurcation`); the
+    reference row without test overrides is the reference itself (exactly zero)."""
     import pendulab
-    from pendulab.validation.bifurcation import compare_orbit_diagrams, orbit_diagram
-
-    def diagram(sc, backend: str):
-        return orbit_diagram(sc, backend, settings, workers=execution.workers,
-                             executor=execution.executor, store_root=execution.store_root,
-                             resume=execution.resume)
+    from pendulab.validation.bifurcation import compare_orbit_diagrams, run_comparison
 
     truth = pendulab.load_scenario(name, phys)
-    ref_od = diagram(truth, "reference")
-    chosen = list(backends) if full else (
-        (["reference"] if "reference" in backends else [])
-        + [b for b in ORBIT_CI_PREFERENCE if b in backends][:1])
-    out = []
-    for b in chosen:
+    engines, itself = [], False
+    for b in backends:
         ov = validation_overrides(b, test)
         if b == "reference" and not ov:
-            eng_od = ref_od  # identical runs: the comparison is exactly zero
+            itself = True  # identical runs: the comparison is exactly zero
         else:
-            eng_od = diagram(truth.replace(**ov) if ov else truth, b)
-        out.append(compare_orbit_diagrams(ref_od, eng_od, truth.full_name, settings))
+            engines.append((b, truth.replace(**ov) if ov else truth))
+    ref, diagrams, _ = run_comparison(truth, engines, settings, executor=execution.executor,
+                                      workers=execution.workers,
+                                      store_root=execution.store_root,
+                                      resume=execution.resume)
+    out = [compare_orbit_diagrams(ref, ref, truth.full_name, settings)] if itself else []
+    out += [compare_orbit_diagrams(ref, d, truth.full_name, settings) for d in diagrams]
     return out
 
 
@@ -290,7 +284,7 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
                                                   full)
         elif entry.startswith("orbit:"):
             res.orbits += _orbit_entry(entry.split(":", 1)[1], names, phys, test, settings,
-                                       full, orbit_execution or OrbitExecution())
+                                       orbit_execution or OrbitExecution())
         else:
             res.scenarios.append(_scenario_entry(entry, names, phys, test))
         res.entry_times[entry] = time.perf_counter() - t_entry
