@@ -483,7 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--full", action="store_true", help="full (offline) studies")
     p.add_argument("--preset", default=None, metavar="NAME",
                    help="size of the orbit-diagram comparison: ci, standard, full or smoke "
-                        "(default ci; full with --full)")
+                        "(default ci; standard with --full)")
     _sweep_execution_args(p, resume="continue the orbit diagrams' stores (recompute nothing "
                                     "finished)")
     p.add_argument("--store", default=None, metavar="DIR",

@@ -37,7 +37,7 @@ from pendulab.validation.orbit_verdict import (
 )
 
 # reference-only requests: the reference as the "engine" at looser tolerances (cheap)
-SMALL = OrbitSettings(8.0, 8.6, 4, 10, 4, settle=50, chunk=2)
+SMALL = OrbitSettings(8.05, 8.65, 4, 10, 4, settle=50, chunk=2)
 LOOSE = {"simulation.rtol": 1e-6, "simulation.atol": 1e-6}
 
 
@@ -55,7 +55,7 @@ def _loose(truth):
 
 def test_presets_are_what_the_issue_asks():
     lo, hi = PERIOD_ONE_RANGE
-    assert CI.omega_start == lo and CI.omega_stop == hi and CI.num >= 2
+    assert lo <= CI.omega_start < CI.omega_stop == hi and CI.num >= 2
     assert STANDARD.num >= 60 and STANDARD.periods >= 300
     assert (STANDARD.omega_start, STANDARD.omega_stop) == (7.9, 8.996)
     assert FULL.num == 250 and FULL.periods == 8000 and 0 < FULL.chunk < FULL.num
@@ -124,15 +124,18 @@ def test_engine_chains_start_where_the_reference_started_that_omega(truth):
     n = SMALL.num
     for k, p in enumerate(PASSES):
         order = list(range(n)) if p == "up" else list(range(n))[::-1]
-        # the reference's pass is one chain: each omega starts where the last one ended
+        # the reference's pass is one chain: each omega starts where the last one ended (a
+        # gap hands on the state it started from)
         for a, b in zip(order, order[1:]):
-            assert not np.array_equal(ref.start_states[k, a], ref.start_states[k, b])
+            moved = not np.array_equal(ref.start_states[k, a], ref.start_states[k, b])
+            assert moved == (ref.periods[k, a] >= 0)
         # each engine chain of SMALL.chunk omegas starts from the reference's state there
         for j0 in range(0, n, SMALL.chunk):
             i = order[j0]
             np.testing.assert_array_equal(eng.start_states[k, i], ref.start_states[k, i])
         # inside a chain the engine carries its own state
         i1 = order[1]
+        assert eng.periods[k, order[0]] >= 0
         assert not np.array_equal(eng.start_states[k, i1], ref.start_states[k, i1])
     oc = compare_orbit_diagrams(ref, eng, "engine_agreement", SMALL)
     assert oc.verdicts.shape == (2, n) and 0.0 < oc.metrics()["orbit_distance_median"] < 0.1

@@ -1,16 +1,18 @@
 """``pendulab validate [ENTRY ...] [--backends all] [--set k=v] [--check] [--update-baselines]
-[--report out/report.html] [--baselines FILE] [--full] [--executor local|serial|dask://HOST:PORT]
-[--workers N] [--store DIR] [--resume]``.
+[--report out/report.html] [--baselines FILE] [--full] [--preset ci|standard|full|smoke]
+[--executor local|serial|dask://HOST:PORT] [--workers N] [--store DIR] [--resume]``.
 
 Prints the agreement table; ``--check`` compares with the baselines and exits 1 with a table of
 what regressed (0 when everything is within its threshold); ``--update-baselines`` rewrites the
 baselines file (after the check, if both are given); ``--report`` writes the HTML report.
 
-The orbit diagrams run as sweeps, on ``--executor`` with ``--workers`` local processes (as in
-``pendulab sweep``), each into its own per-point store below ``--store`` (default
-:data:`ORBIT_STORE`). A run recomputes them (validation measures the code as it is now);
-``--resume`` continues the stores of the same request instead, so an interrupted ``--full``
-run picks up where it stopped and recomputes no finished omega.
+The orbit-diagram comparison (``orbit:<scenario>``, sized by ``--preset``, see
+:mod:`.orbit_presets`) runs as two sweeps (the reference's passes, then every engine's chains
+at once), on ``--executor`` with ``--workers`` local processes (as in ``pendulab sweep``), each
+into its own per-point store below ``--store`` (default :data:`ORBIT_STORE`). A run
+recomputes them (validation measures the code as it is now); ``--resume`` continues the
+stores of the same request instead, so an interrupted ``--preset full`` run picks up where it
+stopped and recomputes no finished omega.
 """
 
 from __future__ import annotations

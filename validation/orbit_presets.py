@@ -4,14 +4,17 @@ omega of each pass, and how many omegas one engine chain continues over.
 
 - ``ci`` (``pendulab validate --check``): 3 omegas over the period-1 range, 8.05, 8.125 and
   8.2 rad/s (at 8.0 and 8.025 the reference itself meets the l1 bound on engine_agreement,
-  on both passes), 24 periods, the last 12 recorded. Every engine chain starts from the
+  on both passes), 40 periods, the last 8 recorded. Every engine chain starts from the
   reference's state after 400 settling periods (0.1 s of reference time), so the engine
   begins on the reference's attractor and its own transient is only the small offset
   between the two attractors; a fresh start would need hundreds of engine periods (the old
-  CI toy detected period 0 everywhere after 30). Few omegas and periods because an engine
-  period costs 0.15-0.4 s (MuJoCo/Exudyn ~5, pymunk ~2 simulated s per wall s): 3 omegas x
-  2 passes x 24 periods x 3 engines is 330 simulated s, less than the single engine's 470
-  of the toy it replaces.
+  CI toy detected period 0 everywhere after 30). 40 periods because a step of 0.075 rad/s
+  leaves a transient: on the reference, the last 12 of 24 periods still read period 0 after
+  8.05 -> 8.125 and 8.125 -> 8.05, while the last 8 of 40 stay below 0.6 of the detection
+  threshold (:func:`pendulab.analysis.periods.recurrence_threshold`) after every step of
+  this grid. Few omegas because an engine period costs 0.15-0.4 s
+  (MuJoCo/Exudyn ~5, pymunk ~2 simulated s per wall s): 3 omegas x 2 passes x 40 periods x
+  3 engines is 560 simulated s, against the single engine's 470 of the toy it replaces.
 - ``standard``: 60 omegas over the Fig. 9 range 7.9-8.996 rad/s, 300 periods, the last 100
   recorded, one chain per pass and engine.
 - ``full``: the paper's grid of 250 omegas, 8000 periods, the last 100 recorded; engine
@@ -72,7 +75,7 @@ class OrbitSettings:
         return self.chunk if 0 < self.chunk < self.num else self.num
 
 
-CI = OrbitSettings(8.05, 8.2, 3, 24, 12, settle=400, name="ci")
+CI = OrbitSettings(8.05, 8.2, 3, 40, 8, settle=400, name="ci")
 STANDARD = OrbitSettings(7.9, 8.996, 60, 300, 100, settle=400, name="standard")
 FULL = OrbitSettings(7.9, 8.996, 250, 8000, 100, settle=400, chunk=5, name="full")
 SMOKE = OrbitSettings(8.05, 8.2, 2, 12, 6, settle=200, name="smoke")

@@ -4,9 +4,11 @@ gate and the report read).
 
 Entries of a run are scenario names (``engine_agreement:quick``) or studies of a scenario:
 ``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`) and ``orbit:<scenario>``
-(orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`). The orbit
-diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as :class:`OrbitExecution` says: on
-which executor, with how many workers, into which store folder, and whether to resume it.
+(every backend's orbit diagram with continuation against the reference's, at the size of an
+:mod:`.orbit_presets` preset: ``ci`` by default, ``standard`` with ``full=True``;
+:mod:`.bifurcation`). The orbit diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as
+:class:`OrbitExecution` says: on which executor, with how many workers, into which store
+folder, and whether to resume it.
 
 The truth is the reference backend on the scenario as written. Each engine runs at its
 ``ACCURATE_OPTIONS`` (a class attribute of the registered backend), then the user's ``--set``
@@ -30,7 +32,7 @@ from pendulab.scenario import ScenarioError
 from pendulab.validation.bifurcation import OrbitComparison
 from pendulab.validation.convergence import ConvergenceStudy
 from pendulab.validation.horizon import Horizon
-from pendulab.validation.orbit_presets import CI, FULL, OrbitSettings
+from pendulab.validation.orbit_presets import CI, STANDARD, OrbitSettings
 from pendulab.validation.settings import validation_overrides
 
 __all__ = ["QUICK_SET", "FULL_SET", "BackendRun", "OrbitExecution",
@@ -276,7 +278,7 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
     entries = list(scenarios) if scenarios else list(FULL_SET if full else QUICK_SET)
     phys, test = split_overrides(dict(overrides or {}))
     res = ValidationResults(names, skipped, dict(overrides or {}), full)
-    settings = orbit_settings or (FULL if full else CI)
+    settings = orbit_settings or (STANDARD if full else CI)
     for entry in entries:
         t_entry = time.perf_counter()
         if entry.startswith("convergence:"):
