@@ -29,11 +29,12 @@ __all__ = ["AGREE", "CHAOTIC_BOTH", "DISAGREE", "VERDICTS", "AGREE_DISTANCE",
 AGREE, CHAOTIC_BOTH, DISAGREE = "agree", "chaotic-both", "disagree"
 VERDICTS = (AGREE, CHAOTIC_BOTH, DISAGREE)
 
-#: Largest mean set distance (m) of two periodic orbits that are the same orbit. The engines
-#: at their accurate options sit 1e-6 ... 1e-4 m from the reference on the period-1 orbit of
-#: 8.0-8.2 rad/s (measured, readme_orbits.md), an orbit of another branch or period is
-#: 1e-2 ... 1 m away (the attractor is ~1 m across): 1 mm separates the two with room on
-#: both sides.
+#: Largest mean set distance (m) of two periodic orbits that are the same orbit. On the ci
+#: preset (period 1 at 8.05-8.2 rad/s) the engines at their accurate options sit 2.7e-7
+#: (pymunk) to 2.9e-5 m (MuJoCo, largest) from the reference; MuJoCo at a 10x coarser
+#: timestep (1e-3 s) reached 1.6e-3 m at 8.05 rad/s (a 24-period trial of the preset), while
+#: the period-1 orbit itself moves by ~0.15 m in l1 across 8.05-8.2 rad/s: 1 mm lies between
+#: an engine's accurate error and another orbit.
 AGREE_DISTANCE = 1e-3
 #: The l1 statistics of two chaotic clouds match within this fraction of the reference's
 #: recorded l1 range (a 100-sample record of a chaotic orbit estimates its range to about
