@@ -39,9 +39,11 @@ __all__ = ["QUICK_SET", "FULL_SET", "BackendRun", "OrbitExecution",
            "ScenarioResult", "ValidationResults", "run_validation", "resolve_backends",
            "split_overrides"]
 
-# The CI set: every agreement variant, the slack case, one refinement study, one orbit diagram.
-# Measured with all four backends on 2 shared, loaded cores: 198-277 s wall in all, of which the
-# orbit diagram (reference + exudyn) 150-230 s, the time histories ~40 s, refinement ~5 s.
+# The CI set: every agreement variant, the slack case, one refinement study, the ci orbit
+# comparison. Measured with all four backends on 2 shared, loaded cores: the time histories
+# ~40 s, refinement ~5 s; the orbit comparison (every engine, ci preset: 560 simulated s of
+# engine time) 455 s at load 8-10, where the single-engine toy it replaced (470 simulated s)
+# took 150-230 s at a lighter load.
 QUICK_SET = (
     "engine_agreement:quick",
     "engine_agreement",
