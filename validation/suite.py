@@ -4,9 +4,11 @@ gate and the report read).
 
 Entries of a run are scenario names (``engine_agreement:quick``) or studies of a scenario:
 ``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`) and ``orbit:<scenario>``
-(orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`). The orbit
-diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as :class:`OrbitExecution` says: on
-which executor, with how many workers, into which store folder, and whether to resume it.
+(every backend's orbit diagram with continuation against the reference's, at the size of an
+:mod:`.orbit_presets` preset: ``ci`` by default, ``standard`` with ``full=True``;
+:mod:`.bifurcation`). The orbit diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as
+:class:`OrbitExecution` says: on which executor, with how many workers, into which store
+folder, and whether to resume it.
 
 The truth is the reference backend on the scenario as written. Each engine runs at its
 ``ACCURATE_OPTIONS`` (a class attribute of the registered backend), then the user's ``--set``
@@ -27,18 +29,21 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pendulab.scenario import ScenarioError
-from pendulab.validation.bifurcation import CI, FULL, OrbitComparison, OrbitSettings
+from pendulab.validation.bifurcation import OrbitComparison
 from pendulab.validation.convergence import ConvergenceStudy
 from pendulab.validation.horizon import Horizon
+from pendulab.validation.orbit_presets import CI, STANDARD, OrbitSettings
 from pendulab.validation.settings import validation_overrides
 
-__all__ = ["QUICK_SET", "FULL_SET", "ORBIT_CI_PREFERENCE", "BackendRun", "OrbitExecution",
+__all__ = ["QUICK_SET", "FULL_SET", "BackendRun", "OrbitExecution",
            "ScenarioResult", "ValidationResults", "run_validation", "resolve_backends",
            "split_overrides"]
 
-# The CI set: every agreement variant, the slack case, one refinement study, one orbit diagram.
-# Measured with all four backends on 2 shared, loaded cores: 198-277 s wall in all, of which the
-# orbit diagram (reference + exudyn) 150-230 s, the time histories ~40 s, refinement ~5 s.
+# The CI set: every agreement variant, the slack case, one refinement study, the ci orbit
+# comparison. Measured with all four backends on 2 shared, loaded cores: the time histories
+# ~40 s, refinement ~5 s; the orbit comparison (every engine, ci preset: 560 simulated s of
+# engine time) 455 s at load 8-10, where the single-engine toy it replaced (470 simulated s)
+# took 150-230 s at a lighter load.
 QUICK_SET = (
     "engine_agreement:quick",
     "engine_agreement",
@@ -49,11 +54,6 @@ QUICK_SET = (
     "orbit:engine_agreement",
 )
 FULL_SET = (*QUICK_SET[:-2], "convergence:engine_agreement", "orbit:engine_agreement")
-# In CI the orbit diagram runs for the reference and the first of these engines that loads
-# (cheapest first, by the measured wall time of the CI diagram); --full runs every backend.
-# Measured on the CI orbit diagram's runs (accurate options, 2 shared cores): exudyn 0.41,
-# mujoco 0.54, pymunk 1.0 s of wall time per simulated second.
-ORBIT_CI_PREFERENCE = ("exudyn", "mujoco", "pymunk")
 TEST_ONLY_PREFIXES = ("backends.",)
 TEST_ONLY_KEYS = frozenset({"simulation.rtol", "simulation.atol", "simulation.integrator",
                             "simulation.max_steps"})
@@ -224,28 +224,26 @@ def _convergence_entry(name: str, backends: list[str], phys, test,
 
 
 def _orbit_entry(name: str, backends: list[str], phys, test, settings: OrbitSettings,
-                 full: bool, execution: OrbitExecution) -> list[OrbitComparison]:
+                 execution: OrbitExecution) -> list[OrbitComparison]:
+    """Every backend's orbit diagram against the reference's (:mod:`.bifurcation`); the
+    reference row without test overrides is the reference itself (exactly zero)."""
     import pendulab
-    from pendulab.validation.bifurcation import compare_orbit_diagrams, orbit_diagram
-
-    def diagram(sc, backend: str):
-        return orbit_diagram(sc, backend, settings, workers=execution.workers,
-                             executor=execution.executor, store_root=execution.store_root,
-                             resume=execution.resume)
+    from pendulab.validation.bifurcation import compare_orbit_diagrams, run_comparison
 
     truth = pendulab.load_scenario(name, phys)
-    ref_od = diagram(truth, "reference")
-    chosen = list(backends) if full else (
-        (["reference"] if "reference" in backends else [])
-        + [b for b in ORBIT_CI_PREFERENCE if b in backends][:1])
-    out = []
-    for b in chosen:
+    engines, itself = [], False
+    for b in backends:
         ov = validation_overrides(b, test)
         if b == "reference" and not ov:
-            eng_od = ref_od  # identical runs: the comparison is exactly zero
+            itself = True  # identical runs: the comparison is exactly zero
         else:
-            eng_od = diagram(truth.replace(**ov) if ov else truth, b)
-        out.append(compare_orbit_diagrams(ref_od, eng_od, truth.full_name, settings))
+            engines.append((b, truth.replace(**ov) if ov else truth))
+    ref, diagrams, _ = run_comparison(truth, engines, settings, executor=execution.executor,
+                                      workers=execution.workers,
+                                      store_root=execution.store_root,
+                                      resume=execution.resume)
+    out = [compare_orbit_diagrams(ref, ref, truth.full_name, settings)] if itself else []
+    out += [compare_orbit_diagrams(ref, d, truth.full_name, settings) for d in diagrams]
     return out
 
 
@@ -282,7 +280,7 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
     entries = list(scenarios) if scenarios else list(FULL_SET if full else QUICK_SET)
     phys, test = split_overrides(dict(overrides or {}))
     res = ValidationResults(names, skipped, dict(overrides or {}), full)
-    settings = orbit_settings or (FULL if full else CI)
+    settings = orbit_settings or (STANDARD if full else CI)
     for entry in entries:
         t_entry = time.perf_counter()
         if entry.startswith("convergence:"):
@@ -290,7 +288,7 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
                                                   full)
         elif entry.startswith("orbit:"):
             res.orbits += _orbit_entry(entry.split(":", 1)[1], names, phys, test, settings,
-                                       full, orbit_execution or OrbitExecution())
+                                       orbit_execution or OrbitExecution())
         else:
             res.scenarios.append(_scenario_entry(entry, names, phys, test))
         res.entry_times[entry] = time.perf_counter() - t_entry
