@@ -374,6 +374,20 @@ class EngineSystem(RigSystem):
         self._moved_to(t0 + self.period, y1, "completed")
         return y1, phi
 
+    def monodromy(self, *, fd_scale: float = 1.0) -> tuple[FloatArray, FloatArray] | None:
+        """(P(y), DP(y)) at the current (t, state): the 8 x 8 Jacobian of one forcing period
+        by forward differences (:meth:`tangent_step` on the identity, 9 engine runs), for the
+        Floquet multipliers of an orbit. The system does not move; None when a run met a
+        bound (:attr:`status` says which)."""
+        y0, t0 = self._state, self._time
+        try:
+            image, M = self.tangent_step(np.eye(8), fd_scale=fd_scale)
+        except _RunEnded as ended:
+            self._state, self._time, self.status = y0, t0, ended.status
+            return None
+        self._state, self._time = y0, t0
+        return image, M
+
     @property
     def convergence_checks(self) -> tuple[str, ...]:
         return ("fd_step",)

@@ -22,7 +22,7 @@ from .floquet import is_stable, multipliers, test_values
 from .period_map import MapValue, PeriodMap
 from .shooting import NewtonResult, correct_on_branch, solve_orbit
 
-__all__ = ["Branch", "ContinuationSettings", "continue_branch", "branch_tangent"]
+__all__ = ["Accepted", "Branch", "ContinuationSettings", "continue_branch", "branch_tangent"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,23 @@ class Branch:
         return self.status == "completed"
 
 
+@dataclass(frozen=True)
+class Accepted:
+    """One accepted orbit with what the continuation needs to go on from it (a store keeps
+    these, and ``continue_branch(history=...)`` resumes after the last).
+
+    result: the converged Newton solve (its ``value`` holds the monodromy); tangent: the unit
+    tangent there; ds: the step to take next; bifurcations: those located between the previous
+    orbit and this one; status: why the branch ended at this orbit (None: it goes on).
+    """
+
+    result: NewtonResult
+    tangent: np.ndarray
+    ds: float
+    bifurcations: tuple[Bifurcation, ...] = ()
+    status: str | None = None
+
+
 def branch_tangent(value: MapValue, previous: np.ndarray | None, direction: float) -> np.ndarray:
     """Unit null vector of ``[M - I, dP/dp]``, oriented along ``previous`` (or, at the start,
     towards increasing ``direction * p``)."""
@@ -92,30 +109,41 @@ def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_sto
                     period: int = 1, settings: ContinuationSettings | None = None,
                     start: NewtonResult | None = None, tangent: np.ndarray | None = None,
                     bounds: tuple[float, float] | None = None,
-                    on_point: Callable[[float], None] | None = None) -> Branch:
+                    on_point: Callable[[float], None] | None = None,
+                    history: list[Accepted] | None = None,
+                    on_accept: Callable[[Accepted], None] | None = None) -> Branch:
     """Continue the orbit of ``period_map`` through the guess ``y0`` from ``p_start`` to
     ``p_stop``; ``start``/``tangent`` resume from a known orbit (branch switching);
     ``bounds`` widens the parameter range the branch may roam after a fold (default
-    ``[p_start, p_stop]``; it must contain both)."""
+    ``[p_start, p_stop]``; it must contain both). ``history``: the orbits a killed run
+    accepted (first: the start), continued after the last without recomputing any;
+    ``on_accept``: called with every orbit accepted by this call (the start included)."""
     cfg = settings or ContinuationSettings()
     y0 = np.asarray(y0, dtype=float)
     n = y0.size
     direction = 1.0 if p_stop >= p_start else -1.0
     lo, hi = bounds if bounds is not None else (min(p_start, p_stop), max(p_start, p_stop))
-    first = start or solve_orbit(period_map, y0, p_start, tol=cfg.newton_tol)
-    if not first.converged:
-        return _empty(n, "initial_orbit_failed",
-                      f"no orbit at p = {p_start}: {first.status.value} {first.message}", period)
-
-    points: list[NewtonResult] = [first]
-    t = branch_tangent(first.value, tangent, direction)
-    tangents = [t]
-    mus = [multipliers(first.value.monodromy)]
-    taus = [test_values(mus[0])]
-    bifurcations: list[Bifurcation] = []
-    ds = cfg.ds
+    if history:
+        points = [a.result for a in history]
+        tangents = [a.tangent for a in history]
+        bifurcations = [b for a in history for b in a.bifurcations]
+        ds = history[-1].ds
+    else:
+        first = start or solve_orbit(period_map, y0, p_start, tol=cfg.newton_tol)
+        if not first.converged:
+            return _empty(n, "initial_orbit_failed",
+                          f"no orbit at p = {p_start}: {first.status.value} {first.message}",
+                          period)
+        points, tangents = [first], [branch_tangent(first.value, tangent, direction)]
+        bifurcations, ds = [], cfg.ds
+        if on_accept is not None:
+            on_accept(Accepted(first, tangents[0], ds))
+    t = tangents[-1]
+    mus = [multipliers(r.value.monodromy) for r in points]
+    taus = [test_values(m) for m in mus]
     status, message = "max_steps", ""
-    for _ in range(cfg.max_steps):
+    ended = history[-1].status if history else None
+    for _ in range(0 if ended else cfg.max_steps - len(points) + 1):
         X = np.append(points[-1].y, points[-1].p)
         res = correct_on_branch(period_map, X + ds * t, t, tol=cfg.newton_tol,
                                 max_step=max(10 * ds, 1e-3))
@@ -138,24 +166,28 @@ def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_sto
         mu = multipliers(res.value.monodromy)
         tau = test_values(mu)
         X_new = np.append(res.y, res.p)
-        bifurcations += locate_bifurcations(period_map, X, X_new, mus[-1], mu,
-                                            len(points) - 1, period=period,
-                                            zero_tol=cfg.zero_tol,
-                                            stability_tol=cfg.stability_tol,
-                                            location_tol=cfg.location_tol,
-                                            newton_tol=cfg.newton_tol)
+        found = locate_bifurcations(period_map, X, X_new, mus[-1], mu, len(points) - 1,
+                                    period=period, zero_tol=cfg.zero_tol,
+                                    stability_tol=cfg.stability_tol,
+                                    location_tol=cfg.location_tol, newton_tol=cfg.newton_tol)
+        bifurcations += found
         points.append(res)
         tangents.append(t_new)
         mus.append(mu)
         taus.append(tau)
         t = t_new
+        if boundary is None and res.iterations <= 3:
+            ds = min(ds * 1.5, cfg.ds_max)
+        end = None if boundary is None else "completed" if boundary == p_stop else "left_range"
+        if on_accept is not None:
+            on_accept(Accepted(res, t_new, ds, tuple(found), end))
         if on_point is not None:
             on_point(res.p)
-        if boundary is not None:
-            status = "completed" if boundary == p_stop else "left_range"
+        if end is not None:
+            status = end
             break
-        if res.iterations <= 3:
-            ds = min(ds * 1.5, cfg.ds_max)
+    if ended:
+        status = ended
     mu_arr = np.array(mus)
     return Branch(np.array([r.p for r in points]), np.array([r.y for r in points]), mu_arr,
                   np.array([is_stable(m, cfg.stability_tol) for m in mu_arr]), np.array(taus),

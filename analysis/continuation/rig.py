@@ -6,13 +6,22 @@ initial state at its own tolerances, then Newton on the period-k map at the tigh
 tolerances. From the seed the branch is continued down to the range's lower end and up to its
 upper end (each half may roam the whole range after a fold), and the two halves are joined
 at the seed, the lower one reversed.
+
+On an engine (``backend`` other than "reference") the period map is
+:class:`.engine_map.EnginePeriodMap` (finite-difference monodromy) and the seed is the
+reference's orbit at the seed parameter (continued here at the tight tolerances), corrected by
+Newton on the engine's map: the engine's own transient would cost thousands of engine periods.
+Newton and location tolerances follow the engine's noise (:func:`.engine_map.engine_newton_tol`).
+A :class:`.store.BranchStore` keeps every accepted orbit; a resumed run reads them back.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +30,10 @@ from .arclength import Branch, ContinuationSettings, _empty, continue_branch
 from .floquet import is_stable, multipliers, test_values
 from .period_map import IteratedMap
 from .rig_map import RigPeriodMap
-from .shooting import solve_orbit
+from .shooting import NewtonResult, solve_orbit
+
+if TYPE_CHECKING:
+    from .store import BranchStore
 
 __all__ = ["RigContinuation", "continue_rig", "scenario_value"]
 
@@ -37,7 +49,8 @@ def scenario_value(scenario, key: str) -> float:
 @dataclass
 class RigContinuation:
     """A continued rig branch with how it was made: the seed's parameter, its Newton status,
-    the tolerances and the wall time (s)."""
+    the tolerances and the wall time (s); ``n_rhs``: right-hand-side evaluations (reference)
+    or one-period engine runs (engines); ``resumed``: orbits read back from a store."""
 
     branch: Branch
     key: str
@@ -47,6 +60,8 @@ class RigContinuation:
     atol: float
     wall_s: float
     n_rhs: int
+    backend: str = "reference"
+    resumed: int = 0
 
 
 def _single(orbit, period: int, settings: ContinuationSettings) -> Branch:
@@ -76,35 +91,93 @@ def _join(lower: Branch, upper: Branch) -> Branch:
                   cat(-lower.tangents, upper.tangents))
 
 
-def continue_rig(scenario, key: str, start: float, stop: float, *, period: int = 1,
-                 rtol: float = 1e-10, atol: float = 1e-10,
-                 settings: ContinuationSettings | None = None,
-                 on_point: Callable[[float], None] | None = None) -> RigContinuation:
-    """The period-``period`` branch of ``scenario`` in ``key`` over [start, stop]."""
-    begin = time.perf_counter()
-    settings = settings or ContinuationSettings(ds=0.01, ds_max=0.03)
-    lo, hi = min(start, stop), max(start, stop)
-    seed = float(np.clip(scenario_value(scenario, key), lo, hi))
+def engine_settings(fd_noise: float, settings: ContinuationSettings) -> ContinuationSettings:
+    """The continuation settings on an engine whose period map has noise ``fd_noise``: Newton
+    to :func:`.engine_map.engine_newton_tol`, locations to 1e-6 in arclength (a
+    finite-difference monodromy carries ~sqrt(noise) of error: tighter is noise), test values
+    below 1e-6 without a sign."""
+    from .engine_map import engine_newton_tol
+
+    tol = engine_newton_tol(fd_noise)
+    return dataclasses.replace(settings, newton_tol=max(settings.newton_tol, tol),
+                               location_tol=max(settings.location_tol, 1e-6),
+                               zero_tol=max(settings.zero_tol, 1e-6))
+
+
+def _seed_orbit(scenario, key: str, seed: float, period: int, settings: ContinuationSettings,
+                rtol: float, atol: float) -> tuple[NewtonResult | None, str, str]:
+    """The reference's period-k orbit at ``seed`` from a brute-force transient:
+    (result or None, status, message)."""
     one_period = RigPeriodMap(scenario, key, rtol=rtol, atol=atol)
     period_map = one_period if period == 1 else IteratedMap(one_period, period)
     seeded = scenario.replace(**{key: seed})
     n = int(seeded.sweep.periods)
     transient = stroboscopic_map(seeded, periods=n, record_from=n - period)
     if not transient.completed:
-        branch = _empty(8, "seed_failed", f"the transient at {key} = {seed} ended with "
-                        f"{transient.status!r}", period)
-        return RigContinuation(branch, key, seed, transient.status, rtol, atol,
-                               time.perf_counter() - begin, one_period.n_rhs)
+        return None, transient.status, (f"the transient at {key} = {seed} ended with "
+                                        f"{transient.status!r}")
     first = solve_orbit(period_map, transient.y_final, seed, tol=settings.newton_tol)
     if not first.converged:
-        branch = _empty(8, "seed_failed", f"Newton at {key} = {seed}: {first.status.value} "
-                        f"{first.message}", period)
-        return RigContinuation(branch, key, seed, first.status.value, rtol, atol,
-                               time.perf_counter() - begin, one_period.n_rhs)
-    halves = [
-        _single(first, period, settings) if end == seed else
-        continue_branch(period_map, first.y, seed, end, period=period, settings=settings,
-                        start=first, bounds=(lo, hi), on_point=on_point)
-        for end in (lo, hi)]
+        return None, first.status.value, (f"Newton at {key} = {seed}: {first.status.value} "
+                                          f"{first.message}")
+    return first, first.status.value, ""
+
+
+def continue_rig(scenario, key: str, start: float, stop: float, *, period: int = 1,
+                 rtol: float = 1e-10, atol: float = 1e-10,
+                 settings: ContinuationSettings | None = None,
+                 on_point: Callable[[float], None] | None = None,
+                 backend: str = "reference", fd_noise: float | None = None,
+                 store: BranchStore | None = None) -> RigContinuation:
+    """The period-``period`` branch of ``scenario`` in ``key`` over [start, stop] on
+    ``backend`` (engines: finite-difference monodromies, ``fd_noise`` overriding the engine's
+    measured period-map noise); ``store`` keeps and resumes the accepted orbits."""
+    begin = time.perf_counter()
+    settings = settings or ContinuationSettings(ds=0.01, ds_max=0.03)
+    lo, hi = min(start, stop), max(start, stop)
+    seed = float(np.clip(scenario_value(scenario, key), lo, hi))
+    if backend == "reference":
+        one_period = RigPeriodMap(scenario, key, rtol=rtol, atol=atol)
+    else:
+        from .engine_map import EnginePeriodMap
+
+        one_period = EnginePeriodMap(scenario, key, backend, fd_noise=fd_noise)
+    period_map = one_period if period == 1 else IteratedMap(one_period, period)
+
+    def cost() -> int:
+        return int(getattr(one_period, "n_rhs", getattr(one_period, "n_runs", 0)))
+
+    def ended(status: str, message: str) -> RigContinuation:
+        return RigContinuation(_empty(8, "seed_failed", message, period), key, seed, status,
+                               rtol, atol, time.perf_counter() - begin, cost(), backend)
+
+    first = store.seed() if store is not None else None
+    if first is None:
+        first, status, message = _seed_orbit(scenario, key, seed, period, settings, rtol, atol)
+        if first is None:
+            return ended(status, message)
+        if backend != "reference":
+            settings = engine_settings(one_period.fd_noise, settings)
+            first = solve_orbit(period_map, first.y, seed, tol=settings.newton_tol)
+            if not first.converged:
+                return ended(first.status.value, f"Newton on {backend} at {key} = {seed}: "
+                             f"{first.status.value} {first.message}")
+        if store is not None:
+            store.write_seed(first)
+    elif backend != "reference":
+        settings = engine_settings(one_period.fd_noise, settings)
+
+    halves = []
+    for half, end in enumerate((lo, hi)):
+        if end == seed:
+            halves.append(_single(first, period, settings))
+            continue
+        history = store.history(half) if store is not None else None
+        on_accept = store.writer(half, len(history)) if store is not None else None
+        halves.append(continue_branch(period_map, first.y, seed, end, period=period,
+                                      settings=settings, start=first, bounds=(lo, hi),
+                                      on_point=on_point, history=history or None,
+                                      on_accept=on_accept))
     return RigContinuation(_join(*halves), key, seed, first.status.value, rtol, atol,
-                           time.perf_counter() - begin, one_period.n_rhs)
+                           time.perf_counter() - begin, cost(), backend,
+                           store.resumed if store is not None else 0)
