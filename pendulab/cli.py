@@ -518,6 +518,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the orbit's period in forcing periods (default 1)")
     p.add_argument("--diagram", default=None, metavar="FILE",
                    help="an orbit_diagram.nc written by `pendulab sweep`, drawn under the branch")
+    p.add_argument("--second-param", default=None, metavar="KEY2",
+                   help="continue each located bifurcation in this second key as well "
+                        "(curves.nc, curves.png), e.g. excitation.f0")
+    p.add_argument("--second-range", default=None, metavar="C:D",
+                   help="the second key's range: the branch is computed at KEY2 = C and the "
+                        "curves run from C to D")
+    p.add_argument("--follow", default="all", choices=("all", "fold", "period_doubling",
+                                                       "neimark_sacker"),
+                   help="which located bifurcations get a curve (default all)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the branch stored in OUTPUT/store by a killed run")
     _output(p, "output folder (branch.nc, bifurcations.json, the plot)")
 
     p = command("poincare", "Poincare / stroboscopic map and phase plane",

@@ -40,7 +40,8 @@ DEFAULT_PATH = Path(__file__).with_name("baselines.toml")
 # What the gate looks at for a time-history comparison (the rest is in the report).
 GATED = ("pos_max", "pos_rms", "l1_max", "phi1_max", "phi2_max", "cable_drift", "tension_max",
          "energy_max", "t_exceed", "coverage", "status_match",
-         "conv_floor", "orbit_distance_median", "orbit_period_mismatch", "orbit_gap_mismatch")
+         "conv_floor", "orbit_distance_median", "orbit_period_mismatch", "orbit_gap_mismatch",
+         "bif_param_error", "bif_multiplier_error")
 # Floors (in the metric's unit) so that a metric measured as 0 (the reference against itself)
 # gets a threshold that rounding on another machine does not cross.
 ABS_FLOOR = {"cable_drift": 1e-9, "tension_max": 1e-9, "energy_max": 1e-9}

@@ -55,6 +55,13 @@ def print_table(res: ValidationResults, out=None) -> None:
               f"period mismatches {int(m['orbit_period_mismatch'])}, gap mismatches "
               f"{int(m['orbit_gap_mismatch'])}, wall {oc.wall_ref:.1f} s (reference) "
               f"{oc.wall_eng:.1f} s ({oc.backend}){_stored_note(oc)}", file=out)
+    for cc in res.continuation:
+        m = cc.metrics()
+        print(f"continuation {cc.scenario} {cc.backend:10s}: loss of stability at omega "
+              f"{cc.param:.6f} (reference {cc.reference.located:.6f} rad/s; error "
+              f"{fmt(m['bif_param_error'])} rad/s), leading multipliers off by "
+              f"{fmt(m['bif_multiplier_error'])}, {cc.runs} engine runs, wall {cc.wall_s:.1f} s"
+              + (f"  ({cc.note})" if cc.note else ""), file=out)
     print(f"validation wall time {res.wall_time:.1f} s", file=out)
 
 

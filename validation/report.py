@@ -128,7 +128,7 @@ def run_settings(res: ValidationResults, backend: str) -> EngineSettings:
     if res.scenarios:
         truth = res.scenarios[0].scenario
     else:  # studies only: their scenario, with the physics overrides of the run
-        name = next(s.scenario for s in [*res.convergence, *res.orbits])
+        name = next(s.scenario for s in [*res.convergence, *res.orbits, *res.continuation])
         truth = load_scenario(name, split_overrides(res.overrides)[0])
     return engine_settings(truth, backend, test)
 
@@ -484,7 +484,8 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
     verdicts = report_verdicts(res, baselines)
     entries = [sr.name for sr in res.scenarios] + sorted(
         {f"convergence:{s.scenario}" for s in res.convergence}
-        | {f"orbit:{o.scenario}" for o in res.orbits})
+        | {f"orbit:{o.scenario}" for o in res.orbits}
+        | {f"continuation:{c.scenario}" for c in res.continuation})
     when = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = [
         "<h1>Do the engines reproduce the reference?</h1>",
@@ -533,6 +534,9 @@ def _page(res: ValidationResults, baselines: dict, baselines_source: str) -> str
         for oc in orbits:
             parts.append(_img(figs.orbit(oc), f"orbit diagram {oc.backend}"))
             parts.append(_orbit_note(oc))
+    from pendulab.validation.report_continuation import continuation_section
+
+    parts.append(continuation_section(res.continuation, _img))
     parts.append(_capability_section(res))
     body = "\n".join(p for p in parts if p)
     title = "pendulab validation: " + ", ".join(

@@ -3,8 +3,10 @@ the reference, collected in one :class:`ValidationResults` (what the table, the 
 gate and the report read).
 
 Entries of a run are scenario names (``engine_agreement:quick``) or studies of a scenario:
-``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`) and ``orbit:<scenario>``
-(orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`). The orbit
+``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`), ``orbit:<scenario>``
+(orbit-diagram agreement over the Fig. 9 omega range, :mod:`.bifurcation`) and
+``continuation:<scenario>`` (where each engine loses the period-1 orbit's stability, and its
+multipliers, :mod:`.continuation_agreement`). The orbit
 diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as :class:`OrbitExecution` says: on
 which executor, with how many workers, into which store folder, and whether to resume it.
 
@@ -47,8 +49,10 @@ QUICK_SET = (
     "slack_cable",
     "convergence:engine_agreement:quick",
     "orbit:engine_agreement",
+    "continuation:fig09_bifurcation",
 )
-FULL_SET = (*QUICK_SET[:-2], "convergence:engine_agreement", "orbit:engine_agreement")
+FULL_SET = (*QUICK_SET[:-3], "convergence:engine_agreement", "orbit:engine_agreement",
+            "continuation:fig09_bifurcation")
 # In CI the orbit diagram runs for the reference and the first of these engines that loads
 # (cheapest first, by the measured wall time of the CI diagram); --full runs every backend.
 # Measured on the CI orbit diagram's runs (accurate options, 2 shared cores): exudyn 0.41,
@@ -103,6 +107,7 @@ class ValidationResults:
     scenarios: list[ScenarioResult] = field(default_factory=list)
     convergence: list[ConvergenceStudy] = field(default_factory=list)
     orbits: list[OrbitComparison] = field(default_factory=list)
+    continuation: list = field(default_factory=list)  # ContinuationComparison
     capabilities: dict[str, tuple[frozenset, str]] = field(default_factory=dict)
     wall_time: float = 0.0
     entry_times: dict[str, float] = field(default_factory=dict)
@@ -118,6 +123,8 @@ class ValidationResults:
                 out[(st.backend, f"convergence:{st.scenario}")] = st.metrics()
         for oc in self.orbits:
             out[(oc.backend, f"orbit:{oc.scenario}")] = oc.metrics()
+        for cc in self.continuation:
+            out[(cc.backend, f"continuation:{cc.scenario}")] = cc.metrics()
         return out
 
     def orbit_grid_sizes(self) -> dict[tuple[str, str], int]:
@@ -288,6 +295,10 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
         if entry.startswith("convergence:"):
             res.convergence += _convergence_entry(entry.split(":", 1)[1], names, phys, test,
                                                   full)
+        elif entry.startswith("continuation:"):
+            from pendulab.validation.continuation_agreement import continuation_entry
+
+            res.continuation += continuation_entry(entry.split(":", 1)[1], names, phys, test)
         elif entry.startswith("orbit:"):
             res.orbits += _orbit_entry(entry.split(":", 1)[1], names, phys, test, settings,
                                        full, orbit_execution or OrbitExecution())

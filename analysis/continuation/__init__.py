@@ -4,22 +4,35 @@ detection and location of folds, period doublings and Neimark-Sacker bifurcation
 branch switching at a period doubling.
 
 The core works on one interface, a period map ``P(y, p) -> MapValue(state, monodromy,
-parameter_derivative)`` (:mod:`.period_map`); :func:`continue_orbits` adapts any ODE to it.
+parameter_derivative)`` (:mod:`.period_map`); :func:`continue_orbits` adapts any ODE to it,
+:class:`.rig_map.RigPeriodMap` the rig on the reference (exact monodromy) and
+:class:`.engine_map.EnginePeriodMap` the rig on any engine (finite-difference monodromy).
+:func:`continue_bifurcation_curve` continues a located point in a second parameter.
 """
 
 from __future__ import annotations
 
-from .arclength import Branch, ContinuationSettings, branch_tangent, continue_branch
+from .arclength import Accepted, Branch, ContinuationSettings, branch_tangent, continue_branch
 from .bifurcations import Bifurcation, locate_bifurcations
 from .floquet import TEST_FUNCTIONS, crossing_pair, is_stable, multipliers, test_values
 from .generic import continue_orbits
 from .ode_map import OdePeriodMap, finite_difference_jacobian
 from .period_map import IteratedMap, MapValue, PeriodMap, PeriodMapError
-from .shooting import NewtonResult, NewtonStatus, correct_on_branch, solve_orbit
+from .shooting import (
+    NewtonResult,
+    NewtonStatus,
+    correct_on_branch,
+    solve_orbit,
+    solve_orbit_chord,
+)
 from .switching import switch_period_doubling
+from .two_param import BifurcationCurve, CurveSettings, continue_bifurcation_curve
 
 __all__ = [
+    "Accepted",
     "Bifurcation",
+    "BifurcationCurve",
+    "CurveSettings",
     "Branch",
     "ContinuationSettings",
     "IteratedMap",
@@ -31,6 +44,7 @@ __all__ = [
     "PeriodMapError",
     "TEST_FUNCTIONS",
     "branch_tangent",
+    "continue_bifurcation_curve",
     "continue_branch",
     "continue_orbits",
     "correct_on_branch",
@@ -40,6 +54,7 @@ __all__ = [
     "locate_bifurcations",
     "multipliers",
     "solve_orbit",
+    "solve_orbit_chord",
     "switch_period_doubling",
     "test_values",
 ]

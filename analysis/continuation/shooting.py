@@ -14,7 +14,8 @@ import numpy as np
 
 from .period_map import MapValue, PeriodMap, PeriodMapError
 
-__all__ = ["NewtonStatus", "NewtonResult", "solve_orbit", "correct_on_branch"]
+__all__ = ["NewtonStatus", "NewtonResult", "solve_orbit", "solve_orbit_chord",
+           "correct_on_branch"]
 
 
 class NewtonStatus(StrEnum):
@@ -116,3 +117,36 @@ def correct_on_branch(period_map: PeriodMap, X_pred: np.ndarray, direction: np.n
     X_pred = np.asarray(X_pred, dtype=float)
     return _newton(period_map, X_pred, np.asarray(direction, dtype=float), X_pred, tol=tol,
                    max_iter=max_iter, max_step=max_step)
+
+
+def solve_orbit_chord(state_map, y0: np.ndarray, p: float, jacobian: np.ndarray, *,
+                      tol: float = 1e-10, max_iter: int = 12) -> NewtonResult:
+    """The fixed point of ``state_map(., p)`` (a callable returning ``P(y, p)`` only) by the
+    chord method with a fixed ``jacobian`` (an approximation of the monodromy, e.g. the
+    reference's at the same parameter for an engine): one map evaluation per iteration,
+    linear convergence at the rate of ``|(M_true - jacobian)(jacobian - I)^-1|``. The
+    result's ``value`` holds ``jacobian`` as its monodromy (and zero ``dP/dp``)."""
+    y = np.asarray(y0, dtype=float).copy()
+    n = y.size
+    A = np.asarray(jacobian, float) - np.eye(n)
+    res = np.inf
+    for it in range(1, max_iter + 1):
+        try:
+            image = np.asarray(state_map(y, p), float)
+        except PeriodMapError as exc:
+            return NewtonResult(NewtonStatus.MAP_FAILED, y, p, None, np.inf, it, str(exc))
+        r = image - y
+        res = float(np.linalg.norm(r))
+        if not np.isfinite(res):
+            return NewtonResult(NewtonStatus.MAP_FAILED, y, p, None, np.inf, it,
+                                f"the period map is not finite at p = {p}")
+        value = MapValue(image, np.asarray(jacobian, float), np.zeros(n))
+        if res <= tol * (1.0 + float(np.linalg.norm(y))):
+            return NewtonResult(NewtonStatus.CONVERGED, y.copy(), p, value, res, it)
+        try:
+            y = y - np.linalg.solve(A, r)
+        except np.linalg.LinAlgError:
+            return NewtonResult(NewtonStatus.SINGULAR, y.copy(), p, value, res, it,
+                                "singular chord matrix")
+    return NewtonResult(NewtonStatus.MAX_ITERATIONS, y.copy(), p, None, res, max_iter,
+                        f"residual {res:.3g} after {max_iter} chord iterations")
