@@ -253,7 +253,7 @@ def test_continuation_cli_writes_the_branch_and_its_neimark_sacker_point(tmp_pat
     assert (out / "continuation.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize(("flag", "value"), [("--range", "8.2"), ("--backend", "mujoco"),
+@pytest.mark.parametrize(("flag", "value"), [("--range", "8.2"), ("--backend", "nope"),
                                              ("--param", "excitation.nope")])
 def test_continuation_cli_user_errors_exit_2(tmp_path, flag, value):
     from pendulab.cli import main

@@ -41,6 +41,7 @@ OMEGAS = (8.196, 8.2035, 8.211)
 #: the reference's branch in the report (rad/s)
 BRANCH_RANGE = (8.19, 8.215)
 N_LEADING = 2
+ORBIT_TOL = 1e-9  # chord Newton's residual per unit of 1 + |y|
 #: a seed transient of this many periods (the branch is stable at the seed, 8.19 rad/s)
 SEED_PERIODS = 300
 
@@ -156,10 +157,11 @@ def engine_bifurcation(scenario, backend: str, ref: ReferenceBifurcation
 
     t0 = time.perf_counter()
     emap = EnginePeriodMap(scenario, KEY, backend)
-    tol = engine_newton_tol(emap.fd_noise)
+    # orbits to 1e-9: multipliers move by |dM/dy| 1e-9, far below what the gate resolves
+    tol = max(ORBIT_TOL, engine_newton_tol(emap.fd_noise))
     mus, orbits, statuses = [], [], []
     for w, y_ref, M_ref in zip(OMEGAS, ref.orbits, ref.monodromies, strict=True):
-        res = solve_orbit_chord(emap.state_map, y_ref, w, M_ref, tol=tol)
+        res = solve_orbit_chord(emap.state_map, y_ref, w, M_ref, tol=tol, max_iter=20)
         statuses.append(res.status.value)
         mu = np.full(8, np.nan + 0j)
         if res.converged:

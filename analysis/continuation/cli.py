@@ -110,6 +110,7 @@ def continuation_cli(args) -> int:
     written = ["branch.nc", "bifurcations.json", "continuation.png"]
     with staged_output(outdir, keep=(STORE,)) as stage:
         ds = branch_dataset(run, scenario_name=sc.full_name, scenario_hash=sc.hash)
+        ds.attrs["orbits_computed"] = store.written
         ds.to_netcdf(stage / "branch.nc", engine="h5netcdf")
         write_bifurcations(run, stage / "bifurcations.json")
         branch_plot(b, stage / "continuation.png", param=args.param, diagram=diagram,

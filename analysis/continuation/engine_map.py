@@ -16,10 +16,14 @@ argument's, so a fixed point on the reference's branch of the angles is one here
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+
+from pendulab import progress
 
 from ..system import EngineSystem, system_for
 from .floquet import multipliers
@@ -29,6 +33,17 @@ __all__ = ["EnginePeriodMap", "StepStudy", "monodromy_step_study", "engine_newto
 
 N = 8
 ANGLES = (2, 3)
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """No progress bar per one-period run (the continuation shows its own)."""
+    was = progress.enabled()
+    progress.set_enabled(False)
+    try:
+        yield
+    finally:
+        progress.set_enabled(was)
 
 
 def engine_newton_tol(fd_noise: float) -> float:
@@ -86,7 +101,8 @@ class EnginePeriodMap:
         self._set(p)
         y = np.asarray(y, dtype=float)[:N]
         self.system.reinit(y, self.t0)
-        out = self.system.step(1)
+        with _quiet():
+            out = self.system.step(1)
         self.n_runs += 1
         if self.system.status != "completed":
             raise self._failed(p)
@@ -101,7 +117,8 @@ class EnginePeriodMap:
         self._set(p)
         y = np.asarray(y, dtype=float)[:N]
         self.system.reinit(y, self.t0)
-        got = self.system.monodromy(fd_scale=self.fd_scale)
+        with _quiet():
+            got = self.system.monodromy(fd_scale=self.fd_scale)
         self.n_runs += N + 1
         if got is None:
             raise self._failed(p)

@@ -50,7 +50,7 @@ def branch_dataset(run: RigContinuation, *, scenario_name: str,
     attrs = {"scenario": scenario_name, "scenario_hash": scenario_hash, "parameter": run.key,
              "period_multiple": b.period, "status": b.status, "message": b.message,
              "seed": run.seed, "rtol": run.rtol, "atol": run.atol, "wall_s": run.wall_s,
-             "n_rhs": run.n_rhs}
+             "n_rhs": run.n_rhs, "backend": run.backend, "orbits_resumed": run.resumed}
     return xr.Dataset(data, coords={"point": np.arange(b.p.size),
                                     "multiplier": np.arange(b.multipliers.shape[1])},
                       attrs=attrs)

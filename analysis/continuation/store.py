@@ -84,6 +84,7 @@ class BranchStore:
         self.points_dir = self.root / "points"
         self.hash = request_hash(request)
         self.resumed = 0  # points read back instead of computed
+        self.written = 0  # points computed and stored by this run
         stored = self._point_files()
         manifest = self.root / MANIFEST
         if stored or (self.root / "seed.npz").exists():
@@ -150,5 +151,6 @@ class BranchStore:
                        bifurcations=np.str_(json.dumps([_bifurcation_json(b)
                                                         for b in a.bifurcations])))
             count[0] += 1
+            self.written += 1
 
         return write
