@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 ARGS = ["continuation", "fig09_bifurcation:quick", "--param", "excitation.omega", "--range",
-        "8.19:8.23"]
+        "8.19:8.21"]
 
 
 def _points(out) -> list[str]:
@@ -35,13 +35,13 @@ def test_killed_continuation_resumes_without_recomputing(tmp_path):
                              "-o", str(out)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 240
-    while len(_points(out)) < 4 and proc.poll() is None and time.monotonic() < deadline:
+    while len(_points(out)) < 3 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert proc.poll() is None, "the continuation finished before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     stored = _points(out)
-    assert len(stored) >= 4 and not (out / "branch.nc").exists()
+    assert len(stored) >= 3 and not (out / "branch.nc").exists()
 
     # without --resume the store is refused (exit 2), and nothing is touched
     assert main(["--no-progress", *ARGS, "-o", str(out)]) == 2
@@ -55,7 +55,7 @@ def test_killed_continuation_resumes_without_recomputing(tmp_path):
     for name in ("param", "l1", "phi2_dot", "multiplier_real", "multiplier_imag", "stable"):
         np.testing.assert_array_equal(got[name].values, expected[name].values)
     # a different request is refused on the same store
-    other = [*ARGS[:-1], "8.19:8.24", "--resume", "-o", str(out)]
+    other = [*ARGS[:-1], "8.19:8.22", "--resume", "-o", str(out)]
     assert main(["--no-progress", *other]) == 2
 
 

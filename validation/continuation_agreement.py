@@ -195,9 +195,10 @@ def _failed(backend: str, ref: ReferenceBifurcation, note: str) -> ContinuationC
 
 def continuation_entry(name: str, backends: list[str], phys: dict, test: dict
                        ) -> list[ContinuationComparison]:
-    """Every engine of ``backends`` (the reference is the truth here, at the continuation's own
-    tolerances, so it has no row) on scenario ``name`` with the physics overrides ``phys``,
-    each at its accurate options with the test-only overrides ``test`` on top."""
+    """Every backend of ``backends`` on scenario ``name`` with the physics overrides ``phys``,
+    each engine at its accurate options with the test-only overrides ``test`` on top (the
+    reference runs at the continuation's own tolerances: its row is the truth against itself,
+    exactly zero)."""
     import pendulab
     from pendulab.backend import UnsupportedScenario
     from pendulab.errors import ScenarioError
@@ -208,6 +209,7 @@ def continuation_entry(name: str, backends: list[str], phys: dict, test: dict
     out = []
     for b in backends:
         if b == "reference":
+            out.append(reference_comparison(ref))
             continue
         ov = validation_overrides(b, test)
         sc = truth.replace(**ov) if ov else truth

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pendulab import progress
+from pendulab.errors import ScenarioError
 
 from ..system import EngineSystem, system_for
 from .floquet import multipliers
@@ -83,7 +84,7 @@ class EnginePeriodMap:
         if p != self._p:
             try:
                 self.system.set_parameter(self.key, float(p))
-            except ValueError as exc:  # a ScenarioError: the branch left the key's domain
+            except (ScenarioError, ValueError) as exc:  # the branch left the key's domain
                 raise PeriodMapError(f"{self.key} = {p}: {exc}") from None
             self._p = p
 
@@ -102,7 +103,10 @@ class EnginePeriodMap:
         y = np.asarray(y, dtype=float)[:N]
         self.system.reinit(y, self.t0)
         with _quiet():
-            out = self.system.step(1)
+            try:
+                out = self.system.step(1)
+            except ValueError as exc:  # no forcing period (omega = 0)
+                raise PeriodMapError(f"{self.key} = {p}: {exc}") from None
         self.n_runs += 1
         if self.system.status != "completed":
             raise self._failed(p)
