@@ -111,3 +111,30 @@ def test_unknown_kind_is_refused():
     bif = Bifurcation("cusp", 0.0, np.zeros(1), np.zeros(1, complex), True, 0)
     with pytest.raises(ValueError, match="cusp"):
         continue_bifurcation_curve(_fold_family, bif, 0.0, 1.0)
+
+
+@pytest.mark.slow
+def test_rig_neimark_sacker_curve_from_the_cli_matches_a_located_point(tmp_path):
+    import xarray as xr
+
+    from pendulab.analysis.continuation.rig import continue_rig
+    from pendulab.cli import main
+    from pendulab.scenario import load_scenario
+
+    out = tmp_path / "c"
+    assert main(["--no-progress", "continuation", "fig09_bifurcation:quick", "--param",
+                 "excitation.omega", "--range", "8.195:8.21", "--second-param",
+                 "excitation.f0", "--second-range", "0.046:0.047", "--follow",
+                 "neimark_sacker", "-o", str(out)]) == 0
+    ds = xr.load_dataset(out / "curves.nc", engine="h5netcdf")
+    assert ds.attrs["curve_kinds"] == "neimark_sacker"
+    assert ds.attrs["curve_status"] == "completed"
+    mu = ds["multiplier_real"].values + 1j * ds["multiplier_imag"].values
+    assert np.abs(np.abs(mu[:, 0]) - 1.0).max() < 1e-6
+    assert ds["param2"].values[-1] == pytest.approx(0.047, abs=1e-12)
+    # at the curve's end the one-parameter branch at f0 = 0.047 has its point there
+    sc = load_scenario("fig09_bifurcation:quick").replace(**{"excitation.f0": 0.047})
+    run = continue_rig(sc, "excitation.omega", 8.19, 8.21)
+    ns = [b.p for b in run.branch.bifurcations if b.kind == "neimark_sacker"]
+    assert ns[0] == pytest.approx(float(ds["param"].values[-1]), abs=1e-6)
+    assert (out / "curves.png").stat().st_size > 0

@@ -25,7 +25,7 @@ __all__ = ["curves_dataset", "curves_plot"]
 def curves_dataset(curves: list[BifurcationCurve], *, key: str, key2: str,
                    attrs: dict) -> xr.Dataset:
     """The curves as one Dataset (see the module docstring); ``attrs`` go on it as they are,
-    with the kind, status and message of every curve as lists."""
+    with the kind, status and period of every curve comma-joined (``curve_kinds``, ...)."""
     n_of = [c.p1.size for c in curves]
     cat = (lambda f: np.concatenate([f(c) for c in curves])) if curves else (
         lambda f: np.empty(0))
@@ -52,10 +52,12 @@ def curves_dataset(curves: list[BifurcationCurve], *, key: str, key2: str,
         unit = ("m" if name.startswith("l") else "rad") + ("/s" if j >= 4 else "")
         data[name] = (("point",), y[:, j],
                       {"long_name": f"{name} of the orbit at phase 0", "units": unit})
+    # comma-joined: netCDF reads a one-element list attribute back as a plain string
     out = dict(attrs, parameter=key, parameter2=key2,
-               curve_kinds=[c.kind for c in curves], curve_status=[c.status for c in curves],
-               curve_message=[c.message or "-" for c in curves],
-               curve_periods=[c.period for c in curves])
+               curve_kinds=",".join(c.kind for c in curves),
+               curve_status=",".join(c.status for c in curves),
+               curve_message=" | ".join(c.message or "-" for c in curves),
+               curve_periods=",".join(str(c.period) for c in curves))
     return xr.Dataset(data, coords={"point": np.arange(y.shape[0]),
                                     "multiplier": np.arange(mu.shape[1])}, attrs=out)
 

@@ -78,6 +78,7 @@ class EnginePeriodMap:
         self.system = system
         self.fd_noise = system.fd_noise
         self.n_runs = 0
+        self.n_maps = 0  # evaluations with the monodromy
         self._p: float | None = None
 
     def _set(self, p: float) -> None:
@@ -130,6 +131,7 @@ class EnginePeriodMap:
         return self._wrapped(y, image.copy()), M
 
     def __call__(self, y: np.ndarray, p: float) -> MapValue:
+        self.n_maps += 1
         base, M = self.monodromy(y, p)
         hp = math.sqrt(self.fd_noise) * (1.0 + abs(p)) * self.fd_scale
         dp = (self.state_map(y, p + hp) - base) / hp

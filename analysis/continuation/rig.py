@@ -62,6 +62,7 @@ class RigContinuation:
     n_rhs: int
     backend: str = "reference"
     resumed: int = 0
+    n_maps: int = 0  # period-map evaluations with the monodromy
 
 
 def _single(orbit, period: int, settings: ContinuationSettings) -> Branch:
@@ -149,7 +150,8 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
 
     def ended(status: str, message: str) -> RigContinuation:
         return RigContinuation(_empty(8, "seed_failed", message, period), key, seed, status,
-                               rtol, atol, time.perf_counter() - begin, cost(), backend)
+                               rtol, atol, time.perf_counter() - begin, cost(), backend, 0,
+                               one_period.n_maps)
 
     first = store.seed() if store is not None else None
     if first is None:
@@ -180,4 +182,4 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
                                       on_accept=on_accept))
     return RigContinuation(_join(*halves), key, seed, first.status.value, rtol, atol,
                            time.perf_counter() - begin, cost(), backend,
-                           store.resumed if store is not None else 0)
+                           store.resumed if store is not None else 0, one_period.n_maps)

@@ -52,6 +52,7 @@ class RigPeriodMap:
         self.t0 = float(t0)
         self.rel_step = float(rel_step)
         self.n_rhs = 0
+        self.n_maps = 0  # evaluations with the monodromy
         self._cache: dict[float, tuple] = {}
 
     def at(self, p: float):
@@ -79,6 +80,7 @@ class RigPeriodMap:
         return self._run(y, p, 0).y_final[:N].copy()
 
     def __call__(self, y: np.ndarray, p: float) -> MapValue:
+        self.n_maps += 1
         run = self._run(y, p, N)
         h = self.rel_step * (1.0 + abs(p))
         dp = (self.state_map(y, p + h) - self.state_map(y, p - h)) / (2.0 * h)

@@ -1,0 +1,85 @@
+"""Continuation speed: the Fig. 9 rig's period-1 branch over omega = 8.0 ... 8.3 rad/s with its
+bifurcations located, on the reference (target <= 30 s on 2 cores) and on each engine at its
+accurate options (target <= 15 min).
+
+The reference seeds the branch from the scenario's own transient (8000 periods at 8.168
+rad/s) and continues it with exact monodromies. An engine starts from the reference's orbit at
+the seed and continues with finite-difference monodromies (10 one-period engine runs per map
+evaluation). ``--engines NAME,...`` runs those engines' branches in full; ``--project
+NAME,...`` measures only the engine's cost of one map evaluation (best of ``--repeat``) and
+projects its branch as that cost times the map evaluations the reference's branch needed,
+which an engine's branch needs about as many of (the same step control; its location stops
+at 1e-6 instead of 1e-9 in arclength).
+
+    python benchmarks/continuation_speed.py [--engines mujoco] [--project exudyn,pymunk]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import pendulab
+from pendulab import progress
+from pendulab.analysis.continuation.engine_map import EnginePeriodMap
+from pendulab.analysis.continuation.rig import RigContinuation, continue_rig
+from pendulab.validation.settings import validation_overrides
+
+KEY, START, STOP = "excitation.omega", 8.0, 8.3
+
+
+def _report(name: str, run: RigContinuation) -> None:
+    b = run.branch
+    print(f"{name:10s} {run.wall_s:9.1f} s  {b.p.size:4d} orbits  {run.n_maps:5d} map "
+          f"evaluations  status {b.status}")
+    for bif in b.bifurcations:
+        pair = bif.multipliers[0]
+        print(f"{'':10s} {bif.kind:15s} at omega = {bif.p:.6f} rad/s, leading multiplier "
+              f"{pair.real:.5f} {pair.imag:+.5f}i (|mu| = {abs(pair):.6f})")
+
+
+def _per_map(scenario, backend: str, y: np.ndarray, repeat: int) -> float:
+    """Best wall time (s) of one engine map evaluation (monodromy and dP/domega) at the
+    seed's orbit."""
+    emap = EnginePeriodMap(scenario, KEY, backend)
+    emap.state_map(y, 8.168)  # warm the engine (imports, model build)
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        emap(y, 8.168)
+        walls.append(time.perf_counter() - t0)
+    return min(walls)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--engines", default="", help="engines whose branch runs in full")
+    ap.add_argument("--project", default="", help="engines projected from one map evaluation")
+    ap.add_argument("--repeat", type=int, default=2, help="best of N map evaluations")
+    args = ap.parse_args()
+    progress.set_enabled(False)
+    sc = pendulab.load_scenario("fig09_bifurcation")
+    print(f"fig09_bifurcation: period-1 branch in {KEY} over {START} ... {STOP} rad/s")
+    print(f"{'backend':10s} {'wall':>11s}")
+    ref = continue_rig(sc, KEY, START, STOP)
+    _report("reference", ref)
+    j = int(np.argmin(np.abs(ref.branch.p - 8.168)))
+    seed_orbit = ref.branch.y[j]
+    for name in filter(None, args.engines.split(",")):
+        run = continue_rig(sc.replace(**validation_overrides(name)), KEY, START, STOP,
+                           backend=name)
+        _report(name, run)
+        print(f"{'':10s} {run.n_rhs} engine runs, {run.wall_s / max(run.n_maps, 1):.2f} s "
+              "per map evaluation")
+    for name in filter(None, args.project.split(",")):
+        per = _per_map(sc.replace(**validation_overrides(name)), name, seed_orbit, args.repeat)
+        print(f"{name:10s} {per:9.2f} s per map evaluation (10 one-period runs); projected "
+              f"branch {per * ref.n_maps / 60:.1f} min ({ref.n_maps} evaluations, as the "
+              "reference's)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
