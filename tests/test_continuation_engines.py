@@ -65,15 +65,16 @@ def test_continuation_cli_on_mujoco(tmp_path):
 
     out = tmp_path / "m"
     argv = ["--no-progress", "continuation", "fig09_bifurcation:quick", "--backend", "mujoco",
-            "--param", "excitation.omega", "--range", "8.196:8.2", "--set",
-            "backends.mujoco.timestep=1e-3", "-o", str(out)]
+            "--param", "excitation.omega", "--range", "8.2:8.201", "-o", str(out)]
     assert main(argv) == 0
     ds = xr.load_dataset(out / "branch.nc", engine="h5netcdf")
     p = ds["param"].values
-    assert p[0] == pytest.approx(8.196) and p[-1] == pytest.approx(8.2)
+    assert p[0] == pytest.approx(8.2) and p[-1] == pytest.approx(8.201) and p.size >= 2
     assert ds.attrs["status"] == "completed" and ds.attrs["backend"] == "mujoco"
     mu = ds["multiplier_real"].values + 1j * ds["multiplier_imag"].values
-    # stable, the leading pair complex and below 1 (MuJoCo at 1e-3 s loses it later)
+    # stable, the leading pair complex and just below 1: the reference's is 0.99534 at 8.2,
+    # MuJoCo's (accurate options) 0.99482 (tests/test_validation_continuation.py gates it)
     assert ds["stable"].values.all() and np.all(np.abs(mu[:, 0]) < 1.0)
+    assert np.all(np.abs(mu[:, 0]) > 0.99) and np.all(mu[:, 0].imag != 0.0)
     assert json.loads((out / "bifurcations.json").read_text()) == []
     assert (out / "continuation.png").stat().st_size > 0

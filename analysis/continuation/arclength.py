@@ -38,6 +38,9 @@ class ContinuationSettings:
     location_tol: float = 1e-9  # in arclength, which bounds the error in the parameter
     zero_tol: float = 1e-9  # test values below this carry no sign
     stability_tol: float = 1e-8
+    # correct with the last orbit's derivatives and evaluate the monodromy once per orbit
+    # (maps with a cheap state_map and a costly monodromy: engines)
+    chord: bool = False
 
 
 @dataclass
@@ -146,7 +149,8 @@ def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_sto
     for _ in range(0 if ended else cfg.max_steps - len(points) + 1):
         X = np.append(points[-1].y, points[-1].p)
         res = correct_on_branch(period_map, X + ds * t, t, tol=cfg.newton_tol,
-                                max_step=max(10 * ds, 1e-3))
+                                max_step=max(10 * ds, 1e-3),
+                                chord=points[-1].value if cfg.chord else None)
         t_new = branch_tangent(res.value, t, direction) if res.converged else None
         if t_new is None or np.arccos(np.clip(t_new @ t, -1.0, 1.0)) > cfg.max_turn:
             ds *= 0.5
@@ -160,7 +164,8 @@ def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_sto
             # Land the last orbit on the boundary crossed: Newton at fixed p from the secant.
             w = (boundary - points[-1].p) / (res.p - points[-1].p)
             guess = points[-1].y + w * (res.y - points[-1].y)
-            end = solve_orbit(period_map, guess, boundary, tol=cfg.newton_tol)
+            end = solve_orbit(period_map, guess, boundary, tol=cfg.newton_tol,
+                              chord=res.value if cfg.chord else None)
             if end.converged:
                 res, t_new = end, branch_tangent(end.value, t, direction)
         mu = multipliers(res.value.monodromy)
@@ -169,7 +174,8 @@ def continue_branch(period_map: PeriodMap, y0: np.ndarray, p_start: float, p_sto
         found = locate_bifurcations(period_map, X, X_new, mus[-1], mu, len(points) - 1,
                                     period=period, zero_tol=cfg.zero_tol,
                                     stability_tol=cfg.stability_tol,
-                                    location_tol=cfg.location_tol, newton_tol=cfg.newton_tol)
+                                    location_tol=cfg.location_tol, newton_tol=cfg.newton_tol,
+                                    chord=points[-1].value if cfg.chord else None)
         bifurcations += found
         points.append(res)
         tangents.append(t_new)

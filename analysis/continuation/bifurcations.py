@@ -16,7 +16,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .floquet import TEST_FUNCTIONS, complex_outside, crossing_pair, multipliers, test_values
-from .period_map import PeriodMap
+from .period_map import MapValue, PeriodMap
 from .shooting import NewtonResult, correct_on_branch
 
 __all__ = ["Bifurcation", "locate_bifurcations"]
@@ -65,10 +65,11 @@ def _eigenvector(monodromy: np.ndarray, target: complex) -> np.ndarray:
 def locate_bifurcations(period_map: PeriodMap, X0: np.ndarray, X1: np.ndarray,
                         mu0: np.ndarray, mu1: np.ndarray, index: int, *, period: int = 1,
                         zero_tol: float = 1e-9, stability_tol: float = 1e-8,
-                        location_tol: float = 1e-9,
-                        newton_tol: float = 1e-10) -> list[Bifurcation]:
+                        location_tol: float = 1e-9, newton_tol: float = 1e-10,
+                        chord: MapValue | None = None) -> list[Bifurcation]:
     """Every event between the branch points X0 and X1 (``(y, p)`` vectors with multipliers
-    mu0, mu1), located along the branch."""
+    mu0, mu1), located along the branch; ``chord``: derivatives the corrections iterate with
+    (see :func:`.shooting.correct_on_branch`)."""
     tau0, tau1 = test_values(mu0), test_values(mu1)
     s0, s1 = _signs(tau0, zero_tol), _signs(tau1, zero_tol)
     if complex_outside(mu0, stability_tol) == complex_outside(mu1, stability_tol):
@@ -81,7 +82,7 @@ def locate_bifurcations(period_map: PeriodMap, X0: np.ndarray, X1: np.ndarray,
     def on_branch(sigma: float) -> NewtonResult:
         if sigma not in cache:
             cache[sigma] = correct_on_branch(period_map, X0 + sigma * secant, secant,
-                                             tol=newton_tol)
+                                             tol=newton_tol, chord=chord)
         return cache[sigma]
 
     found: list[Bifurcation] = []

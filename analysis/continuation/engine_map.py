@@ -49,8 +49,10 @@ def _quiet() -> Iterator[None]:
 
 def engine_newton_tol(fd_noise: float) -> float:
     """Newton tolerance on an engine (state units per unit of 1 + |y|): 100 times the noise
-    of its period map, which the residual cannot go below, and never under 1e-10."""
-    return max(1e-10, 100.0 * fd_noise)
+    of its period map, which the residual cannot go below, and never under 1e-9 (an orbit
+    off by 1e-9 moves the multipliers by ~1e-9 |dM/dy|, far below a finite-difference
+    monodromy's own error)."""
+    return max(1e-9, 100.0 * fd_noise)
 
 
 class EnginePeriodMap:

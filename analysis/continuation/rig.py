@@ -30,7 +30,7 @@ from .arclength import Branch, ContinuationSettings, _empty, continue_branch
 from .floquet import is_stable, multipliers, test_values
 from .period_map import IteratedMap
 from .rig_map import RigPeriodMap
-from .shooting import NewtonResult, solve_orbit
+from .shooting import NewtonResult, correct_on_branch, solve_orbit
 
 if TYPE_CHECKING:
     from .store import BranchStore
@@ -94,15 +94,15 @@ def _join(lower: Branch, upper: Branch) -> Branch:
 
 def engine_settings(fd_noise: float, settings: ContinuationSettings) -> ContinuationSettings:
     """The continuation settings on an engine whose period map has noise ``fd_noise``: Newton
-    to :func:`.engine_map.engine_newton_tol`, locations to 1e-6 in arclength (a
-    finite-difference monodromy carries ~sqrt(noise) of error: tighter is noise), test values
-    below 1e-6 without a sign."""
+    to :func:`.engine_map.engine_newton_tol` by the chord method (one monodromy, 9 runs, per
+    orbit), locations to 1e-6 in arclength (a finite-difference monodromy carries
+    ~sqrt(noise) of error: tighter is noise), test values below 1e-6 without a sign."""
     from .engine_map import engine_newton_tol
 
     tol = engine_newton_tol(fd_noise)
     return dataclasses.replace(settings, newton_tol=max(settings.newton_tol, tol),
                                location_tol=max(settings.location_tol, 1e-6),
-                               zero_tol=max(settings.zero_tol, 1e-6))
+                               zero_tol=max(settings.zero_tol, 1e-6), chord=True)
 
 
 def _seed_orbit(scenario, key: str, seed: float, period: int, settings: ContinuationSettings,
@@ -160,7 +160,10 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
             return ended(status, message)
         if backend != "reference":
             settings = engine_settings(one_period.fd_noise, settings)
-            first = solve_orbit(period_map, first.y, seed, tol=settings.newton_tol)
+            # the chord method with the reference's monodromy: a few state-only engine runs
+            first = correct_on_branch(period_map, np.append(first.y, seed),
+                                      np.eye(first.y.size + 1)[-1], tol=settings.newton_tol,
+                                      max_iter=10, max_step=1e3, chord=first.value)
             if not first.converged:
                 return ended(first.status.value, f"Newton on {backend} at {key} = {seed}: "
                              f"{first.status.value} {first.message}")

@@ -58,16 +58,36 @@ def _evaluate(period_map: PeriodMap, y: np.ndarray, p: float) -> tuple[MapValue 
     return value, ""
 
 
+def _chord_value(period_map, chord: MapValue, y: np.ndarray, p: float
+                 ) -> tuple[MapValue | None, str]:
+    """The image by ``period_map.state_map`` with ``chord``'s derivatives."""
+    try:
+        image = np.asarray(period_map.state_map(y, p), dtype=float)
+    except PeriodMapError as exc:
+        return None, str(exc)
+    if not np.all(np.isfinite(image)):
+        return None, f"the period map is not finite at p = {p}"
+    return MapValue(image, chord.monodromy, chord.parameter_derivative), ""
+
+
 def _newton(period_map: PeriodMap, X: np.ndarray, border: np.ndarray | None,
             X_pred: np.ndarray | None, *, tol: float, max_iter: int,
-            max_step: float) -> NewtonResult:
-    """Newton on ``F(X) = P(y, p) - y`` (plus the border row when ``border`` is given)."""
+            max_step: float, chord: MapValue | None = None) -> NewtonResult:
+    """Newton on ``F(X) = P(y, p) - y`` (plus the border row when ``border`` is given).
+
+    ``chord``: a map value nearby whose derivatives serve every iteration (the chord method,
+    for maps with a ``state_map`` whose monodromy is costly, as an engine's); the converged
+    point is then evaluated in full once."""
     n = X.size - 1
     X = X.astype(float).copy()
     last_step = np.inf
+    use_chord = chord is not None and hasattr(period_map, "state_map")
     for it in range(1, max_iter + 1):
         y, p = X[:n], float(X[n])
-        value, message = _evaluate(period_map, y, p)
+        if use_chord:
+            value, message = _chord_value(period_map, chord, y, p)
+        else:
+            value, message = _evaluate(period_map, y, p)
         if value is None:
             return NewtonResult(NewtonStatus.MAP_FAILED, y, p, None, np.inf, it, message)
         r = value.state - y
@@ -76,6 +96,11 @@ def _newton(period_map: PeriodMap, X: np.ndarray, border: np.ndarray | None,
         # The last step being below tol means this evaluation sits on the converged point:
         # integration noise may keep the residual itself just above tol.
         if res <= tol * scale or (last_step <= tol * scale and res <= 1e3 * tol * scale):
+            if use_chord:
+                value, message = _evaluate(period_map, y, p)
+                if value is None:
+                    return NewtonResult(NewtonStatus.MAP_FAILED, y, p, None, np.inf, it,
+                                        message)
             return NewtonResult(NewtonStatus.CONVERGED, y.copy(), p, value, res, it)
         A = value.monodromy - np.eye(n)
         if border is None:
@@ -103,20 +128,25 @@ def _newton(period_map: PeriodMap, X: np.ndarray, border: np.ndarray | None,
 
 
 def solve_orbit(period_map: PeriodMap, y0: np.ndarray, p: float, *, tol: float = 1e-10,
-                max_iter: int = 20, max_step: float = 1e3) -> NewtonResult:
-    """The fixed point of ``P(., p)`` nearest (for Newton) the guess ``y0``."""
+                max_iter: int = 20, max_step: float = 1e3,
+                chord: MapValue | None = None) -> NewtonResult:
+    """The fixed point of ``P(., p)`` nearest (for Newton) the guess ``y0``; ``chord``: the
+    derivatives of a nearby orbit to iterate with (see :func:`_newton`)."""
     X = np.append(np.asarray(y0, dtype=float), float(p))
-    return _newton(period_map, X, None, None, tol=tol, max_iter=max_iter, max_step=max_step)
+    return _newton(period_map, X, None, None, tol=tol, max_iter=max_iter, max_step=max_step,
+                   chord=chord)
 
 
 def correct_on_branch(period_map: PeriodMap, X_pred: np.ndarray, direction: np.ndarray, *,
-                      tol: float = 1e-10, max_iter: int = 8,
-                      max_step: float = 1.0) -> NewtonResult:
+                      tol: float = 1e-10, max_iter: int = 8, max_step: float = 1.0,
+                      chord: MapValue | None = None) -> NewtonResult:
     """The branch point ``X = (y, p)`` on the hyperplane through ``X_pred`` normal to
-    ``direction`` (the pseudo-arclength corrector)."""
+    ``direction`` (the pseudo-arclength corrector); ``chord``: the derivatives of a nearby
+    orbit to iterate with (see :func:`_newton`; twice the iterations allowed)."""
     X_pred = np.asarray(X_pred, dtype=float)
     return _newton(period_map, X_pred, np.asarray(direction, dtype=float), X_pred, tol=tol,
-                   max_iter=max_iter, max_step=max_step)
+                   max_iter=max_iter * (2 if chord is not None else 1), max_step=max_step,
+                   chord=chord)
 
 
 def solve_orbit_chord(state_map, y0: np.ndarray, p: float, jacobian: np.ndarray, *,
