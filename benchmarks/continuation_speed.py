@@ -2,7 +2,8 @@
 bifurcations located, on the reference (target <= 30 s on 2 cores) and on each engine at its
 accurate options (target <= 15 min).
 
-The reference seeds the branch from the scenario's own transient (8000 periods at 8.168
+Wall and CPU time are printed: on a loaded machine the CPU time (one process, one thread) is
+what two idle cores would take. The reference seeds the branch from the scenario's own transient (8000 periods at 8.168
 rad/s) and continues it with exact monodromies. An engine starts from the reference's orbit at
 the seed and continues with finite-difference monodromies (10 one-period engine runs per map
 evaluation). ``--engines NAME,...`` runs those engines' branches in full; ``--project
@@ -30,10 +31,10 @@ from pendulab.validation.settings import validation_overrides
 KEY, START, STOP = "excitation.omega", 8.0, 8.3
 
 
-def _report(name: str, run: RigContinuation) -> None:
+def _report(name: str, run: RigContinuation, cpu_s: float) -> None:
     b = run.branch
-    print(f"{name:10s} {run.wall_s:9.1f} s  {b.p.size:4d} orbits  {run.n_maps:5d} map "
-          f"evaluations  status {b.status}")
+    print(f"{name:10s} {run.wall_s:9.1f} s wall, {cpu_s:7.1f} s CPU  {b.p.size:4d} orbits  "
+          f"{run.n_maps:5d} map evaluations  status {b.status}")
     for bif in b.bifurcations:
         pair = bif.multipliers[0]
         print(f"{'':10s} {bif.kind:15s} at omega = {bif.p:.6f} rad/s, leading multiplier "
@@ -62,15 +63,16 @@ def main() -> int:
     progress.set_enabled(False)
     sc = pendulab.load_scenario("fig09_bifurcation")
     print(f"fig09_bifurcation: period-1 branch in {KEY} over {START} ... {STOP} rad/s")
-    print(f"{'backend':10s} {'wall':>11s}")
+    cpu = time.process_time()
     ref = continue_rig(sc, KEY, START, STOP)
-    _report("reference", ref)
+    _report("reference", ref, time.process_time() - cpu)
     j = int(np.argmin(np.abs(ref.branch.p - 8.168)))
     seed_orbit = ref.branch.y[j]
     for name in filter(None, args.engines.split(",")):
+        cpu = time.process_time()
         run = continue_rig(sc.replace(**validation_overrides(name)), KEY, START, STOP,
                            backend=name)
-        _report(name, run)
+        _report(name, run, time.process_time() - cpu)
         print(f"{'':10s} {run.n_rhs} engine runs, {run.wall_s / max(run.n_maps, 1):.2f} s "
               "per map evaluation")
     for name in filter(None, args.project.split(",")):

@@ -137,4 +137,7 @@ def test_rig_neimark_sacker_curve_from_the_cli_matches_a_located_point(tmp_path)
     run = continue_rig(sc, "excitation.omega", 8.19, 8.21)
     ns = [b.p for b in run.branch.bifurcations if b.kind == "neimark_sacker"]
     assert ns[0] == pytest.approx(float(ds["param"].values[-1]), abs=1e-6)
+    # the README: from 8.20337 at f0 = 0.046 m to 8.19915 rad/s at f0 = 0.047 m
+    assert float(ds["param"].values[0]) == pytest.approx(8.20337, abs=1e-5)
+    assert ns[0] == pytest.approx(8.19915, abs=1e-5)
     assert (out / "curves.png").stat().st_size > 0

@@ -40,3 +40,21 @@ def test_coarse_mujoco_fails_the_bifurcation_gate(tmp_path):
     assert not any(r.backend == "reference" for r in regs)
     page = write_report(res, tmp_path / "report.html").read_text()
     assert "Bifurcation agreement" in page and "leading multiplier at" in page
+
+
+@pytest.mark.slow
+def test_engine_losses_of_stability_stated_in_the_readme():
+    """The README: each engine at its accurate options puts the Fig. 9 rig's first loss of
+    stability at (rad/s) MuJoCo 8.20356, Exudyn 8.20173, pymunk 8.20341, the reference at
+    8.20337 (8.20338 by the same 3-omega locate)."""
+    from pendulab.registry import backend_names
+    from pendulab.validation.continuation_agreement import continuation_entry
+
+    stated = {"mujoco": 8.20356, "exudyn": 8.20173, "pymunk": 8.20341}
+    engines = [b for b in stated if b in backend_names()]
+    out = {c.backend: c for c in continuation_entry("fig09_bifurcation", engines, {}, {})}
+    ref = next(iter(out.values())).reference
+    assert ref.located == pytest.approx(8.20337, abs=1e-5)
+    assert ref.cheap == pytest.approx(8.20338, abs=1e-5)
+    for b in engines:
+        assert out[b].param == pytest.approx(stated[b], abs=1e-5), b
