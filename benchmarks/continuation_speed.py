@@ -3,10 +3,11 @@ bifurcations located, on the reference (target <= 30 s on 2 cores) and on each e
 accurate options (target <= 15 min).
 
 Wall and CPU time are printed: on a loaded machine the CPU time (one process, one thread) is
-what two idle cores would take. The reference seeds the branch from the scenario's own transient (8000 periods at 8.168
-rad/s) and continues it with exact monodromies. An engine starts from the reference's orbit at
-the seed and continues with finite-difference monodromies (10 one-period engine runs per map
-evaluation). ``--engines NAME,...`` runs those engines' branches in full; ``--project
+what two idle cores would take. The reference seeds the branch from the scenario's own
+transient (8000 periods at 8.168 rad/s) and continues it with exact monodromies. An engine
+starts from the reference's orbit at the seed and continues with finite-difference
+monodromies (10 one-period engine runs per map evaluation, one per orbit: the corrector
+iterates by the chord method on state-only runs). ``--engines NAME,...`` runs those engines' branches in full; ``--project
 NAME,...`` measures only the engine's cost of one map evaluation (best of ``--repeat``) and
 projects its branch as that cost times the map evaluations the reference's branch needed,
 which an engine's branch needs about as many of (the same step control; its location stops
