@@ -6,12 +6,13 @@ Wall and CPU time are printed: on a loaded machine the CPU time (one process, on
 what two idle cores would take. The reference seeds the branch from the scenario's own
 transient (8000 periods at 8.168 rad/s) and continues it with exact monodromies. An engine
 starts from the reference's orbit at the seed and continues with finite-difference
-monodromies (10 one-period engine runs per map evaluation, one per orbit: the corrector
-iterates by the chord method on state-only runs). ``--engines NAME,...`` runs those engines' branches in full; ``--project
-NAME,...`` measures only the engine's cost of one map evaluation (best of ``--repeat``) and
-projects its branch as that cost times the map evaluations the reference's branch needed,
-which an engine's branch needs about as many of (the same step control; its location stops
-at 1e-6 instead of 1e-9 in arclength).
+monodromies: one per orbit (9 one-period engine runs), the corrector iterating by the chord
+method on state-only runs.
+
+``--engines NAME,...`` runs those engines' branches in full. ``--project NAME,...`` measures
+only an engine's CPU cost of one one-period run (best of ``--repeat``) and projects its branch
+as that cost times the runs the first fully run engine's branch took (the same step control
+and locations: about as many runs).
 
     python benchmarks/continuation_speed.py [--engines mujoco] [--project exudyn,pymunk]
 """
@@ -42,17 +43,16 @@ def _report(name: str, run: RigContinuation, cpu_s: float) -> None:
               f"{pair.real:.5f} {pair.imag:+.5f}i (|mu| = {abs(pair):.6f})")
 
 
-def _per_map(scenario, backend: str, y: np.ndarray, repeat: int) -> float:
-    """Best wall time (s) of one engine map evaluation (monodromy and dP/domega) at the
-    seed's orbit."""
+def _per_run(scenario, backend: str, y: np.ndarray, repeat: int) -> float:
+    """Best CPU time (s) of one one-period engine run from the seed's orbit."""
     emap = EnginePeriodMap(scenario, KEY, backend)
     emap.state_map(y, 8.168)  # warm the engine (imports, model build)
-    walls = []
+    cpus = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        emap(y, 8.168)
-        walls.append(time.perf_counter() - t0)
-    return min(walls)
+        t0 = time.process_time()
+        emap.state_map(y, 8.168)
+        cpus.append(time.process_time() - t0)
+    return min(cpus)
 
 
 def main() -> int:
@@ -69,18 +69,23 @@ def main() -> int:
     _report("reference", ref, time.process_time() - cpu)
     j = int(np.argmin(np.abs(ref.branch.p - 8.168)))
     seed_orbit = ref.branch.y[j]
+    basis = None  # (engine, runs, CPU s per run) of the first engine run in full
     for name in filter(None, args.engines.split(",")):
         cpu = time.process_time()
         run = continue_rig(sc.replace(**validation_overrides(name)), KEY, START, STOP,
                            backend=name)
-        _report(name, run, time.process_time() - cpu)
-        print(f"{'':10s} {run.n_rhs} engine runs, {run.wall_s / max(run.n_maps, 1):.2f} s "
-              "per map evaluation")
+        cpu = time.process_time() - cpu
+        _report(name, run, cpu)
+        print(f"{'':10s} {run.n_rhs} one-period engine runs, {cpu / max(run.n_rhs, 1):.3f} s "
+              "CPU per run")
+        basis = basis or (name, run.n_rhs)
     for name in filter(None, args.project.split(",")):
-        per = _per_map(sc.replace(**validation_overrides(name)), name, seed_orbit, args.repeat)
-        print(f"{name:10s} {per:9.2f} s per map evaluation (10 one-period runs); projected "
-              f"branch {per * ref.n_maps / 60:.1f} min ({ref.n_maps} evaluations, as the "
-              "reference's)")
+        per = _per_run(sc.replace(**validation_overrides(name)), name, seed_orbit, args.repeat)
+        text = f"{name:10s} {per:.3f} s CPU per one-period run"
+        if basis is not None:
+            text += (f"; projected branch {per * basis[1] / 60:.1f} min CPU ({basis[1]} runs, "
+                     f"as {basis[0]}'s)")
+        print(text)
     return 0
 
 
