@@ -41,7 +41,8 @@ DEFAULT_PATH = Path(__file__).with_name("baselines.toml")
 GATED = ("pos_max", "pos_rms", "l1_max", "phi1_max", "phi2_max", "cable_drift", "tension_max",
          "energy_max", "t_exceed", "coverage", "status_match",
          "conv_floor", "orbit_distance_median", "orbit_period_mismatch", "orbit_gap_mismatch",
-         "orbit_disagree", "orbit_period_one_missing")
+         "orbit_disagree", "orbit_period_one_missing",
+         "bif_param_error", "bif_multiplier_error")
 # Floors (in the metric's unit) so that a metric measured as 0 (the reference against itself)
 # gets a threshold that rounding on another machine does not cross.
 ABS_FLOOR = {"cable_drift": 1e-9, "tension_max": 1e-9, "energy_max": 1e-9}

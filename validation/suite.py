@@ -3,12 +3,13 @@ the reference, collected in one :class:`ValidationResults` (what the table, the 
 gate and the report read).
 
 Entries of a run are scenario names (``engine_agreement:quick``) or studies of a scenario:
-``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`) and ``orbit:<scenario>``
+``convergence:<scenario>`` (timestep refinement, :mod:`.convergence`), ``orbit:<scenario>``
 (every backend's orbit diagram with continuation against the reference's, at the size of an
 :mod:`.orbit_presets` preset: ``ci`` by default, ``standard`` with ``full=True``;
-:mod:`.bifurcation`). The orbit diagrams run as sweeps (:mod:`pendulab.analysis.sweep`) as
-:class:`OrbitExecution` says: on which executor, with how many workers, into which store
-folder, and whether to resume it.
+:mod:`.bifurcation`) and ``continuation:<scenario>`` (where each engine loses the period-1
+orbit's stability, and its multipliers, :mod:`.continuation_agreement`). The orbit diagrams
+run as sweeps (:mod:`pendulab.analysis.sweep`) as :class:`OrbitExecution` says: on which
+executor, with how many workers, into which store folder, and whether to resume it.
 
 The truth is the reference backend on the scenario as written. Each engine runs at its
 ``ACCURATE_OPTIONS`` (a class attribute of the registered backend), then the user's ``--set``
@@ -52,8 +53,10 @@ QUICK_SET = (
     "slack_cable",
     "convergence:engine_agreement:quick",
     "orbit:engine_agreement",
+    "continuation:fig09_bifurcation",
 )
-FULL_SET = (*QUICK_SET[:-2], "convergence:engine_agreement", "orbit:engine_agreement")
+FULL_SET = (*QUICK_SET[:-3], "convergence:engine_agreement", "orbit:engine_agreement",
+            "continuation:fig09_bifurcation")
 TEST_ONLY_PREFIXES = ("backends.",)
 TEST_ONLY_KEYS = frozenset({"simulation.rtol", "simulation.atol", "simulation.integrator",
                             "simulation.max_steps"})
@@ -103,6 +106,7 @@ class ValidationResults:
     scenarios: list[ScenarioResult] = field(default_factory=list)
     convergence: list[ConvergenceStudy] = field(default_factory=list)
     orbits: list[OrbitComparison] = field(default_factory=list)
+    continuation: list = field(default_factory=list)  # ContinuationComparison
     capabilities: dict[str, tuple[frozenset, str]] = field(default_factory=dict)
     wall_time: float = 0.0
     entry_times: dict[str, float] = field(default_factory=dict)
@@ -118,6 +122,8 @@ class ValidationResults:
                 out[(st.backend, f"convergence:{st.scenario}")] = st.metrics()
         for oc in self.orbits:
             out[(oc.backend, f"orbit:{oc.scenario}")] = oc.metrics()
+        for cc in self.continuation:
+            out[(cc.backend, f"continuation:{cc.scenario}")] = cc.metrics()
         return out
 
     def orbit_grid_sizes(self) -> dict[tuple[str, str], int]:
@@ -286,6 +292,10 @@ def run_validation(scenarios=None, backends="all", overrides: dict[str, Any] | N
         if entry.startswith("convergence:"):
             res.convergence += _convergence_entry(entry.split(":", 1)[1], names, phys, test,
                                                   full)
+        elif entry.startswith("continuation:"):
+            from pendulab.validation.continuation_agreement import continuation_entry
+
+            res.continuation += continuation_entry(entry.split(":", 1)[1], names, phys, test)
         elif entry.startswith("orbit:"):
             res.orbits += _orbit_entry(entry.split(":", 1)[1], names, phys, test, settings,
                                        orbit_execution or OrbitExecution())

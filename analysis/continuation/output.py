@@ -47,7 +47,7 @@ def branch_dataset(run: RigContinuation, *, scenario_name: str,
     attrs = {"scenario": scenario_name, "scenario_hash": scenario_hash, "parameter": run.key,
              "period_multiple": b.period, "status": b.status, "message": b.message,
              "seed": run.seed, "rtol": run.rtol, "atol": run.atol, "wall_s": run.wall_s,
-             "n_rhs": run.n_rhs}
+             "n_rhs": run.n_rhs, "backend": run.backend, "orbits_resumed": run.resumed}
     coords = {"point": ("point", np.arange(b.p.size),
                         {"long_name": "orbit index along the branch", "units": "1"}),
               "multiplier": ("multiplier", np.arange(b.multipliers.shape[1]),
