@@ -38,6 +38,6 @@ def test_three_by_three_lambda1_map_on_a_local_cluster_equals_the_serial_map(tmp
     a, b = collect(tmp_path / "serial"), collect(tmp_path / "dask")
     assert a.sizes["point"] == 9
     assert np.all(np.isfinite(a["lyapunov"].values))
-    for var in ("excitation.omega", "excitation.f0", "l1", "state", "final_state",
+    for var in ("excitation_omega", "excitation_f0", "l1", "state", "final_state",
                 "lyapunov", "lyapunov_error"):
         np.testing.assert_array_equal(a[var].values, b[var].values)
