@@ -16,6 +16,8 @@ BAR_FORMAT = ("{l_bar}{bar}| {n:.4g}/{total:.4g} {unit} "
 
 def set_enabled(flag: bool) -> None:
     _ENABLED[0] = bool(flag)
+    # worker processes (Dask, process pools) start later and read the environment, not this flag
+    os.environ["PENDULAB_PROGRESS"] = "1" if flag else "0"
 
 
 def enabled() -> bool:

@@ -132,3 +132,22 @@ def test_camera_choices_are_the_cameras_of_the_mujoco_rig():
 
     tree = ET.parse(Path(mj.__file__).parent / "rig.xml")
     assert tuple(c.get("name") for c in tree.iter("camera")) == CAMERAS
+
+
+def test_no_progress_reaches_worker_processes_through_the_environment(monkeypatch):
+    """A Dask or pool worker starts after the flag is read: it sees PENDULAB_PROGRESS=0."""
+    import subprocess
+    import sys
+
+    from pendulab import progress
+
+    monkeypatch.setenv("PENDULAB_PROGRESS", "1")
+    was = progress.enabled()
+    try:
+        assert main(["list", "--no-progress"]) == 0
+        child = subprocess.run(
+            [sys.executable, "-c", "from pendulab import progress; print(progress.enabled())"],
+            capture_output=True, text=True, check=True)
+        assert child.stdout.strip() == "False"
+    finally:
+        progress.set_enabled(was)
