@@ -193,6 +193,72 @@ def _emit(fname: str, args: list[str], outputs: list[tuple[str, sp.Expr | sp.Mat
     return "\n".join(lines) + "\n"
 
 
+def _emit_columns(fname: str, args: list[str], n: int, dA, db, dA_df, db_df, db_dF) -> str:
+    """One numba function returning the right-hand sides of the Jacobian's acceleration
+    columns as scalars: c[i, m] = db/dx_m - dA/dx_m q'' (+ the friction term in the l1'
+    column, + the F_em term in the l1 column), column by column, for the given q'' (``q0`` ..),
+    friction slopes ``df1``, ``df2`` (s/m) and ``dF_dyM`` (N/m).
+
+    The sums are written out in the order of ``kernel._jacobian_arrays`` with the structural
+    zeros as ``0.0`` factors (never folded away: 0 * q is not 0 for every q), so the result is
+    that loop's to the last bit, without the five derivative arrays of ``jac_<c>``.
+    """
+    from sympy.printing.pycode import pycode
+
+    # the entries in jac_<c>'s order: the same common subexpressions, the same arithmetic
+    entries: dict[str, sp.Expr] = {}
+    for i in range(n):
+        for j in range(n):
+            for m in range(2 * n):
+                entries[f"dA_dy_{i}_{j}_{m}"] = dA[i, j, m]
+    for i in range(n):
+        for m in range(2 * n):
+            entries[f"db_dy_{i}_{m}"] = db[i, m]
+    for i in range(n):
+        for j in range(n):
+            for f in range(2):
+                entries[f"dA_df_{i}_{j}_{f}"] = dA_df[i, j, f]
+    for i in range(n):
+        for f in range(2):
+            entries[f"db_df_{i}_{f}"] = db_df[i, f]
+    for i in range(n):
+        entries[f"db_dF_{i}"] = db_dF[i]
+    names = list(entries)
+    repl, reduced = sp.cse([sp.sympify(entries[k]) for k in names],
+                           symbols=sp.numbered_symbols("x"), optimizations="basic")
+    cargs = args + [f"q{j}" for j in range(n)] + ["df1", "df2", "dF_dyM"]
+    lines = ['@njit(cache=True, error_model="numpy")', f"def {fname}({', '.join(cargs)}):"]
+    for sym, val in repl:
+        lines.append(f"    {sym} = {pycode(val, fully_qualified_modules=True)}")
+    value = {}
+    for name, val in zip(names, reduced):
+        if val == 0:
+            value[name] = "0.0"
+        else:
+            lines.append(f"    {name} = {pycode(val, fully_qualified_modules=True)}")
+            value[name] = name
+    out = []
+    for m in range(2 * n):
+        for i in range(n):
+            expr = value[f"db_dy_{i}_{m}"]
+            for j in range(n):
+                expr = f"({expr} - {value[f'dA_dy_{i}_{j}_{m}']} * q{j})"
+            c = f"c{i}_{m}"
+            lines.append(f"    {c} = {expr[1:-1]}")
+            if m == n:  # the l1' column: the friction coefficients depend on the cable speeds
+                acc = f"{value[f'db_df_{i}_0']} * df1 + {value[f'db_df_{i}_1']} * df2"
+                lines.append(f"    acc = {acc}")
+                for j in range(n):
+                    lines.append(f"    acc = acc - ({value[f'dA_df_{i}_{j}_0']} * df1 + "
+                                 f"{value[f'dA_df_{i}_{j}_1']} * df2) * q{j}")
+                lines.append(f"    {c} = {c} + acc")
+            if m == 0:  # the l1 column: F_em depends on yM = Ln - s - X0 - l1
+                lines.append(f"    {c} = {c} + {value[f'db_dF_{i}']} * (-dF_dyM)")
+            out.append(c)
+    lines.append(f"    return ({', '.join(out)})")
+    return "\n".join(lines) + "\n"
+
+
 def generate() -> str:
     """The full text of ``models/generated/equations.py``."""
     P, q, qd, qdd, ex, inp = _symbols()
@@ -244,6 +310,9 @@ def generate() -> str:
         parts.append(_emit(f"jac_{conn}", args, [("dA_dy", dA), ("db_dy", db),
                                                  ("dA_df", dA_df), ("db_df", db_df),
                                                  ("db_dF", db_dF)]))
+        if conn == "spring":
+            parts.append(_emit_columns(f"jac_{conn}_columns", args, n, dA, db, dA_df, db_df,
+                                       db_dF))
         eargs = sargs + ["X0", "X0_dot"] + pnames
         parts.append(_emit(f"energy_{conn}", eargs, [("E", energy)]))
     # the pulley law on its own, for tensions after the accelerations are known

@@ -59,6 +59,7 @@ from pendulab.models.generated.equations import (
     jac_cable,
     jac_none,
     jac_spring,
+    jac_spring_columns,
     pulley_tensions,
 )
 from pendulab.models.linalg import (
@@ -510,9 +511,10 @@ def _jacobian_and_qdd(t, y, p, J, qdd_out):
 
 @njit(cache=True, error_model="numpy")
 def _jacobian_spring(t, y, p, J, qdd_out):
-    """:func:`_jacobian_arrays` of the spring link with the mass matrix, its factors and the
-    nine solves in scalars (``linalg.lu_factor4``: the same operations): five temporary
-    arrays fewer per call of the tangent equations."""
+    """:func:`_jacobian_arrays` of the spring link in scalars: the mass matrix, its factors
+    (``linalg.lu_factor4``: the same operations), the columns' right-hand sides
+    (``jac_spring_columns``: the same sums) and the nine solves; no temporary array, so the
+    tangent equations allocate nothing here."""
     X0, X0d, X0dd = excitation(t, p)
     Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
@@ -523,7 +525,6 @@ def _jacobian_spring(t, y, p, J, qdd_out):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
-    dA_dy, db_dy, dA_df, db_df, db_dF = _jac(0, y, X0d, X0dd, Fem, f1, f2, p)
     for i in range(8):
         for j in range(8):
             J[i, j] = 0.0
@@ -540,24 +541,15 @@ def _jacobian_spring(t, y, p, J, qdd_out):
     qdd_out[0], qdd_out[1], qdd_out[2], qdd_out[3] = q0, q1, q2, q3
     for j in range(4):
         J[j, 4 + j] = 1.0
-    c = np.empty(4)
-    # column m: A^-1 (db/dx_m - dA/dx_m qdd), summed as in _jacobian_arrays
+    # the derivatives with the p[D1], p[D2] of _jac (not the M = 0 zeros of the solve above)
+    c = jac_spring_columns(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], p[P.D1],
+        p[P.D2], p[P.ND], p[P.CS], q0, q1, q2, q3, df1, df2, dF_dyM)
+    # column m: A^-1 c[:, m] (c holds the columns one after another)
     for m in range(8):
-        for i in range(4):
-            c[i] = (((db_dy[i, m] - dA_dy[i, 0, m] * q0) - dA_dy[i, 1, m] * q1)
-                    - dA_dy[i, 2, m] * q2) - dA_dy[i, 3, m] * q3
-        if m == 4:  # l1' column: the friction coefficients depend on the cable speeds
-            for i in range(4):
-                acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
-                acc = acc - (dA_df[i, 0, 0] * df1 + dA_df[i, 0, 1] * df2) * q0
-                acc = acc - (dA_df[i, 1, 0] * df1 + dA_df[i, 1, 1] * df2) * q1
-                acc = acc - (dA_df[i, 2, 0] * df1 + dA_df[i, 2, 1] * df2) * q2
-                acc = acc - (dA_df[i, 3, 0] * df1 + dA_df[i, 3, 1] * df2) * q3
-                c[i] += acc
-        if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
-            for i in range(4):
-                c[i] += db_dF[i] * (-dF_dyM)
-        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[0], c[1], c[2], c[3])
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[4 * m], c[4 * m + 1],
+                                            c[4 * m + 2], c[4 * m + 3])
         J[4, m], J[5, m], J[6, m], J[7, m] = x0, x1, x2, x3
 
 
