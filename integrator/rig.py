@@ -73,15 +73,15 @@ def rig_equations(scenario, section=None, *, analysis: bool = False, tangents: i
     if section is not None:
         # the kernel's direction table is fixed (0 for the section); the sense is the caller's
         directions[K.EV_SECTION] = int(section.direction)
+    # kernel.rhs would reach rhs_analysis through its branches; handing it over directly
+    # saves 15-20 % of every call, and its scenario class's own compiled form ~10 % more. The
+    # smooth-law variants keep a run that does not use the stick-slip law from compiling it.
+    f, events, jump, _ = K.reference_functions(p)
     if tangents:
         f = K.rhs_tangent
     elif rhs is not None:
         f = rhs
-    else:
-        # kernel.rhs would reach rhs_analysis through its branches; handing it over directly
-        # saves 15-20 % of every call, and its scenario class's own compiled form ~10 % more
-        f = K.analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else K.rhs
-    return RigEquations(f, K.events, K.jump, p, directions, packed.n_state)
+    return RigEquations(f, events, jump, p, directions, packed.n_state)
 
 
 def full_state(packed, y8: np.ndarray) -> np.ndarray:

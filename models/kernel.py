@@ -250,6 +250,19 @@ def analysis_rhs(p: np.ndarray):
     return rhs_analysis
 
 
+def reference_functions(p: np.ndarray) -> tuple:
+    """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: the general
+    functions where ``p`` selects the exact stick-slip law, else their smooth-law variants
+    (:func:`rhs_smooth`, or :func:`analysis_rhs` where ``p[ANALYSIS_PATH]`` is set: the same
+    numbers, and numba never compiles the stick-slip law for them). Chosen in Python, before
+    the integrator is called: the integrator takes its functions as values, so a run compiles
+    only the ones it is handed."""
+    if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+        return rhs, events, jump, diagnostics
+    f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
+    return f, events_smooth, jump_smooth, diagnostics_smooth
+
+
 @njit(cache=True, error_model="numpy")
 def slider_position(t, p):
     """X0(t) (m) alone: what the bound events need, without the rates' trigonometry."""
@@ -350,6 +363,13 @@ def accelerations(t, y, p, mode):
 
     In SLACK mode the cable carries nothing: T0 = T_R = 0 and m1, m2 move as if M = 0.
     """
+    return _accelerations(t, y, p, mode, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def _accelerations(t, y, p, mode, exact):
+    """:func:`accelerations`; ``exact`` None: the smooth friction laws only (the exact
+    stick-slip law's branch is pruned when numba compiles it, see :func:`rhs_smooth`)."""
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
@@ -358,9 +378,10 @@ def accelerations(t, y, p, mode):
         Fem, _ = solenoid(t, yM, p)
         _qdd_fast(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
         return qdd, 0.0, 0.0, Fem, 0.0, 0.0
-    if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        out = ss_state(t, y, p, mode)
-        return out[0], out[1], out[2], out[3], out[4], out[5]
+    if exact is not None:
+        if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+            out = ss_state(t, y, p, mode)
+            return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
     _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
@@ -375,11 +396,26 @@ def accelerations(t, y, p, mode):
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
-    if p[P.ANALYSIS_PATH] == 1.0:
-        rhs_analysis(t, y, p, mode, dydt)
-        return
+    _rhs(t, y, p, mode, dydt, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_smooth(t, y, p, mode, dydt):
+    """:func:`rhs` of a run with a smooth friction law off the analysis path: the exact
+    stick-slip law and the analysis path are left out when numba compiles it (a branch on an
+    argument ``is None`` is pruned before typing), so a run that does not use them does not
+    compile them. :func:`reference_functions` picks it."""
+    _rhs(t, y, p, mode, dydt, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs(t, y, p, mode, dydt, exact):
+    if exact is not None:
+        if p[P.ANALYSIS_PATH] == 1.0:
+            rhs_analysis(t, y, p, mode, dydt)
+            return
     if mode & SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact)
         for i in range(4):
             dydt[4 + i] = qdd[i]
     else:
@@ -418,6 +454,17 @@ def section_value(y, p):
 
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
+    _events(t, y, p, mode, g, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def events_smooth(t, y, p, mode, g):
+    """:func:`events` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
+    _events(t, y, p, mode, g, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _events(t, y, p, mode, g, exact):
     X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
@@ -428,7 +475,8 @@ def events(t, y, p, mode, g):
     else:
         g[1] = p[P.LN] - p[P.S] - X0 - y[0]
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-            _ss_events(t, y, p, mode, g)
+            if exact is not None:
+                _ss_events(t, y, p, mode, g)
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
@@ -469,6 +517,17 @@ def retension(t, y, p):
 
 @njit(cache=True, error_model="numpy")
 def jump(t, y, p, mode, k):
+    return _jump(t, y, p, mode, k, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def jump_smooth(t, y, p, mode, k):
+    """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
+    return _jump(t, y, p, mode, k, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _jump(t, y, p, mode, k, exact):
     if k == EV_L1_LOWER:
         return -STATUS_L1_LOWER
     if k == EV_L1_UPPER:
@@ -487,7 +546,8 @@ def jump(t, y, p, mode, k):
         y[iy + 1] = -X0d - y[4]
         return mode | SLACK
     if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        return _ss_jump(t, y, p, mode, k)
+        if exact is not None:
+            return _ss_jump(t, y, p, mode, k)
     return mode
 
 
@@ -635,7 +695,7 @@ def rhs_tangent(t, Y, p, mode, dYdt):
                 dYdt[q] = Y[4 + q]
                 dYdt[4 + q] = qdd[j]
     else:
-        rhs(t, Y[:8], p, mode, dYdt[:8])
+        rhs_smooth(t, Y[:8], p, mode, dYdt[:8])  # tangents need a smooth law
         jacobian(t, Y[:8], p, J)
     tr = 0.0
     for i in range(8):
@@ -677,12 +737,23 @@ def energy(t, y, p, mode):
 def diagnostics(ts, ys, modes, p, out):
     """Per output sample: [X0, X0', X0'', T0, T_R, F_em, energy, l1'', l2'', phi1'', phi2'',
     yM, yM', power_friction, power_damping, power_em] into out[n, 16]."""
+    _diagnostics(ts, ys, modes, p, out, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def diagnostics_smooth(ts, ys, modes, p, out):
+    """:func:`diagnostics` of a smooth friction law (as :func:`rhs_smooth`)."""
+    _diagnostics(ts, ys, modes, p, out, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _diagnostics(ts, ys, modes, p, out, exact):
     for i in range(ts.size):
         t = ts[i]
         y = ys[i]
         mode = modes[i]
         X0, X0d, X0dd = excitation(t, p)
-        qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact)
         out[i, 0], out[i, 1], out[i, 2] = X0, X0d, X0dd
         out[i, 3], out[i, 4], out[i, 5] = T0, T_R, Fem
         out[i, 6] = energy(t, y, p, mode)

@@ -50,8 +50,9 @@ def trajectory_from_raw(scenario: Scenario, raw: RigRun, wall_time: float,
     n = raw.t.size
     diag = np.zeros((n, 16))
     if n:
-        K.diagnostics(raw.t, np.ascontiguousarray(raw.y), raw.modes.astype(np.int64), raw.p,
-                      diag)
+        diagnostics = K.reference_functions(raw.p)[3]  # compiles only what the run uses
+        diagnostics(raw.t, np.ascontiguousarray(raw.y), raw.modes.astype(np.int64), raw.p,
+                    diag)
     slack_mode = (raw.modes & K.SLACK) != 0
     pos = None
     if scenario.rig.cable == "unilateral":
