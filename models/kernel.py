@@ -260,7 +260,8 @@ def reference_functions(p: np.ndarray) -> tuple:
     if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
         return rhs, events, jump, diagnostics
     f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
-    return f, events_smooth, jump_smooth, diagnostics_smooth
+    jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
+    return f, events_smooth, jump_f, diagnostics_smooth
 
 
 @njit(cache=True, error_model="numpy")
@@ -517,17 +518,24 @@ def retension(t, y, p):
 
 @njit(cache=True, error_model="numpy")
 def jump(t, y, p, mode, k):
-    return _jump(t, y, p, mode, k, 1)
+    return _jump(t, y, p, mode, k, 1, 1)
 
 
 @njit(cache=True, error_model="numpy")
 def jump_smooth(t, y, p, mode, k):
     """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
-    return _jump(t, y, p, mode, k, None)
+    return _jump(t, y, p, mode, k, None, 1)
 
 
 @njit(cache=True, error_model="numpy")
-def _jump(t, y, p, mode, k, exact):
+def jump_bilateral(t, y, p, mode, k):
+    """:func:`jump_smooth` of a bilateral cable: no slack / re-tension jumps (their solve is
+    never compiled for it)."""
+    return _jump(t, y, p, mode, k, None, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _jump(t, y, p, mode, k, exact, unilateral):
     if k == EV_L1_LOWER:
         return -STATUS_L1_LOWER
     if k == EV_L1_UPPER:
@@ -535,6 +543,8 @@ def _jump(t, y, p, mode, k, exact):
     if k == EV_CABLE:
         if p[P.CABLE_UNILATERAL] == 0.0:
             return mode  # bilateral: a negative tension is only recorded
+        if unilateral is None:  # pruned at compile time: a bilateral variant
+            return mode
         X0, X0d, X0dd = excitation(t, p)
         iy = int(p[P.IDX_YM])
         if mode & SLACK:
