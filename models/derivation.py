@@ -25,8 +25,11 @@ Three connections are generated: "spring" (q = [l1, l2, phi1, phi2]), "cable" (t
 rigid rope of length l20: q = [l1, phi1, phi2]) and "none" (no m2: q = [l1, phi1], the swinging
 Atwood machine with a moving pulley). For each: ``eom_<c>`` returning (A, b), ``jac_<c>`` with
 the derivatives of A and b with respect to the state, f_1, f_2 and F_em (the Jacobian of the
-right-hand side follows from them without a symbolic inverse), and ``energy_<c>``. Plus
-``pulley_tensions`` (P, Q and the intermediate factors).
+right-hand side follows from them without a symbolic inverse), and ``energy_<c>``; for the
+spring link also ``jac_spring_columns``, the same derivatives already contracted with q'' into
+the right-hand sides of the Jacobian's eight acceleration columns, as scalars (the tangent
+equations call it on every stage: no arrays). Plus ``pulley_tensions`` (P, Q and the
+intermediate factors).
 
 Run ``python -m pendulab.models.derivation`` to regenerate ``models/generated/equations.py``;
 ``tests/test_generated.py`` fails if the checked-in file differs from a fresh derivation.

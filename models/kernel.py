@@ -34,6 +34,15 @@ integrator :func:`rhs_analysis_sine_tanh`, the Fig. 8 / 9 scenario class compile
 branches on run-constant parameters, where it applies; the tangent equations take the state's
 rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the cost of each,
 ``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
+
+Compiled only what a run uses: :func:`rhs`, :func:`events`, :func:`jump` and
+:func:`diagnostics` hold every path; their ``*_smooth`` / ``jump_bilateral`` variants share
+their bodies with the branches on the exact stick-slip law, the analysis path and the cable's
+re-tension behind an argument that is None for them, which numba prunes before typing, so
+those paths are never compiled for a run that does not need them (a third of a fresh clone's
+first ``pendulab run``, ``benchmarks/compile_profile.py``). :func:`reference_functions` picks
+them in Python for a parameter vector; the tangent equations' spring Jacobian takes its column
+sums from the generated ``jac_spring_columns`` (scalars: no derivative arrays per call).
 """
 
 from __future__ import annotations
