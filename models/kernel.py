@@ -589,11 +589,12 @@ def _jacobian_and_qdd(t, y, p, J, qdd_out):
 
 
 @njit(cache=True, error_model="numpy")
-def _jacobian_spring(t, y, p, J, qdd_out):
-    """:func:`_jacobian_arrays` of the spring link in scalars: the mass matrix, its factors
-    (``linalg.lu_factor4``: the same operations), the columns' right-hand sides
-    (``jac_spring_columns``: the same sums) and the nine solves; no temporary array, so the
-    tangent equations allocate nothing here."""
+def _spring_columns(t, y, p):
+    """The spring link's Jacobian in scalars: (ok, LU rows, pivots, q'' (4 scalars), the
+    right-hand sides of the eight acceleration columns, column after column). The mass matrix
+    and its factors as ``linalg.lu_factor4`` (the array LU's operations), the column sums as
+    the generated ``jac_spring_columns`` (those of :func:`_jacobian_arrays`): the same bits,
+    and no temporary array. ``ok`` False: A is singular (q'' and the columns are NaN)."""
     X0, X0d, X0dd = excitation(t, p)
     Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
@@ -604,11 +605,27 @@ def _jacobian_spring(t, y, p, J, qdd_out):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
+    ok, rows, piv = lu_factor4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33)
+    q0 = q1 = q2 = q3 = np.nan
+    if ok:
+        q0, q1, q2, q3 = lu_solve4_factored(rows, piv, b0, b1, b2, b3)
+    # the derivatives with the p[D1], p[D2] of _jac (not the M = 0 zeros of the solve above)
+    c = jac_spring_columns(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], p[P.D1],
+        p[P.D2], p[P.ND], p[P.CS], q0, q1, q2, q3, df1, df2, dF_dyM)
+    return ok, rows, piv, q0, q1, q2, q3, c
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_spring(t, y, p, J, qdd_out):
+    """:func:`_jacobian_arrays` of the spring link from :func:`_spring_columns` and the
+    eight column solves (the same bits)."""
+    ok, rows, piv, q0, q1, q2, q3, c = _spring_columns(t, y, p)
     for i in range(8):
         for j in range(8):
             J[i, j] = 0.0
-    ok, rows, piv = lu_factor4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
-                               a03, 0.0, a23, a33)
     if not ok:  # a singular A: NaN, as in rhs_analysis
         for i in range(8):
             for j in range(8):
@@ -616,20 +633,64 @@ def _jacobian_spring(t, y, p, J, qdd_out):
         for j in range(4):
             qdd_out[j] = np.nan
         return
-    q0, q1, q2, q3 = lu_solve4_factored(rows, piv, b0, b1, b2, b3)
     qdd_out[0], qdd_out[1], qdd_out[2], qdd_out[3] = q0, q1, q2, q3
     for j in range(4):
         J[j, 4 + j] = 1.0
-    # the derivatives with the p[D1], p[D2] of _jac (not the M = 0 zeros of the solve above)
-    c = jac_spring_columns(
-        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
-        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], p[P.D1],
-        p[P.D2], p[P.ND], p[P.CS], q0, q1, q2, q3, df1, df2, dF_dyM)
     # column m: A^-1 c[:, m] (c holds the columns one after another)
     for m in range(8):
         x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[4 * m], c[4 * m + 1],
                                             c[4 * m + 2], c[4 * m + 3])
         J[4, m], J[5, m], J[6, m], J[7, m] = x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _tangent_spring(t, Y, p, dYdt):
+    """:func:`rhs_tangent` of the spring link on the analysis path without the Jacobian as an
+    array: each column's solve goes straight into the products J Phi, which add up in the
+    order of :func:`rhs_tangent`'s loop (j = 0..7, zeros and ones of the coordinate rows
+    included), so the same bits with no temporary array per call."""
+    k = (Y.size - 9) // 8
+    ok, rows, piv, q0, q1, q2, q3, c = _spring_columns(t, Y[:8], p)
+    if not ok:  # a zero pivot: J is NaN, so is every rate (as rhs_tangent)
+        for i in range(Y.size):
+            dYdt[i] = np.nan
+        return
+    dYdt[0], dYdt[1], dYdt[2], dYdt[3] = Y[4], Y[5], Y[6], Y[7]
+    dYdt[4], dYdt[5], dYdt[6], dYdt[7] = q0, q1, q2, q3
+    for i in range(4):  # the rows of the coordinates: J[i, j] = 1 for j = 4 + i, else 0
+        for v in range(k):
+            acc = 0.0
+            for j in range(8):
+                acc += (1.0 if j == 4 + i else 0.0) * Y[8 + j * k + v]
+            dYdt[8 + i * k + v] = acc
+    for i in range(4 * k):
+        dYdt[8 + 4 * k + i] = 0.0
+    d4 = d5 = d6 = d7 = 0.0
+    for m in range(8):
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[4 * m], c[4 * m + 1],
+                                            c[4 * m + 2], c[4 * m + 3])
+        for v in range(k):
+            w = Y[8 + m * k + v]
+            dYdt[8 + 4 * k + v] += x0 * w
+            dYdt[8 + 5 * k + v] += x1 * w
+            dYdt[8 + 6 * k + v] += x2 * w
+            dYdt[8 + 7 * k + v] += x3 * w
+        if m == 4:
+            d4 = x0
+        elif m == 5:
+            d5 = x1
+        elif m == 6:
+            d6 = x2
+        elif m == 7:
+            d7 = x3
+    tr = 0.0
+    for _ in range(4):
+        tr += 0.0  # J[i, i] of the coordinate rows, as rhs_tangent adds them
+    tr += d4
+    tr += d5
+    tr += d6
+    tr += d7
+    dYdt[Y.size - 1] = tr
 
 
 @njit(cache=True, error_model="numpy")
@@ -696,6 +757,9 @@ def rhs_tangent(t, Y, p, mode, dYdt):
     component whose rate is tr J: its increase over an interval is the exact integral of the
     phase-space contraction rate, so the sum of the exponents can be checked against it
     (Liouville) to integration accuracy. Taut rig, smooth friction (as :func:`jacobian`)."""
+    if p[P.ANALYSIS_PATH] == 1.0 and p[P.CONNECTION] == 0.0:
+        _tangent_spring(t, Y, p, dYdt)  # the same numbers without the arrays below
+        return
     k = (Y.size - 9) // 8
     J = np.empty((8, 8))
     if p[P.ANALYSIS_PATH] == 1.0:

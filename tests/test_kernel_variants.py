@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 from pendulab import load_scenario
 from pendulab.models import kernel as K
@@ -60,3 +61,42 @@ def test_the_stick_slip_law_and_the_analysis_path_get_their_functions():
     p = pack(load_scenario("fig09_bifurcation")).p
     p[P.ANALYSIS_PATH] = 1.0
     assert K.reference_functions(p)[0] is K.analysis_rhs(p)
+
+
+@njit(cache=True, error_model="numpy")
+def _tangent_with_jacobian_array(t, Y, p, dYdt):
+    """The tangent equations as they were before kernel._tangent_spring: the Jacobian as an
+    array (the array LU), then J Phi and tr J in rhs_tangent's loop order."""
+    k = (Y.size - 9) // 8
+    J = np.empty((8, 8))
+    qdd = np.empty(4)
+    K._jacobian_arrays(t, Y[:8], p, J, qdd)
+    for i in range(4):
+        dYdt[i] = Y[4 + i]
+        dYdt[4 + i] = qdd[i]
+    tr = 0.0
+    for i in range(8):
+        tr += J[i, i]
+        for c in range(k):
+            acc = 0.0
+            for j in range(8):
+                acc += J[i, j] * Y[8 + j * k + c]
+            dYdt[8 + i * k + c] = acc
+    dYdt[Y.size - 1] = tr
+
+
+@pytest.mark.parametrize("k", [1, 8])
+def test_tangent_equations_without_the_jacobian_array_are_bit_identical(k):
+    sc = load_scenario("fig09_bifurcation")
+    p = pack(sc).p
+    p[P.ANALYSIS_PATH] = 1.0
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        Y = np.zeros(K.tangent_size(k))
+        Y[:8] = np.array(sc.initial_state(), dtype=float) + 0.3 * rng.standard_normal(8)
+        Y[8:8 + 8 * k] = rng.standard_normal(8 * k)
+        t = float(rng.uniform(0.0, 100.0))
+        got, ref = np.empty(Y.size), np.empty(Y.size)
+        K.rhs_tangent(t, Y, p, 0, got)
+        _tangent_with_jacobian_array(t, Y, p, ref)
+        np.testing.assert_array_equal(got, ref)
