@@ -189,6 +189,15 @@ def _rms(x: np.ndarray) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def _copy(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst[:] = src`` (equal sizes) as a loop: the same values, without numba's
+    slice-assignment shape check, whose error message alone (string formatting) took ~3 s of
+    the kernel's compile (``benchmarks/compile_profile.py``)."""
+    for i in range(src.size):
+        dst[i] = src[i]
+
+
+@njit(cache=True, error_model="numpy")
 def _all_finite(x: np.ndarray) -> bool:
     for v in x:
         if not np.isfinite(v):
@@ -450,7 +459,7 @@ def _integrate_impl(
     t_bound = t_eval[n_eval - 1] if n_eval > 0 else t0
     i_out = 0
     while i_out < n_eval and t_eval[i_out] <= t:
-        y_out[i_out] = y
+        _copy(y_out[i_out], y)
         mode_out[i_out] = mode
         i_out += 1
 
@@ -612,15 +621,15 @@ def _integrate_impl(
                     event_k = k
                     t_seg = t_root
         if event_k < 0 or t_seg == t_new:
-            y_seg[:] = y_new
+            _copy(y_seg, y_new)
         elif t_seg == t:
-            y_seg[:] = y
+            _copy(y_seg, y)
         else:
             _interpolate(dense_kind, F, n_coef, t, h, y, t_seg, y_seg)
 
         while i_out < n_eval and t_eval[i_out] <= t_seg:
             if t_eval[i_out] == t_seg:
-                y_out[i_out] = y_seg
+                _copy(y_out[i_out], y_seg)
             else:
                 if not dense_ready:
                     n_rhs += _build_dense(
@@ -633,18 +642,18 @@ def _integrate_impl(
 
         if event_k < 0:
             t = t_new
-            y[:] = y_new
-            K[0] = K[n_stages]
-            g_old[:] = g_new
+            _copy(y, y_new)
+            _copy(K[0], K[n_stages])
+            _copy(g_old, g_new)
             continue
 
         if n_ev < cap:
             ev_t[n_ev] = t_seg
             ev_k[n_ev] = event_k
-            ev_y[n_ev] = y_seg
+            _copy(ev_y[n_ev], y_seg)
         n_ev += 1
         t = t_seg
-        y[:] = y_seg
+        _copy(y, y_seg)
         fired[event_k] = True
         last_fire[event_k] = t_seg
         new_mode = jump(t, y, p, mode, event_k)
