@@ -174,7 +174,12 @@ def _emit(fname: str, args: list[str], outputs: list[tuple[str, sp.Expr | sp.Mat
         for d in shape:
             size *= d
         if shape == ():
-            lines.append(f"    {name} = {pycode(reduced[pos], fully_qualified_modules=True)}")
+            val = reduced[pos]
+            # a structural zero as a float: every output one type, so a callee that takes
+            # them (linalg.solve_sym4) is compiled once, not once more for int arguments
+            text = repr(float(val)) if val.is_Integer else pycode(val,
+                                                                 fully_qualified_modules=True)
+            lines.append(f"    {name} = {text}")
         else:
             lines.append(f"    {name} = np.zeros({shape if len(shape) > 1 else shape[0]})")
             idx = 0

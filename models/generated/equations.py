@@ -139,11 +139,11 @@ def eom_spring_scalars(l1, l2, phi1, phi2, l1_dot, l2_dot, phi1_dot, phi2_dot, X
     x47 = phi1_dot*x13
     a00 = x10*(4*x0*x3*(f1 + x2) + x6*x8*(M + x4))
     a01 = x12
-    a02 = 0
+    a02 = 0.0
     a03 = x13*x14
     a11 = m2
     a12 = -l1*x14
-    a13 = 0
+    a13 = 0.0
     a22 = l1**2*x4
     a23 = l1*x12*x13
     a33 = m2*x13**2
@@ -744,7 +744,7 @@ def eom_cable_scalars(l1, phi1, phi2, l1_dot, phi1_dot, phi2_dot, X0_dot, X0_ddo
     x37 = g*l1
     x38 = x1**2*x23 + x15**2*x23
     a00 = x10*(4*x0*x3*(f1 + x2) + x6*x8*(M + x4))
-    a01 = 0
+    a01 = 0.0
     a02 = x12*math.sin(x11)
     a11 = l1**2*x4
     a12 = x13*math.cos(x11)
@@ -950,7 +950,7 @@ def eom_none_scalars(l1, phi1, l1_dot, phi1_dot, X0_dot, X0_ddot, F_em, f1, f2, 
     x14 = -l1_dot*x12 + x1*x13
     x15 = x12*(X0_dot + l1_dot*x1 + x12*x13)
     a00 = x9*(4*x0*x3*(f1 + x2) + x5*x7*(M + m1))
-    a01 = 0
+    a01 = 0.0
     a11 = l1**2*m1
     b0 = -X0_ddot*(M + m1*x1) - X0_dot*m1*phi1_dot*x12 - 2*d1*x11*x9*(X0_dot*cs + l1_dot) + 2*d2*l1_dot*x8 + g*m1*x12 - m1*phi1_dot*(-x1*x14 - x15) - x10 + (X0_ddot*x3 + x10)*(-x11*(x4 + 2)/(x5*x7) + 1)
     b1 = m1*(-X0_ddot*l1*x12 + X0_dot*l1*phi1_dot*x1 - X0_dot*x14 - g*l1*x1 - l1_dot*(x1**2*x13 + x1*x14 + x12**2*x13 + x15))
