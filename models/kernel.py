@@ -37,6 +37,15 @@ integrator :func:`rhs_analysis_sine_tanh`, the Fig. 8 / 9 scenario class compile
 branches on run-constant parameters, where it applies; the tangent equations take the state's
 rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the cost of each,
 ``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
+
+Compiled only what a run uses: :func:`rhs`, :func:`events`, :func:`jump` and
+:func:`diagnostics` hold every path; their ``*_smooth`` / ``jump_bilateral`` variants share
+their bodies with the branches on the exact stick-slip law, the analysis path and the cable's
+re-tension behind an argument that is None for them, which numba prunes before typing, so
+those paths are never compiled for a run that does not need them (a third of a fresh clone's
+first ``pendulab run``, ``benchmarks/compile_profile.py``). :func:`reference_functions` picks
+them in Python for a parameter vector; the tangent equations' spring Jacobian takes its column
+sums from the generated ``jac_spring_columns`` (scalars: no derivative arrays per call).
 """
 
 from __future__ import annotations
@@ -62,6 +71,7 @@ from pendulab.models.generated.equations import (
     jac_cable,
     jac_none,
     jac_spring,
+    jac_spring_columns,
     pulley_tensions,
 )
 from pendulab.models.jerk import JERK_CABLE, JERK_J0, JERK_LINK, N_JERK, jerk
@@ -256,6 +266,20 @@ def analysis_rhs(p: np.ndarray):
     return rhs_analysis
 
 
+def reference_functions(p: np.ndarray) -> tuple:
+    """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: the general
+    functions where ``p`` selects the exact stick-slip law, else their smooth-law variants
+    (:func:`rhs_smooth`, or :func:`analysis_rhs` where ``p[ANALYSIS_PATH]`` is set: the same
+    numbers, and numba never compiles the stick-slip law for them). Chosen in Python, before
+    the integrator is called: the integrator takes its functions as values, so a run compiles
+    only the ones it is handed."""
+    if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+        return rhs, events, jump, diagnostics
+    f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
+    jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
+    return f, events_smooth, jump_f, diagnostics_smooth
+
+
 @njit(cache=True, error_model="numpy")
 def slider_position(t, p):
     """X0(t) (m) alone: what the bound events need, without the rates' trigonometry."""
@@ -356,6 +380,13 @@ def accelerations(t, y, p, mode):
 
     In SLACK mode the cable carries nothing: T0 = T_R = 0 and m1, m2 move as if M = 0.
     """
+    return _accelerations(t, y, p, mode, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def _accelerations(t, y, p, mode, exact):
+    """:func:`accelerations`; ``exact`` None: the smooth friction laws only (the exact
+    stick-slip law's branch is pruned when numba compiles it, see :func:`rhs_smooth`)."""
     if mode & LINK_SLACK:
         return _link_slack_accelerations(t, y, p, mode)
     conn = int(p[P.CONNECTION])
@@ -366,9 +397,10 @@ def accelerations(t, y, p, mode):
         Fem, _ = solenoid(t, yM, p)
         _qdd_fast(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
         return qdd, 0.0, 0.0, Fem, 0.0, 0.0
-    if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        out = ss_state(t, y, p, mode)
-        return out[0], out[1], out[2], out[3], out[4], out[5]
+    if exact is not None:
+        if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+            out = ss_state(t, y, p, mode)
+            return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
     _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
@@ -383,11 +415,26 @@ def accelerations(t, y, p, mode):
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
-    if p[P.ANALYSIS_PATH] == 1.0:
-        rhs_analysis(t, y, p, mode, dydt)
-        return
+    _rhs(t, y, p, mode, dydt, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_smooth(t, y, p, mode, dydt):
+    """:func:`rhs` of a run with a smooth friction law off the analysis path: the exact
+    stick-slip law and the analysis path are left out when numba compiles it (a branch on an
+    argument ``is None`` is pruned before typing), so a run that does not use them does not
+    compile them. :func:`reference_functions` picks it."""
+    _rhs(t, y, p, mode, dydt, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs(t, y, p, mode, dydt, exact):
+    if exact is not None:
+        if p[P.ANALYSIS_PATH] == 1.0:
+            rhs_analysis(t, y, p, mode, dydt)
+            return
     if mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact)
         for i in range(4):
             dydt[4 + i] = qdd[i]
     else:
@@ -426,6 +473,17 @@ def section_value(y, p):
 
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
+    _events(t, y, p, mode, g, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def events_smooth(t, y, p, mode, g):
+    """:func:`events` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
+    _events(t, y, p, mode, g, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _events(t, y, p, mode, g, exact):
     X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
@@ -436,9 +494,10 @@ def events(t, y, p, mode, g):
     else:
         g[1] = p[P.LN] - p[P.S] - X0 - y[0]
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-            _ss_events(t, y, p, mode, g)
+            if exact is not None:
+                _ss_events(t, y, p, mode, g)
         elif mode & LINK_SLACK:
-            g[2] = accelerations(t, y, p, mode)[1]  # T0 with m2 free
+            g[2] = _accelerations(t, y, p, mode, exact)[1]  # T0 with m2 free
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
@@ -468,6 +527,24 @@ def retension(t, y, p):
 
 @njit(cache=True, error_model="numpy")
 def jump(t, y, p, mode, k):
+    return _jump(t, y, p, mode, k, 1, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def jump_smooth(t, y, p, mode, k):
+    """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
+    return _jump(t, y, p, mode, k, None, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def jump_bilateral(t, y, p, mode, k):
+    """:func:`jump_smooth` of a bilateral cable: no slack / re-tension jumps (their solve is
+    never compiled for it)."""
+    return _jump(t, y, p, mode, k, None, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _jump(t, y, p, mode, k, exact, unilateral):
     if k == EV_L1_LOWER:
         return -STATUS_L1_LOWER
     if k == EV_L1_UPPER:
@@ -475,6 +552,8 @@ def jump(t, y, p, mode, k):
     if k == EV_CABLE:
         if p[P.CABLE_UNILATERAL] == 0.0:
             return mode  # bilateral: a negative tension is only recorded
+        if unilateral is None:  # pruned at compile time: a bilateral variant
+            return mode
         X0, X0d, X0dd = excitation(t, p)
         iy = int(p[P.IDX_YM])
         if mode & SLACK:
@@ -486,14 +565,15 @@ def jump(t, y, p, mode, k):
         y[iy + 1] = -X0d - y[4]
         return mode | SLACK
     if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        return _ss_jump(t, y, p, mode, k)
+        if exact is not None:
+            return _ss_jump(t, y, p, mode, k)
     if k == EV_LINK and p[P.LINK_UNILATERAL] == 1.0:
         if mode & LINK_SLACK:
             mode = _link_jerk(t, y, p, mode)
             y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0
             y[5] = 0.0
             taut = mode & ~LINK_SLACK
-            qdd, _, _, _, _, _ = accelerations(t, y, p, taut)
+            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, exact)
             if link_tension(t, y, p, taut, qdd) < 0.0:
                 return mode  # the rope would have to push: m2 leaves again at once
             return taut
@@ -520,10 +600,12 @@ def _jacobian_and_qdd(t, y, p, J, qdd_out):
 
 
 @njit(cache=True, error_model="numpy")
-def _jacobian_spring(t, y, p, J, qdd_out):
-    """:func:`_jacobian_arrays` of the spring link with the mass matrix, its factors and the
-    nine solves in scalars (``linalg.lu_factor4``: the same operations): five temporary
-    arrays fewer per call of the tangent equations."""
+def _spring_columns(t, y, p):
+    """The spring link's Jacobian in scalars: (ok, LU rows, pivots, q'' (4 scalars), the
+    right-hand sides of the eight acceleration columns, column after column). The mass matrix
+    and its factors as ``linalg.lu_factor4`` (the array LU's operations), the column sums as
+    the generated ``jac_spring_columns`` (those of :func:`_jacobian_arrays`): the same bits,
+    and no temporary array. ``ok`` False: A is singular (q'' and the columns are NaN)."""
     X0, X0d, X0dd = excitation(t, p)
     Fem, dF_dyM = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, df1, df2 = friction_coefficients(y, X0d, p)
@@ -534,12 +616,27 @@ def _jacobian_spring(t, y, p, J, qdd_out):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
-    dA_dy, db_dy, dA_df, db_df, db_dF = _jac(0, y, X0d, X0dd, Fem, f1, f2, p)
+    ok, rows, piv = lu_factor4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33)
+    q0 = q1 = q2 = q3 = np.nan
+    if ok:
+        q0, q1, q2, q3 = lu_solve4_factored(rows, piv, b0, b1, b2, b3)
+    # the derivatives with the p[D1], p[D2] of _jac (not the M = 0 zeros of the solve above)
+    c = jac_spring_columns(
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], p[P.D1],
+        p[P.D2], p[P.ND], p[P.CS], q0, q1, q2, q3, df1, df2, dF_dyM)
+    return ok, rows, piv, q0, q1, q2, q3, c
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_spring(t, y, p, J, qdd_out):
+    """:func:`_jacobian_arrays` of the spring link from :func:`_spring_columns` and the
+    eight column solves (the same bits)."""
+    ok, rows, piv, q0, q1, q2, q3, c = _spring_columns(t, y, p)
     for i in range(8):
         for j in range(8):
             J[i, j] = 0.0
-    ok, rows, piv = lu_factor4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
-                               a03, 0.0, a23, a33)
     if not ok:  # a singular A: NaN, as in rhs_analysis
         for i in range(8):
             for j in range(8):
@@ -547,29 +644,64 @@ def _jacobian_spring(t, y, p, J, qdd_out):
         for j in range(4):
             qdd_out[j] = np.nan
         return
-    q0, q1, q2, q3 = lu_solve4_factored(rows, piv, b0, b1, b2, b3)
     qdd_out[0], qdd_out[1], qdd_out[2], qdd_out[3] = q0, q1, q2, q3
     for j in range(4):
         J[j, 4 + j] = 1.0
-    c = np.empty(4)
-    # column m: A^-1 (db/dx_m - dA/dx_m qdd), summed as in _jacobian_arrays
+    # column m: A^-1 c[:, m] (c holds the columns one after another)
     for m in range(8):
-        for i in range(4):
-            c[i] = (((db_dy[i, m] - dA_dy[i, 0, m] * q0) - dA_dy[i, 1, m] * q1)
-                    - dA_dy[i, 2, m] * q2) - dA_dy[i, 3, m] * q3
-        if m == 4:  # l1' column: the friction coefficients depend on the cable speeds
-            for i in range(4):
-                acc = db_df[i, 0] * df1 + db_df[i, 1] * df2
-                acc = acc - (dA_df[i, 0, 0] * df1 + dA_df[i, 0, 1] * df2) * q0
-                acc = acc - (dA_df[i, 1, 0] * df1 + dA_df[i, 1, 1] * df2) * q1
-                acc = acc - (dA_df[i, 2, 0] * df1 + dA_df[i, 2, 1] * df2) * q2
-                acc = acc - (dA_df[i, 3, 0] * df1 + dA_df[i, 3, 1] * df2) * q3
-                c[i] += acc
-        if m == 0:  # l1 column: F_em depends on yM = Ln - s - X0 - l1
-            for i in range(4):
-                c[i] += db_dF[i] * (-dF_dyM)
-        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[0], c[1], c[2], c[3])
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[4 * m], c[4 * m + 1],
+                                            c[4 * m + 2], c[4 * m + 3])
         J[4, m], J[5, m], J[6, m], J[7, m] = x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _tangent_spring(t, Y, p, dYdt):
+    """:func:`rhs_tangent` of the spring link on the analysis path without the Jacobian as an
+    array: each column's solve goes straight into the products J Phi, which add up in the
+    order of :func:`rhs_tangent`'s loop (j = 0..7, zeros and ones of the coordinate rows
+    included), so the same bits with no temporary array per call."""
+    k = (Y.size - 9) // 8
+    ok, rows, piv, q0, q1, q2, q3, c = _spring_columns(t, Y[:8], p)
+    if not ok:  # a zero pivot: J is NaN, so is every rate (as rhs_tangent)
+        for i in range(Y.size):
+            dYdt[i] = np.nan
+        return
+    dYdt[0], dYdt[1], dYdt[2], dYdt[3] = Y[4], Y[5], Y[6], Y[7]
+    dYdt[4], dYdt[5], dYdt[6], dYdt[7] = q0, q1, q2, q3
+    for i in range(4):  # the rows of the coordinates: J[i, j] = 1 for j = 4 + i, else 0
+        for v in range(k):
+            acc = 0.0
+            for j in range(8):
+                acc += (1.0 if j == 4 + i else 0.0) * Y[8 + j * k + v]
+            dYdt[8 + i * k + v] = acc
+    for i in range(4 * k):
+        dYdt[8 + 4 * k + i] = 0.0
+    d4 = d5 = d6 = d7 = 0.0
+    for m in range(8):
+        x0, x1, x2, x3 = lu_solve4_factored(rows, piv, c[4 * m], c[4 * m + 1],
+                                            c[4 * m + 2], c[4 * m + 3])
+        for v in range(k):
+            w = Y[8 + m * k + v]
+            dYdt[8 + 4 * k + v] += x0 * w
+            dYdt[8 + 5 * k + v] += x1 * w
+            dYdt[8 + 6 * k + v] += x2 * w
+            dYdt[8 + 7 * k + v] += x3 * w
+        if m == 4:
+            d4 = x0
+        elif m == 5:
+            d5 = x1
+        elif m == 6:
+            d6 = x2
+        elif m == 7:
+            d7 = x3
+    tr = 0.0
+    for _ in range(4):
+        tr += 0.0  # J[i, i] of the coordinate rows, as rhs_tangent adds them
+    tr += d4
+    tr += d5
+    tr += d6
+    tr += d7
+    dYdt[Y.size - 1] = tr
 
 
 @njit(cache=True, error_model="numpy")
@@ -636,6 +768,9 @@ def rhs_tangent(t, Y, p, mode, dYdt):
     component whose rate is tr J: its increase over an interval is the exact integral of the
     phase-space contraction rate, so the sum of the exponents can be checked against it
     (Liouville) to integration accuracy. Taut rig, smooth friction (as :func:`jacobian`)."""
+    if p[P.ANALYSIS_PATH] == 1.0 and p[P.CONNECTION] == 0.0:
+        _tangent_spring(t, Y, p, dYdt)  # the same numbers without the arrays below
+        return
     k = (Y.size - 9) // 8
     J = np.empty((8, 8))
     if p[P.ANALYSIS_PATH] == 1.0:
@@ -654,7 +789,7 @@ def rhs_tangent(t, Y, p, mode, dYdt):
                 dYdt[q] = Y[4 + q]
                 dYdt[4 + q] = qdd[j]
     else:
-        rhs(t, Y[:8], p, mode, dYdt[:8])
+        rhs_smooth(t, Y[:8], p, mode, dYdt[:8])  # tangents need a smooth law
         jacobian(t, Y[:8], p, J)
     tr = 0.0
     for i in range(8):
@@ -699,12 +834,23 @@ def energy(t, y, p, mode):
 def diagnostics(ts, ys, modes, p, out):
     """Per output sample: [X0, X0', X0'', T0, T_R, F_em, energy, l1'', l2'', phi1'', phi2'',
     yM, yM', power_friction, power_damping, power_em] into out[n, 16]."""
+    _diagnostics(ts, ys, modes, p, out, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def diagnostics_smooth(ts, ys, modes, p, out):
+    """:func:`diagnostics` of a smooth friction law (as :func:`rhs_smooth`)."""
+    _diagnostics(ts, ys, modes, p, out, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _diagnostics(ts, ys, modes, p, out, exact):
     for i in range(ts.size):
         t = ts[i]
         y = ys[i]
         mode = modes[i]
         X0, X0d, X0dd = excitation(t, p)
-        qdd, T0, T_R, Fem, f1, f2 = accelerations(t, y, p, mode)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact)
         out[i, 0], out[i, 1], out[i, 2] = X0, X0d, X0dd
         out[i, 3], out[i, 4], out[i, 5] = T0, T_R, Fem
         out[i, 6] = energy(t, y, p, mode)
