@@ -268,12 +268,13 @@ def analysis_rhs(p: np.ndarray):
 
 def reference_functions(p: np.ndarray) -> tuple:
     """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: the general
-    functions where ``p`` selects the exact stick-slip law, else their smooth-law variants
+    functions where ``p`` selects the exact stick-slip law or the m1-m2 rope
+    (``rig.link = "unilateral"``), else their smooth-law variants
     (:func:`rhs_smooth`, or :func:`analysis_rhs` where ``p[ANALYSIS_PATH]`` is set: the same
     numbers, and numba never compiles the stick-slip law for them). Chosen in Python, before
     the integrator is called: the integrator takes its functions as values, so a run compiles
     only the ones it is handed."""
-    if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+    if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
         return rhs, events, jump, diagnostics
     f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
     jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
@@ -387,8 +388,9 @@ def accelerations(t, y, p, mode):
 def _accelerations(t, y, p, mode, exact):
     """:func:`accelerations`; ``exact`` None: the smooth friction laws only (the exact
     stick-slip law's branch is pruned when numba compiles it, see :func:`rhs_smooth`)."""
-    if mode & LINK_SLACK:
-        return _link_slack_accelerations(t, y, p, mode)
+    if exact is not None:  # the m1-m2 rope runs on the general functions only
+        if mode & LINK_SLACK:
+            return _link_slack_accelerations(t, y, p, mode)
     conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
@@ -497,7 +499,8 @@ def _events(t, y, p, mode, g, exact):
             if exact is not None:
                 _ss_events(t, y, p, mode, g)
         elif mode & LINK_SLACK:
-            g[2] = _accelerations(t, y, p, mode, exact)[1]  # T0 with m2 free
+            if exact is not None:
+                g[2] = _accelerations(t, y, p, mode, exact)[1]  # T0 with m2 free
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
@@ -510,7 +513,10 @@ def _events(t, y, p, mode, g, exact):
         g[4] = 1.0
         g[5] = 1.0
     g[3] = section_value(y, p)
-    g[EV_LINK] = link_event_value(t, y, p, mode)
+    if exact is not None:
+        g[EV_LINK] = link_event_value(t, y, p, mode)
+    else:
+        g[EV_LINK] = 1.0  # the smooth variants never run the rope (reference_functions)
 
 
 @njit(cache=True, error_model="numpy")
@@ -568,6 +574,8 @@ def _jump(t, y, p, mode, k, exact, unilateral):
         if exact is not None:
             return _ss_jump(t, y, p, mode, k)
     if k == EV_LINK and p[P.LINK_UNILATERAL] == 1.0:
+        if exact is None:  # pruned: the smooth variants never run the rope
+            return mode
         if mode & LINK_SLACK:
             mode = _link_jerk(t, y, p, mode)
             y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0

@@ -30,6 +30,7 @@ from pendulab.integrator.rig import (
     integrate_rig,
 )
 from pendulab.models import kernel as K
+from pendulab.models import parameters as P
 from pendulab.models.friction.stick_slip import ss_initial_mode
 from pendulab.models.parameters import pack
 from pendulab.scenario import Scenario
@@ -69,7 +70,10 @@ def trajectory_from_raw(scenario: Scenario, raw: RigRun, wall_time: float,
         "yM_dot": (diag[:, 12], "m/s"),
     }
     link = np.zeros(n)
-    if n:
+    conn = int(raw.p[P.CONNECTION])
+    if n and conn == 0:  # the spring link: k l2 + c l2', as K.link_tensions, nothing to compile
+        link = raw.p[P.K] * raw.y[:, 1] + raw.p[P.C] * raw.y[:, 5]
+    elif n and conn == 1:
         K.link_tensions(raw.t, np.ascontiguousarray(raw.y), raw.modes.astype(np.int64), raw.p,
                         link)
     extra["link_tension"] = (link, "N")
