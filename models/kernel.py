@@ -196,6 +196,23 @@ def _rhs_analysis_arrays(t, y, p, dydt):
 
 
 @njit(cache=True, error_model="numpy")
+def _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3):
+    """dy/dt of the spring link from its mass matrix (the generated scalars, structural zeros
+    put back) and right-hand side: ``linalg.lu_solve4``, the array form's pivots and
+    operations, so the same bits."""
+    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
+                               a03, 0.0, a23, a33, b0, b1, b2, b3)
+    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
+        for i in range(8):
+            dydt[i] = np.nan
+    else:
+        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
+    for i in range(8, y.size):
+        dydt[i] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def _rhs_analysis_spring(t, y, p, dydt):
     """:func:`rhs_analysis` of the spring link without arrays: the scalar generated equations
     and ``linalg.lu_solve4``, the same operations as the array form (the full matrix with its
@@ -210,16 +227,7 @@ def _rhs_analysis_spring(t, y, p, dydt):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
-    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
-                               a03, 0.0, a23, a33, b0, b1, b2, b3)
-    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
-        for i in range(8):
-            dydt[i] = np.nan
-    else:
-        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
-        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
-    for i in range(8, y.size):
-        dydt[i] = 0.0
+    _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3)
 
 
 @njit(cache=True, error_model="numpy")
@@ -244,16 +252,7 @@ def rhs_analysis_sine_tanh(t, y, p, mode, dydt):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, 0.0, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
-    x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
-                               a03, 0.0, a23, a33, b0, b1, b2, b3)
-    if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
-        for i in range(8):
-            dydt[i] = np.nan
-    else:
-        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
-        dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
-    for i in range(8, y.size):
-        dydt[i] = 0.0
+    _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3)
 
 
 def analysis_rhs(p: np.ndarray):
