@@ -12,6 +12,7 @@ whatever the backend adds. Written as NetCDF (h5netcdf) or CSV, atomically.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -65,7 +66,10 @@ def is_valid_status(status: str) -> bool:
     return status in STATUSES or status.startswith("failed: ")
 
 
+@functools.cache
 def pendulab_version() -> str:
+    # cached: the metadata lookup scans sys.path (~0.4 ms), and an engine's one-period runs
+    # of a continuation make thousands of Trajectories in one process
     from importlib.metadata import PackageNotFoundError, version
 
     try:
