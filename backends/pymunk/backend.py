@@ -23,7 +23,9 @@ from pendulab.models.geometry import WorldState
 from pendulab.options import Option, non_negative, positive, within
 from pendulab.scenario import Scenario
 
-from .scene import STOP_L1_LOWER, STOP_NONE, RigScene, build_scene
+from .cable_kernel import LOG, LOG_TENSION, advance, sample_row
+from .chipmunk_raw import address, space_step_address
+from .scene import STOP_L1_LOWER, STOP_NONE, build_scene
 
 #: a state component beyond this (m, m/s) counts as diverged
 _DIVERGED = 1e6
@@ -38,46 +40,17 @@ class RawRun:
     """Samples of one fixed-step run at the output times it reached."""
 
     t: np.ndarray
-    z: np.ndarray  # (n, N_LOG): see _LOG
+    z: np.ndarray  # (n, len(LOG)): see cable_kernel.LOG
     slack: np.ndarray
     status: str
     n_steps: int
     wall: float
 
 
-# logged per sample, in this order
-_LOG = ("X0", "X0_dot", "yM", "vyM", "x1", "y1", "vx1", "vy1", "x2", "y2", "vx2", "vy2",
-        "tension", "friction", "F_em", "xM")
-
-
-def _sample(sc: RigScene, t: float, X0: float, X0d: float) -> list[float]:
-    """The logged quantities at an output time (the state is consistent: end of a step)."""
-    c = sc.cable
-    M, m1, m2 = sc.M, sc.m1, sc.m2
-    xM, yM = M.position
-    vyM = M.velocity.y
-    x1, y1 = m1.position
-    vx1, vy1 = m1.velocity
-    if m2 is not None:
-        x2, y2 = m2.position
-        vx2, vy2 = m2.velocity
-    else:
-        x2 = y2 = vx2 = vy2 = math.nan
-    # the forces the cable element would set in this state, evaluated with this state's
-    # velocities (the callback itself sees the velocities before its step)
-    dx = x1 - X0
-    l1 = math.hypot(dx, y1)
-    ex, ey = (dx / l1, y1 / l1) if l1 > 0 else (0.0, 1.0)
-    l1d = ex * (vx1 - X0d) + ey * vy1
-    T = c.kc * (yM + c.s + X0 + l1 - c.Ln) + c.cc * (vyM + X0d + l1d)
-    F_em = c.act.solenoid_force(t, yM) if c.coils_on else 0.0
-    T_R = 0.0
-    if T <= 0.0:
-        T = 0.0
-    elif c.friction_on:
-        T0 = c.Mg - F_em if c.quasi_static else T
-        T_R = c.act.friction_jump(math.atan2(dx, y1), l1d, X0d, T0)
-    return [X0, X0d, yM, vyM, x1, y1, vx1, vy1, x2, y2, vx2, vy2, T, T_R, F_em, xM]
+def _row_is_finite(row: np.ndarray, with_m2: bool) -> bool:
+    """Every logged value finite and below the divergence bound (m2's NaNs skipped)."""
+    values = row if with_m2 else np.r_[row[:8], row[12:]]
+    return bool(np.all(np.isfinite(values)) and np.all(np.abs(values) < _DIVERGED))
 
 
 def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: float,
@@ -86,28 +59,35 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
     """Step the space from t_out[0] over the output times with steps of about h (s).
 
     Each output interval is cut into n = ceil(interval / h) equal steps; ``substeps``
-    multiplies n (the Richardson partner run uses 2, so its steps are exactly half).
+    multiplies n (the Richardson partner run uses 2, so its steps are exactly half). The
+    steps of an interval run in compiled code (:func:`.cable_kernel.advance`); Python only
+    sees the samples.
     """
     sc = build_scene(scenario, y0, float(t_out[0]), cable_stiffness=opts["cable_stiffness"],
                      cable_damping=opts["cable_damping"], iterations=opts["iterations"])
-    space, slider, cable = sc.space, sc.slider, sc.cable
-    step = space.step
+    slider, cable = sc.slider, sc.cable
+    state, p = cable.state, cable.p
+    space_addr = address(sc.space._space)
+    step_fn = space_step_address()
+    M_addr, m1_addr = address(sc.M._body), address(sc.m1._body)
+    m2_addr = address(sc.m2._body) if sc.m2 is not None else 0
     # nothing in the space acts through the kinematic slider (the cable element takes X0 and
     # X0' as numbers): it stands still between samples and is placed at every sample, for
     # drawing and for the state a caller reads
     slider.velocity = (0.0, 0.0)
     excitation, excitation_many = sc.excitation, sc.excitation_many
     n_out = t_out.size
-    z = np.full((n_out, len(_LOG)), np.nan)
+    z = np.full((n_out, len(LOG)), np.nan)
     slack = np.zeros(n_out, dtype=bool)
     X0, X0d = excitation(float(t_out[0]))
-    z[0] = _sample(sc, float(t_out[0]), X0, X0d)
-    slack[0] = z[0, 12] <= 0.0
+    sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[0]), X0, X0d, z[0])
+    slack[0] = z[0, LOG_TENSION] <= 0.0
     status = "completed"
     n_steps = 0
     k_done = 1
     r = scenario.rig
     T_max = _DIVERGED_TENSION * (r.M + r.m1 + (r.m2 if sc.m2 is not None else 0.0)) * r.g
+    with_m2 = sc.m2 is not None
     start = _time.perf_counter()
     for k in range(1, n_out):
         ta = float(t_out[k - 1])
@@ -121,33 +101,21 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         ts = ta + hk * np.arange(1, n + 1)
         ts[-1] = float(t_out[k])
         X0s, X0ds = excitation_many(ts)
-        i = 0
-        for t1, X0n, X0dn in zip(ts.tolist(), X0s.tolist(), X0ds.tolist(), strict=True):
-            # the cable element takes X0(t1) and X0'(t1) of the step's end as numbers, so the
-            # pulley O2 it pulls over is exactly the shared excitation's
-            cable.t = t1
-            cable.X0 = X0n
-            cable.X0_dot = X0dn
-            step(hk)
-            i += 1
-            if cable.stop:
-                break
-        X0 = X0n
-        n_steps += i
+        taken = advance(step_fn, space_addr, state, ts, X0s, X0ds, hk)
+        n_steps += taken
         if cable.stop != STOP_NONE:
             status = "l1_lower_bound" if cable.stop == STOP_L1_LOWER else "l1_upper_bound"
             break
+        X0, X0d = float(X0s[-1]), float(X0ds[-1])
         # the slider at the sample (it stands still between samples)
-        slider.position = (X0n, 0.0)
-        X0d = X0dn
-        row = _sample(sc, float(t_out[k]), X0, X0d)
-        finite = [v for j, v in enumerate(row) if not (sc.m2 is None and 8 <= j <= 11)]
-        if not all(math.isfinite(v) and abs(v) < _DIVERGED for v in finite) or (
-                cable.peak_tension > T_max):
+        slider.position = (X0, 0.0)
+        row = z[k]
+        sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[k]), X0, X0d, row)
+        if not _row_is_finite(row, with_m2) or cable.peak_tension > T_max:
+            row[:] = np.nan
             status = "diverged"
             break
-        z[k] = row
-        slack[k] = cable.slack_seen or row[12] <= 0.0
+        slack[k] = cable.slack_seen or row[LOG_TENSION] <= 0.0
         k_done = k + 1
         if progress is not None and progress(float(t_out[k])):
             status = "budget_exceeded"
@@ -162,9 +130,9 @@ def _combine(coarse: RawRun, fine: RawRun) -> RawRun:
     z = 2.0 * fine.z[:n] - coarse.z[:n]
     status = fine.status if fine.status != "completed" else coarse.status
     # slack is a property of a run, not a quantity: either run going slack counts
-    slack = coarse.slack[:n] | fine.slack[:n] | (z[:, 12] <= 0.0)
+    slack = coarse.slack[:n] | fine.slack[:n] | (z[:, LOG_TENSION] <= 0.0)
     # the tension of the combination can dip below zero only if one run was slack
-    z[:, 12] = np.maximum(z[:, 12], 0.0)
+    z[:, LOG_TENSION] = np.maximum(z[:, LOG_TENSION], 0.0)
     return RawRun(fine.t[:n], z, slack, status, coarse.n_steps + fine.n_steps,
                   coarse.wall + fine.wall)
 
@@ -223,7 +191,7 @@ class PymunkBackend(EngineBackend):
         else:
             raw = run_fixed_step(scenario, times, y0, h, opts, progress=progress)
         z = raw.z
-        col = {name: z[:, i] for i, name in enumerate(_LOG)}
+        col = {name: z[:, i] for i, name in enumerate(LOG)}
         m2 = ((col["x2"], col["y2"], col["vx2"], col["vy2"])
               if scenario.rig.connection != "none" else ())
         world = WorldState(col["X0"], col["X0_dot"], col["xM"], col["yM"], col["vyM"],

@@ -28,11 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pymunk
-
-# pymunk's own cffi module: the cable reads and sets body state through Chipmunk's C
-# accessors (cpBodyGetPosition ...) and runs as a plain C callback, without pymunk's
-# per-call Vec2d objects, __setattr__ hook and callback dispatch (about 4 us of the 7 us a
-# step cost through the public API; benchmarks/engines_speed.py)
 from pymunk._chipmunk_cffi import ffi, lib
 
 from pendulab.models import geometry
@@ -40,12 +35,15 @@ from pendulab.models import parameters as P
 from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.scenario import Scenario
 
+from . import cable_kernel as ck
+from .chipmunk_raw import address, verify_layout
+
 #: radius (m) of the discs whose moments pymunk needs and that the drawing utilities show
 BODY_RADIUS = 0.01
 
-STOP_NONE = 0
-STOP_L1_LOWER = 1
-STOP_L1_UPPER = 2
+STOP_NONE = ck.STOP_NONE
+STOP_L1_LOWER = ck.STOP_L1_LOWER
+STOP_L1_UPPER = ck.STOP_L1_UPPER
 
 
 def _disc_moment(mass: float) -> float:
@@ -55,9 +53,14 @@ def _disc_moment(mass: float) -> float:
 class CableOverPulleys:
     """Tension-only penalty cable M -> O1 -> O2 -> m1 with pulley friction and solenoid (SI).
 
-    The driver sets ``t`` (s), ``X0`` (m) and ``X0_dot`` (m/s) to their values at the end of
-    the coming step before every ``Space.step``; :meth:`pre_solve` then sees the step's new
-    positions (and the velocities before the step, which only the cable damping uses).
+    The forces are set by the compiled pre-solve :func:`.cable_kernel.pre_solve`; this object
+    owns the arrays it works on (``state``: inputs, constants and outputs at the indices of
+    :mod:`.cable_kernel`; ``links``: the addresses the callback finds through the space's user
+    data) and keeps them alive as long as the space can step.
+
+    Before every step the driver sets ``t`` (s), ``X0`` (m) and ``X0_dot`` (m/s) to their
+    values at the end of the coming step; the callback then sees the step's new positions (and
+    the velocities before the step, which only the cable damping uses).
 
     Normal tension of the friction law: ``"quasi_static"`` uses M g - F_em (state only, exact);
     ``"dynamic"`` uses this element's own penalty tension at M computed in the same callback
@@ -65,102 +68,71 @@ class CableOverPulleys:
     rate through the damping term).
     """
 
-    __slots__ = ("M_body", "m1_body", "s", "Ln", "kc", "cc", "act", "friction_on",
-                 "coils_on", "quasi_static", "Mg", "t", "X0", "X0_dot", "stop", "slack_seen",
-                 "tension", "friction", "peak_tension", "ex", "ey", "_M", "_m1", "_c_callback")
-
     def __init__(self, M_body: pymunk.Body, m1_body: pymunk.Body, scenario: Scenario,
                  act: ActuatorSet, kc: float, cc: float) -> None:
         r = scenario.rig
         self.M_body = M_body
         self.m1_body = m1_body
-        self.s = r.s
-        self.Ln = r.Ln
-        self.kc = kc
-        self.cc = cc
         self.act = act
-        self.friction_on = scenario.friction.model != "none"
-        self.coils_on = bool(scenario.coils.enabled)
-        self.quasi_static = scenario.friction.normal_tension == "quasi_static"
-        self.Mg = r.M * r.g
-        self.t = 0.0
-        self.X0 = 0.0
-        self.X0_dot = 0.0
-        self.stop = STOP_NONE
-        self.slack_seen = False
-        self.tension = 0.0
-        self.friction = 0.0
-        self.peak_tension = 0.0
-        self.ex = 0.0
-        self.ey = 0.0
-        self._M = M_body._body
-        self._m1 = m1_body._body
-        self._c_callback = None
+        # the compiled kernels index the parameters as a C-contiguous float64 vector
+        self.p = np.ascontiguousarray(act.p, dtype=np.float64)
+        state = np.zeros(ck.N_STATE)
+        state[ck.S] = r.s
+        state[ck.LN] = r.Ln
+        state[ck.KC] = kc
+        state[ck.CC] = cc
+        state[ck.FRICTION_ON] = float(scenario.friction.model != "none")
+        state[ck.COILS_ON] = float(bool(scenario.coils.enabled))
+        state[ck.QUASI_STATIC] = float(scenario.friction.normal_tension == "quasi_static")
+        state[ck.MG] = r.M * r.g
+        self.state = state
+        links = np.zeros(ck.N_LINKS, dtype=np.int64)
+        links[ck.LINK_STATE] = state.ctypes.data
+        links[ck.LINK_P] = self.p.ctypes.data
+        links[ck.LINK_P_SIZE] = self.p.size
+        links[ck.LINK_M] = address(M_body._body)
+        links[ck.LINK_M1] = address(m1_body._body)
+        self.links = links
 
-    def install(self, constraint: pymunk.Constraint) -> None:
-        """Run :meth:`pre_solve` as ``constraint``'s C pre-solve function (kept alive here)."""
-        self._c_callback = ffi.callback("cpConstraintPreSolveFunc", self.pre_solve)
-        lib.cpConstraintSetPreSolveFunc(constraint._constraint, self._c_callback)
+    def _get(index: int, doc: str) -> property:  # noqa: N805 (a property factory)
+        return property(lambda self: float(self.state[index]),
+                        lambda self, v: self.state.__setitem__(index, v), doc=doc)
 
-    def pre_solve(self, constraint: object = None, space: object = None) -> None:
-        """Set the cable forces on M and m1 for this step (pre-solve callback; the
-        arguments, the C constraint and space, are unused)."""
-        # scalar math through Chipmunk's C accessors: this runs once per step (about 1e5
-        # times per simulated second)
-        M, m1 = self._M, self._m1
-        X0 = self.X0
-        X0d = self.X0_dot
-        yM = lib.cpBodyGetPosition(M).y
-        vyM = lib.cpBodyGetVelocity(M).y
-        p1 = lib.cpBodyGetPosition(m1)
-        v1 = lib.cpBodyGetVelocity(m1)
-        x1, y1 = p1.x, p1.y
-        vx1, vy1 = v1.x, v1.y
-        dx = x1 - X0
-        l1 = math.hypot(dx, y1)
-        if l1 <= 0.0:
-            self.stop = STOP_L1_LOWER
-            return
-        if l1 >= self.Ln - self.s - X0:
-            self.stop = STOP_L1_UPPER
-        ex = dx / l1
-        ey = y1 / l1
-        if ex * self.ex + ey * self.ey < 0.0:
-            # the cable direction flipped within one step: m1 went through the moving pulley
-            # (l1 = |r1 - O2| itself never reaches zero in discrete time)
-            self.stop = STOP_L1_LOWER
-            return
-        self.ex = ex
-        self.ey = ey
-        l1d = ex * (vx1 - X0d) + ey * vy1
-        stretch = yM + self.s + X0 + l1 - self.Ln
-        T = self.kc * stretch + self.cc * (vyM + X0d + l1d)
-        F_em = self.act.solenoid_force(self.t, yM) if self.coils_on else 0.0
-        if T <= 0.0:
-            # tension-only: a slack cable neither pulls nor carries bearing friction
-            T = 0.0
-            T_R = 0.0
-            self.slack_seen = True
-        else:
-            if T > self.peak_tension:
-                # an unstable penalty cable (h too large for kc) bounces slack-taut with
-                # tension kicks far above the rig's weight: the driver calls that divergence
-                self.peak_tension = T
-            if self.friction_on:
-                T0 = self.Mg - F_em if self.quasi_static else T
-                T_R = self.act.friction_jump(math.atan2(dx, y1), l1d, X0d, T0)
-            else:
-                T_R = 0.0
-        T2 = T + T_R
-        if T2 < 0.0:
-            T2 = 0.0
-        self.tension = T
-        self.friction = T_R
-        # Y down: the cable and the solenoid (F_em > 0 upward) pull M towards -Y. Chipmunk
-        # zeroes body forces after each step and nothing else applies any: set them (world
-        # frame, at the centre of mass)
-        lib.cpBodySetForce(M, (0.0, -T - F_em))
-        lib.cpBodySetForce(m1, (-T2 * ex, -T2 * ey))
+    t = _get(ck.T_END, "time (s) at the end of the coming step")
+    X0 = _get(ck.X0, "slider position X0 (m) at the end of the coming step")
+    X0_dot = _get(ck.X0_DOT, "slider velocity X0' (m/s) at the end of the coming step")
+    tension = _get(ck.TENSION, "penalty tension T (N) of the latest step")
+    friction = _get(ck.FRICTION, "friction jump T_R (N) of the latest step")
+    peak_tension = _get(ck.PEAK_TENSION, "largest T (N) since the driver reset it")
+    del _get
+
+    @property
+    def kc(self) -> float:
+        """Penalty stiffness (N/m)."""
+        return float(self.state[ck.KC])
+
+    @property
+    def stop(self) -> int:
+        """STOP_* code of the latest step (0: none)."""
+        return int(self.state[ck.STOP])
+
+    @property
+    def slack_seen(self) -> bool:
+        """True once the cable went slack since the driver reset it."""
+        return bool(self.state[ck.SLACK_SEEN])
+
+    @slack_seen.setter
+    def slack_seen(self, value: bool) -> None:
+        self.state[ck.SLACK_SEEN] = float(value)
+
+    def install(self, space: pymunk.Space, constraint: pymunk.Constraint) -> None:
+        """Make :func:`.cable_kernel.pre_solve` ``constraint``'s C pre-solve function, with
+        this cable's data as the space's user data (offsets checked on this space first)."""
+        verify_layout(space, [self.M_body, self.m1_body])
+        lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.links.ctypes.data))
+        lib.cpConstraintSetPreSolveFunc(
+            constraint._constraint,
+            ffi.cast("cpConstraintPreSolveFunc", ck.pre_solve.address))
 
 
 @dataclass
@@ -259,7 +231,7 @@ def build_scene(scenario: Scenario, y0: np.ndarray, t0: float, *, cable_stiffnes
     groove = pymunk.GrooveJoint(space.static_body, M, (-r.s, -reach), (-r.s, reach), (0, 0))
     cable = CableOverPulleys(M, m1, scenario, act, cable_stiffness, cable_damping)
     cable.t, cable.X0, cable.X0_dot = t0, float(X0), float(X0d)
-    cable.install(groove)
+    cable.install(space, groove)
     constraints: list[pymunk.Constraint] = [groove]
     link: pymunk.Constraint | None = None
     if r.connection == "spring":
