@@ -20,10 +20,11 @@ What "bare" is, per engine:
   ``mj_step(model, data, n)`` over the whole span, no control callback;
 - exudyn: the run's system (``build_rig``, with its step sensors) of the scenario without
   friction and coils, ``SolveDynamic`` with the run's settings, no pre-step function;
-- pymunk: the run's space with the cable's pre-solve callback removed, ``Space.step(h)`` in a
-  Python loop for as many steps as the run takes (both Richardson runs). pymunk has no pulley
-  joint and no user constraint, so the cable is pendulab's force element: the bare engine
-  here carries no cable at all, and the ratio is what the cable costs in Python.
+- pymunk: the run's space with the cable's pre-solve callback removed, ``cpSpaceStep(h)``
+  from the run's compiled step loop for as many steps as the run takes (both Richardson
+  runs). pymunk has no pulley joint and no user constraint, so the cable is pendulab's force
+  element: the bare engine here carries no cable at all, and the ratio is what the cable
+  (a compiled pre-solve callback), the samples and the Richardson combination cost.
 """
 
 from __future__ import annotations
@@ -87,7 +88,12 @@ def _bare_exudyn(sc: Scenario, opts: dict) -> float:
 
 
 def _bare_pymunk(sc: Scenario, opts: dict) -> float:
+    import numpy as np
+    from pymunk._chipmunk_cffi import ffi, lib
+
     from pendulab.backend import initial_vector
+    from pendulab.backends.pymunk.cable_kernel import advance
+    from pendulab.backends.pymunk.chipmunk_raw import address, space_step_address
     from pendulab.backends.pymunk.scene import build_scene
 
     y0 = initial_vector(sc)
@@ -101,12 +107,14 @@ def _bare_pymunk(sc: Scenario, opts: dict) -> float:
         scene = build_scene(sc, y0, sc.simulation.t_start,
                             cable_stiffness=opts["cable_stiffness"],
                             cable_damping=opts["cable_damping"], iterations=opts["iterations"])
-        scene.groove.pre_solve = None
-        step = scene.space.step
-        hk = sc.simulation.dt_output / (per_interval * substeps)
+        # no cable: Chipmunk's own step only, from the run's compiled step loop
+        lib.cpConstraintSetPreSolveFunc(scene.groove._constraint, ffi.NULL)
+        n = n_out * per_interval * substeps
+        ts = sc.simulation.t_start + (span / n) * np.arange(1, n + 1)
+        zeros = np.zeros(n)
+        space, step_fn = address(scene.space._space), space_step_address()
         start = time.thread_time()
-        for _ in range(n_out * per_interval * substeps):
-            step(hk)
+        advance(step_fn, space, scene.cable.state, ts, zeros, zeros, span / n)
         total += time.thread_time() - start
     return total
 
