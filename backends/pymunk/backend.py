@@ -47,12 +47,6 @@ class RawRun:
     wall: float
 
 
-def _row_is_finite(row: np.ndarray, with_m2: bool) -> bool:
-    """Every logged value finite and below the divergence bound (m2's NaNs skipped)."""
-    values = row if with_m2 else np.r_[row[:8], row[12:]]
-    return bool(np.all(np.isfinite(values)) and np.all(np.abs(values) < _DIVERGED))
-
-
 def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: float,
                    opts: dict[str, Any], substeps: int = 1,
                    progress: Progress | None = None) -> RawRun:
@@ -80,14 +74,14 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
     z = np.full((n_out, len(LOG)), np.nan)
     slack = np.zeros(n_out, dtype=bool)
     X0, X0d = excitation(float(t_out[0]))
-    sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[0]), X0, X0d, z[0])
+    sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[0]), X0, X0d, z[0],
+               _DIVERGED)
     slack[0] = z[0, LOG_TENSION] <= 0.0
     status = "completed"
     n_steps = 0
     k_done = 1
     r = scenario.rig
     T_max = _DIVERGED_TENSION * (r.M + r.m1 + (r.m2 if sc.m2 is not None else 0.0)) * r.g
-    with_m2 = sc.m2 is not None
     start = _time.perf_counter()
     for k in range(1, n_out):
         ta = float(t_out[k - 1])
@@ -110,8 +104,9 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         # the slider at the sample (it stands still between samples)
         slider.position = (X0, 0.0)
         row = z[k]
-        sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[k]), X0, X0d, row)
-        if not _row_is_finite(row, with_m2) or cable.peak_tension > T_max:
+        finite = sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[k]), X0, X0d, row,
+                            _DIVERGED)
+        if not finite or cable.peak_tension > T_max:
             row[:] = np.nan
             status = "diverged"
             break

@@ -182,11 +182,12 @@ def advance(step_fn, space, state, ts, X0s, X0ds, h):
 
 
 @njit(cache=True, error_model="numpy")
-def sample_row(state, p, M_addr, m1_addr, m2_addr, t, X0n, X0dn, row):
+def sample_row(state, p, M_addr, m1_addr, m2_addr, t, X0n, X0dn, row, bound):
     """The logged quantities :data:`LOG` at an output time (the end of a step) into ``row``;
     m2's entries NaN when ``m2_addr`` is 0. The cable forces are those the element would set
     in this state, evaluated with this state's velocities (the callback itself sees the
-    velocities before its step)."""
+    velocities before its step). Returns False when a value (m2's NaNs aside) is not finite
+    or not below ``bound`` in magnitude (m, m/s, N: the run diverged)."""
     Mb = carray(doubles_at(M_addr), BODY_WORDS)
     m1b = carray(doubles_at(m1_addr), BODY_WORDS)
     xM = Mb[BODY_POSITION]
@@ -221,5 +222,10 @@ def sample_row(state, p, M_addr, m1_addr, m2_addr, t, X0n, X0dn, row):
     elif state[FRICTION_ON] != 0.0:
         T_R = _friction_jump(state, p, t, dx, y1, l1d, X0dn, T, F_em)
     values = (X0n, X0dn, yM, vyM, x1, y1, vx1, vy1, x2, y2, vx2, vy2, T, T_R, F_em, xM)
+    ok = True
     for j in range(len(values)):
-        row[j] = values[j]
+        v = values[j]
+        row[j] = v
+        if not (abs(v) < bound) and not (m2_addr == 0 and 8 <= j <= 11):
+            ok = False
+    return ok
