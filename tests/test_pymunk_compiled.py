@@ -57,7 +57,7 @@ def test_wrong_offset_fails_loudly(monkeypatch):
 def test_groove_runs_the_compiled_pre_solve():
     _, scene = _scene()
     fn = lib.cpConstraintGetPreSolveFunc(scene.groove._constraint)
-    assert raw.address(fn) == ck.pre_solve.address
+    assert raw.address(fn) == ck.pre_solve_address()
     data = lib.cpSpaceGetUserData(scene.space._space)
     assert raw.address(data) == scene.cable.links.ctypes.data
 

@@ -3,7 +3,7 @@
 The penalty cable's tension T = max(0, kc (L - Ln) + cc L') with the pulley friction jump T_R
 and the solenoid force F_em of the shared compiled actuator kernels
 (:mod:`pendulab.models.kernel`), set as body forces in the groove joint's pre-solve (see
-:mod:`.scene` for why there). :func:`pre_solve` is a numba ``cfunc`` Chipmunk calls directly;
+:mod:`.scene` for why there). :func:`_pre_solve` is a numba ``cfunc`` Chipmunk calls directly;
 :func:`advance` runs the steps of one output interval with ``cpSpaceStep`` called from compiled
 code; :func:`sample_row` evaluates the logged quantities at a sample. No Python runs between
 two samples.
@@ -16,6 +16,7 @@ outputs (indices below). The owner (:class:`.scene.CableOverPulleys`) keeps both
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -152,8 +153,7 @@ def cable_forces(state, p, Mb, m1b):
     m1b[BODY_FORCE + 1] = -T2 * ey
 
 
-@cfunc(types.void(types.voidptr, types.voidptr), cache=True, error_model="numpy")
-def pre_solve(constraint, space):
+def _pre_solve(constraint, space):
     """Chipmunk's ``cpConstraintPreSolveFunc`` of the groove joint: the cable forces."""
     links = carray(words_at(carray(words_at(space), SPACE_USER_DATA + 1)[SPACE_USER_DATA]),
                    N_LINKS)
@@ -162,6 +162,19 @@ def pre_solve(constraint, space):
     Mb = carray(doubles_at(links[LINK_M]), BODY_WORDS)
     m1b = carray(doubles_at(links[LINK_M1]), BODY_WORDS)
     cable_forces(state, p, Mb, m1b)
+
+
+@functools.cache
+def _compiled_pre_solve():
+    # the CFunc object owns the machine code: cached here, it lives as long as the process
+    return cfunc(types.void(types.voidptr, types.voidptr), cache=True,
+                 error_model="numpy")(_pre_solve)
+
+
+def pre_solve_address() -> int:
+    """Address of the compiled :func:`_pre_solve` (compiled, or loaded from numba's cache, on
+    the first call rather than at import: importing the backend stays cheap)."""
+    return _compiled_pre_solve().address
 
 
 @njit(cache=True, error_model="numpy")

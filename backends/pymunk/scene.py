@@ -53,7 +53,7 @@ def _disc_moment(mass: float) -> float:
 class CableOverPulleys:
     """Tension-only penalty cable M -> O1 -> O2 -> m1 with pulley friction and solenoid (SI).
 
-    The forces are set by the compiled pre-solve :func:`.cable_kernel.pre_solve`; this object
+    The forces are set by the compiled pre-solve :func:`.cable_kernel._pre_solve`; this object
     owns the arrays it works on (``state``: inputs, constants and outputs at the indices of
     :mod:`.cable_kernel`; ``links``: the addresses the callback finds through the space's user
     data) and keeps them alive as long as the space can step.
@@ -126,13 +126,13 @@ class CableOverPulleys:
         self.state[ck.SLACK_SEEN] = float(value)
 
     def install(self, space: pymunk.Space, constraint: pymunk.Constraint) -> None:
-        """Make :func:`.cable_kernel.pre_solve` ``constraint``'s C pre-solve function, with
+        """Make :func:`.cable_kernel._pre_solve` ``constraint``'s C pre-solve function, with
         this cable's data as the space's user data (offsets checked on this space first)."""
         verify_layout(space, [self.M_body, self.m1_body])
         lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.links.ctypes.data))
         lib.cpConstraintSetPreSolveFunc(
             constraint._constraint,
-            ffi.cast("cpConstraintPreSolveFunc", ck.pre_solve.address))
+            ffi.cast("cpConstraintPreSolveFunc", ck.pre_solve_address()))
 
 
 @dataclass
