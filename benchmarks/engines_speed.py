@@ -88,7 +88,6 @@ def _bare_exudyn(sc: Scenario, opts: dict) -> float:
 
 
 def _bare_pymunk(sc: Scenario, opts: dict) -> float:
-    import numpy as np
     from pymunk._chipmunk_cffi import ffi, lib
 
     from pendulab.backend import initial_vector
@@ -110,11 +109,10 @@ def _bare_pymunk(sc: Scenario, opts: dict) -> float:
         # no cable: Chipmunk's own step only, from the run's compiled step loop
         lib.cpConstraintSetPreSolveFunc(scene.groove._constraint, ffi.NULL)
         n = n_out * per_interval * substeps
-        ts = sc.simulation.t_start + (span / n) * np.arange(1, n + 1)
-        zeros = np.zeros(n)
+        t0 = sc.simulation.t_start
         space, step_fn = address(scene.space._space), space_step_address()
         start = time.thread_time()
-        advance(step_fn, space, scene.cable.state, ts, zeros, zeros, span / n)
+        advance(step_fn, space, scene.cable.state, scene.cable.p, t0, t0 + span, n, span / n)
         total += time.thread_time() - start
     return total
 

@@ -69,11 +69,10 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
     # X0' as numbers): it stands still between samples and is placed at every sample, for
     # drawing and for the state a caller reads
     slider.velocity = (0.0, 0.0)
-    excitation, excitation_many = sc.excitation, sc.excitation_many
     n_out = t_out.size
     z = np.full((n_out, len(LOG)), np.nan)
     slack = np.zeros(n_out, dtype=bool)
-    X0, X0d = excitation(float(t_out[0]))
+    X0, X0d = sc.excitation(float(t_out[0]))
     sample_row(state, p, M_addr, m1_addr, m2_addr, float(t_out[0]), X0, X0d, z[0],
                _DIVERGED)
     slack[0] = z[0, LOG_TENSION] <= 0.0
@@ -90,17 +89,12 @@ def run_fixed_step(scenario: Scenario, t_out: np.ndarray, y0: np.ndarray, h: flo
         hk = span / n
         cable.slack_seen = False
         cable.peak_tension = 0.0
-        # the step end times from the interval start (not accumulated: no drift over 1e6
-        # steps) and the excitation there, for the whole interval in one call
-        ts = ta + hk * np.arange(1, n + 1)
-        ts[-1] = float(t_out[k])
-        X0s, X0ds = excitation_many(ts)
-        taken = advance(step_fn, space_addr, state, ts, X0s, X0ds, hk)
+        taken = advance(step_fn, space_addr, state, p, ta, float(t_out[k]), n, hk)
         n_steps += taken
         if cable.stop != STOP_NONE:
             status = "l1_lower_bound" if cable.stop == STOP_L1_LOWER else "l1_upper_bound"
             break
-        X0, X0d = float(X0s[-1]), float(X0ds[-1])
+        X0, X0d = cable.X0, cable.X0_dot
         # the slider at the sample (it stands still between samples)
         slider.position = (X0, 0.0)
         row = z[k]

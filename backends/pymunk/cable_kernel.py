@@ -5,8 +5,8 @@ and the solenoid force F_em of the shared compiled actuator kernels
 (:mod:`pendulab.models.kernel`), set as body forces in the groove joint's pre-solve (see
 :mod:`.scene` for why there). :func:`_pre_solve` is a numba ``cfunc`` Chipmunk calls directly;
 :func:`advance` runs the steps of one output interval with ``cpSpaceStep`` called from compiled
-code; :func:`sample_row` evaluates the logged quantities at a sample. No Python runs between
-two samples.
+code and the slider's excitation from the shared kernel; :func:`sample_row` evaluates the logged
+quantities at a sample. No Python runs between two samples.
 
 Data: the space's ``userData`` points at the int64 array ``links`` (addresses of the float64
 cable state ``state``, of the actuator parameters ``p`` and its length, and of the bodies M and
@@ -178,20 +178,24 @@ def pre_solve_address() -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def advance(step_fn, space, state, ts, X0s, X0ds, h):
-    """Step the space at address ``space`` through the step end times ``ts`` (s) with step h
-    (s), the slider at X0s (m), X0ds (m/s) there; returns the number of steps taken (fewer
-    when the cable element stopped the run)."""
-    for i in range(ts.size):
-        # the cable element takes X0(t1) and X0'(t1) of the step's end as numbers, so the
-        # pulley O2 it pulls over is exactly the shared excitation's
-        state[T_END] = ts[i]
-        state[X0] = X0s[i]
-        state[X0_DOT] = X0ds[i]
+def advance(step_fn, space, state, p, ta, tb, n, h):
+    """Step the space at address ``space`` from ``ta`` to ``tb`` (s) in ``n`` steps of ``h``
+    (s); returns the number of steps taken (fewer when the cable element stopped the run).
+    ``state[X0]``, ``state[X0_DOT]`` hold the slider at the last step's end afterwards."""
+    for i in range(n):
+        # the step end times from the interval start (not accumulated: no drift over 1e6
+        # steps), the last one exactly tb
+        t1 = ta + h * (i + 1) if i < n - 1 else tb
+        # the cable element takes X0(t1) and X0'(t1) of the step's end from the shared
+        # excitation kernel, so the pulley O2 it pulls over is exactly the shared excitation's
+        X0n, X0dn, _ = K.excitation(t1, p)
+        state[T_END] = t1
+        state[X0] = X0n
+        state[X0_DOT] = X0dn
         space_step(step_fn, space, h)
         if state[STOP] != STOP_NONE:
             return i + 1
-    return ts.size
+    return n
 
 
 @njit(cache=True, error_model="numpy")

@@ -159,16 +159,6 @@ class RigScene:
         X0, X0d, _ = self.act.excitation(t)
         return X0, X0d
 
-    def excitation_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(X0, X0') (m, m/s) at the times ``t`` (s), vectorised."""
-        if self.sine is not None:
-            f0, w, th = self.sine
-            ph = w * t + th
-            return f0 * np.sin(ph), f0 * w * np.cos(ph)
-        ex = [self.act.excitation(float(v)) for v in t]
-        return (np.array([e[0] for e in ex], dtype=float),
-                np.array([e[1] for e in ex], dtype=float))
-
 
 def initial_cable_stretch(scenario: Scenario, t0: float, y0: np.ndarray, kc: float) -> float:
     """Stretch (m) of the penalty cable that carries the model's tension at t0.
