@@ -11,6 +11,7 @@ Chipmunk with another layout fails loudly at build time instead of reading wrong
 
 from __future__ import annotations
 
+import pymunk
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
@@ -46,8 +47,6 @@ def verify_layout(space: object, bodies: list[object]) -> None:
 
     Raises :class:`ChipmunkLayoutError` naming the field that does not match.
     """
-    import pymunk
-
     def fail(what: str) -> None:
         raise ChipmunkLayoutError(
             f"pymunk {pymunk.version}: {what} is not where the compiled cable reads it; "
