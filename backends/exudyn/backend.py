@@ -120,7 +120,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     rig = build_rig(scenario, y0, t0, opts, act)
     mbs = rig.mbs
     Position = exu.OutputVariableType.Position
-    nM, n1, nS = rig.nodes["M"], rig.nodes["m1"], rig.nodes["slider"]
+    bM, b1, bS = rig.objects["M"], rig.objects["m1"], rig.objects["slider"]
     stop: list[str] = []
     next_out = [min(1, t_out.size - 1)]
 
@@ -133,9 +133,9 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             return True
         next_out[0] = min(next_out[0] + 1, t_out.size - 1)
         # the reference model ends when m1 reaches its pulley or M reaches its pulley
-        p1 = mbs_.GetNodeOutput(n1, Position)
-        pS = mbs_.GetNodeOutput(nS, Position)
-        pM = mbs_.GetNodeOutput(nM, Position)
+        p1 = mbs_.GetObjectOutputBody(b1, Position)
+        pS = mbs_.GetObjectOutputBody(bS, Position)
+        pM = mbs_.GetObjectOutputBody(bM, Position)
         if math.hypot(p1[0] - pS[0], p1[1] - pS[1]) <= 0.0:
             stop.append("l1_lower_bound")
         elif pM[1] >= 0.0:

@@ -31,10 +31,12 @@ from pendulab.models import geometry
 from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.scenario import Scenario
 
-# Masses (kg) and inertias (kg m^2) of the helper bodies: the slider is prescribed and the
-# rotations carry no load (zero sheave radii), so their values do not enter the rig's motion.
+# Mass (kg) of the slider: it is prescribed, so its value does not enter the rig's motion.
 SLIDER_MASS = 1.0
+#: inertia (kg m^2) of m1's body: its rotation carries no load and does not enter the motion
 BODY_INERTIA = 1.0e-3
+#: rotation matrices taking a 1-D mass's local x onto Exudyn x (0) or y (1)
+LINE_ROTATIONS = ([[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, -1, 0], [1, 0, 0], [0, 0, 1]])
 
 
 @dataclass
@@ -127,44 +129,65 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
     n_gc = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0, 0, 0]))
     m_gc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=n_gc, coordinate=0))
 
-    def rigid(name: str, mass: float, x: float, y: float, vx: float, vy: float) -> tuple:
-        # reference = initial position, so node coordinates are displacements from it
+    def line_mass(name: str, mass: float, x: float, y: float, v: float, axis: int) -> int:
+        # a mass on a line through (x, y) along Exudyn x (axis 0) or y (axis 1): one
+        # coordinate, the displacement from the start, and no constraint holding it there
+        n = mbs.AddNode(ii.Node1D(referenceCoordinates=[0.0], initialVelocities=[v]))
+        b = mbs.AddObject(ii.ObjectMass1D(mass=mass, nodeNumber=n,
+                                          referencePosition=[*_to_engine(x, y), 0.0],
+                                          referenceRotation=LINE_ROTATIONS[axis],
+                                          visualization=ii.VObjectMass1D(show=False)))
+        nodes[name], objects[name] = n, b
+        return b
+
+    def free_body(name: str, mass: float, x: float, y: float, vx: float, vy: float) -> int:
+        # a 2-D rigid body, for the rope end the reeving system needs a rigid marker at; its
+        # rotation is free but carries no load (zero sheave radius), so it stays at rest
         n = mbs.AddNode(ii.NodeRigidBody2D(referenceCoordinates=[*_to_engine(x, y), 0.0],
                                            initialVelocities=[vx, -vy, 0.0]))
-        b = mbs.AddObject(ii.ObjectRigidBody2D(mass=mass, inertia=BODY_INERTIA, nodeNumber=n))
+        b = mbs.AddObject(ii.ObjectRigidBody2D(mass=mass, inertia=BODY_INERTIA, nodeNumber=n,
+                                               visualization=ii.VObjectRigidBody2D(show=False)))
         nodes[name], objects[name] = n, b
-        if name != "slider":
-            mm = mbs.AddMarker(ii.MarkerBodyMass(bodyNumber=b))
-            mbs.AddLoad(ii.LoadMassProportional(markerNumber=mm, loadVector=[0, -g, 0]))
-        return n, b
+        return b
 
-    def fix(n: int, coordinate: int, **kw) -> int:
-        mc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=n, coordinate=coordinate))
-        return mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[m_gc, mc], **kw))
+    def point_mass(name: str, mass: float, x: float, y: float, vx: float, vy: float) -> int:
+        n = mbs.AddNode(ii.NodePoint2D(referenceCoordinates=_to_engine(x, y),
+                                       initialVelocities=[vx, -vy]))
+        b = mbs.AddObject(ii.MassPoint2D(mass=mass, nodeNumber=n,
+                                         visualization=ii.VMassPoint2D(show=False)))
+        nodes[name], objects[name] = n, b
+        return b
+
+    def weight(b: int) -> None:
+        mm = mbs.AddMarker(ii.MarkerBodyMass(bodyNumber=b))
+        mbs.AddLoad(ii.LoadMassProportional(markerNumber=mm, loadVector=[0, -g, 0]))
 
     # start the cable at the stretch that carries the reference's initial tension: a cable
     # started unstretched rings in its axial mode (about 1.5 ms period) for the whole run
     k_axial = opts["cable_stiffness"] / r.Ln
     stretch = max(initial_tension(scenario, y0, t0, act), 0.0) / k_axial
-    nM, bM = rigid("M", r.M, pos.xM, float(pos.yM) + stretch, 0.0, float(vel["vyM"]))
-    fix(nM, 0)
-    fix(nM, 2)
-    nS, bS = rigid("slider", SLIDER_MASS, float(X0), 0.0, float(X0d), 0.0)
-    fix(nS, 1)
-    fix(nS, 2)
+    yM_start = float(pos.yM) + stretch  # model frame, Y down
+    bM = line_mass("M", r.M, float(pos.xM), yM_start, -float(vel["vyM"]), axis=1)
+    weight(bM)
+    nM = nodes["M"]
+    bS = line_mass("slider", SLIDER_MASS, float(X0), 0.0, float(X0d), axis=0)
+    nS = nodes["slider"]
 
-    # the constraint reads node coordinates, i.e. displacements from the reference X0(t0)
+    # the constraint reads the node coordinate, i.e. the displacement from X0(t0)
     x_ref = float(X0)
+    m_S = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=nS, coordinate=0))
+    objects["slider_drive"] = mbs.AddObject(ii.CoordinateConstraint(
+        markerNumbers=[m_gc, m_S], **slider_drive(scenario, mbs, act, x_ref, keep)))
 
-    objects["slider_drive"] = fix(nS, 0, **slider_drive(scenario, mbs, act, x_ref, keep))
+    b1 = free_body("m1", r.m1, float(pos.x1), float(pos.y1), float(vel["vx1"]),
+                    float(vel["vy1"]))
+    weight(b1)
+    n1 = nodes["m1"]
 
-    n1, b1 = rigid("m1", r.m1, float(pos.x1), float(pos.y1), float(vel["vx1"]),
-                   float(vel["vy1"]))
+    def at(b: int, local: tuple[float, float] = (0.0, 0.0)) -> int:
+        return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=b, localPosition=[*local, 0.0]))
 
-    mk_M = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=bM, localPosition=[0, 0, 0]))
-    mk_O1 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=ground, localPosition=[-r.s, 0, 0]))
-    mk_O2 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=bS, localPosition=[0, 0, 0]))
-    mk_1 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=b1, localPosition=[0, 0, 0]))
+    mk_M, mk_O1, mk_O2, mk_1 = at(bM), at(ground, (-r.s, 0.0)), at(bS), at(b1)
     objects["cable"] = mbs.AddObject(ii.ReevingSystemSprings(
         markerNumbers=[mk_M, mk_O1, mk_O2, mk_1],
         stiffnessPerLength=opts["cable_stiffness"],
@@ -176,14 +199,9 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
         visualization=ii.VReevingSystemSprings(show=False)))
 
     if r.connection != "none":
-        n2 = mbs.AddNode(ii.NodePoint2D(referenceCoordinates=_to_engine(float(pos.x2),
-                                                                         float(pos.y2)),
-                                        initialVelocities=[float(vel["vx2"]),
-                                                           -float(vel["vy2"])]))
-        b2 = mbs.AddObject(ii.MassPoint2D(mass=r.m2, nodeNumber=n2))
-        nodes["m2"], objects["m2"] = n2, b2
-        mm2 = mbs.AddMarker(ii.MarkerBodyMass(bodyNumber=b2))
-        mbs.AddLoad(ii.LoadMassProportional(markerNumber=mm2, loadVector=[0, -g, 0]))
+        b2 = point_mass("m2", r.m2, float(pos.x2), float(pos.y2), float(vel["vx2"]),
+                        float(vel["vy2"]))
+        weight(b2)
         mk_2 = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=b2, localPosition=[0, 0, 0]))
         mk_1p = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=b1, localPosition=[0, 0, 0]))
         if r.connection == "spring":
@@ -205,7 +223,7 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
                 springForceUserFunction=rope, visualization=ii.VSpringDamper(show=False)))
 
     if scenario.coils.enabled:
-        yM_ref = -float(pos.yM)  # Exudyn y of M's reference position
+        yM_ref = -yM_start  # Exudyn y of M's reference position
 
         def solenoid(mbs_, t, item, displacement, velocity, stiffness, damping, offset):
             # the connector force acts against +displacement of the second marker: return
@@ -213,7 +231,7 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
             return -act.solenoid_force(t, -(yM_ref + displacement))
 
         keep.append(solenoid)
-        mc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=nM, coordinate=1))
+        mc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=nM, coordinate=0))
         objects["solenoid"] = mbs.AddObject(ii.CoordinateSpringDamper(
             markerNumbers=[m_gc, mc], springForceUserFunction=solenoid,
             visualization=ii.VCoordinateSpringDamper(show=False)))
@@ -223,14 +241,16 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
         quasi = scenario.friction.normal_tension == "quasi_static"
         Force = exu.OutputVariableType.ForceLocal
         Position = exu.OutputVariableType.Position
+        Coordinates = exu.OutputVariableType.Coordinates
+        yM_ref = -yM_start
 
         def friction(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
             p1 = mbs_.GetNodeOutput(n1, Position)
-            pS = mbs_.GetNodeOutput(nS, Position)
-            phi1 = math.atan2(p1[0] - pS[0], pS[1] - p1[1])
+            xS = x_ref + mbs_.GetNodeOutput(nS, Coordinates)[0]
+            phi1 = math.atan2(p1[0] - xS, -p1[1])
             X0d_t = act.excitation(t)[1]
             if quasi:
-                yM = -mbs_.GetNodeOutput(nM, Position)[1]
+                yM = -(yM_ref + mbs_.GetNodeOutput(nM, Coordinates)[0])
                 T0 = act.quasi_static_tension(t, yM)
             else:
                 # the rope tension of the current Newton iterate: consistent at convergence
@@ -245,10 +265,12 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
 
     rig = ExudynRig(SC=SC, mbs=mbs, nodes=nodes, objects=objects, user_functions=keep)
     OV = exu.OutputVariableType
-    for name, n in nodes.items():
+    for name, b in objects.items():
+        if name not in nodes:
+            continue
         for kind, ov in (("pos", OV.Position), ("vel", OV.Velocity)):
-            rig.sensors[f"{name}_{kind}"] = mbs.AddSensor(ii.SensorNode(
-                nodeNumber=n, outputVariableType=ov, storeInternal=True, writeToFile=False))
+            rig.sensors[f"{name}_{kind}"] = mbs.AddSensor(ii.SensorBody(
+                bodyNumber=b, outputVariableType=ov, storeInternal=True, writeToFile=False))
     rig.sensors["tension"] = mbs.AddSensor(ii.SensorObject(
         objectNumber=objects["cable"], outputVariableType=OV.ForceLocal, storeInternal=True,
         writeToFile=False))
