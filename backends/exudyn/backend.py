@@ -163,7 +163,9 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
         exu.config.printToConsole = printing
     data = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in rig.sensors.items()}
     t = data["M_pos"][:, 0] if data["M_pos"].size else np.zeros(0)
-    vals = {k: v[:, 1:] for k, v in data.items()}
+    # a run that failed before its first step stores nothing: three empty columns
+    vals = {k: v[:, 1:] if v.ndim == 2 and v.shape[0] else np.zeros((0, 3))
+            for k, v in data.items()}
     finite = np.all(np.isfinite(np.hstack([v for v in vals.values()])), axis=1) if t.size \
         else np.zeros(0, bool)
     keep = np.cumprod(finite).astype(bool)

@@ -167,6 +167,7 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
     k_axial = opts["cable_stiffness"] / r.Ln
     stretch = max(initial_tension(scenario, y0, t0, act), 0.0) / k_axial
     yM_start = float(pos.yM) + stretch  # model frame, Y down
+    yM_ref = -yM_start  # Exudyn y of M's reference position (M's coordinate is from there)
     bM = line_mass("M", r.M, float(pos.xM), yM_start, -float(vel["vyM"]), axis=1)
     weight(bM)
     nM = nodes["M"]
@@ -223,8 +224,6 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
                 springForceUserFunction=rope, visualization=ii.VSpringDamper(show=False)))
 
     if scenario.coils.enabled:
-        yM_ref = -yM_start  # Exudyn y of M's reference position
-
         def solenoid(mbs_, t, item, displacement, velocity, stiffness, damping, offset):
             # the connector force acts against +displacement of the second marker: return
             # -F so that F (upward, +y) pushes M up
@@ -242,15 +241,14 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
         Force = exu.OutputVariableType.ForceLocal
         Position = exu.OutputVariableType.Position
         Coordinates = exu.OutputVariableType.Coordinates
-        yM_ref = -yM_start
 
         def friction(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
             p1 = mbs_.GetNodeOutput(n1, Position)
-            xS = x_ref + mbs_.GetNodeOutput(nS, Coordinates)[0]
+            xS = x_ref + mbs_.GetNodeOutput(nS, Coordinates)
             phi1 = math.atan2(p1[0] - xS, -p1[1])
             X0d_t = act.excitation(t)[1]
             if quasi:
-                yM = -(yM_ref + mbs_.GetNodeOutput(nM, Coordinates)[0])
+                yM = -(yM_ref + mbs_.GetNodeOutput(nM, Coordinates))
                 T0 = act.quasi_static_tension(t, yM)
             else:
                 # the rope tension of the current Newton iterate: consistent at convergence
