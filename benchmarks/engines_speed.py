@@ -73,7 +73,7 @@ def _bare_exudyn(sc: Scenario, opts: dict) -> float:
     plain = sc.replace(**{"friction.model": "none", "coils.enabled": False})
     t0, t1 = plain.simulation.t_start, plain.simulation.t_end
     rig = build_rig(plain, initial_vector(plain), t0, opts, ActuatorSet.from_scenario(plain))
-    st, _ = simulation_settings(opts, t0, t1)
+    st, _ = simulation_settings(opts, t0, t1, stiff_rope=plain.rig.connection == "cable")
     st.timeIntegration.solverType = getattr(exu.DynamicSolverType,
                                             IMPLICIT_SOLVERS[opts["solver"]])
     printing = exu.config.printToConsole

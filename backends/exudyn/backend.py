@@ -55,6 +55,10 @@ EXPLICIT_SOLVERS = ("rk44", "rk33", "rk67", "dopri5", "dverk6", "ode23", "explic
                     "explicit_midpoint", "velocity_verlet")
 
 
+#: residual reduction per Newton iteration (-) below which the Jacobian is kept
+NEWTON_CONTRACTIVITY = 3e-3
+
+
 def _solver_check(v: str) -> str | None:
     if v in IMPLICIT_SOLVERS:
         return None
@@ -76,8 +80,9 @@ def link_stiffness(scenario: Scenario, opts: dict[str, Any]) -> float:
     return float(opts.get("link_stiffness") or scenario.rig.link_cable_stiffness)
 
 
-def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
-    """Fixed-step implicit settings, nothing written to files or the console."""
+def simulation_settings(opts: dict[str, Any], t0: float, t1: float, stiff_rope: bool = False):
+    """Fixed-step implicit settings, nothing written to files or the console; ``stiff_rope``:
+    the rig has the tension-only m1-m2 rope (connection "cable")."""
     h = opts["timestep"]
     n = max(1, math.ceil((t1 - t0) / h - 1e-9))
     st = exu.SimulationSettings()
@@ -90,6 +95,13 @@ def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
     # a step that Newton cannot close is halved a few times, then the run counts as diverged
     ti.minimumStepSize = h * 1e-3
     # the Newton tolerances stay at Exudyn's defaults: 1e-12 made the run 250x less accurate
+    # Modified Newton keeps its Jacobian until an iteration shrinks the residual by less than
+    # this factor. At Exudyn's 0.5 the stiff cable's Jacobian (its direction turns with phi1)
+    # goes stale and a step takes 6 iterations at a contraction of about 0.1; at 3e-3 a step
+    # takes 3 with one Jacobian per 90 steps: 1.5x faster, positions within 3e-9 m. With the
+    # stiff m1-m2 rope fresh Jacobians do not contract faster (5 iterations a step at 2
+    # Jacobians a step, measured), so there Exudyn's default stays.
+    ti.newton.modifiedNewtonContractivity = 0.5 if stiff_rope else NEWTON_CONTRACTIVITY
     ti.generalizedAlpha.spectralRadius = opts["spectral_radius"]
     ti.generalizedAlpha.computeInitialAccelerations = True
     st.solution.file.write = False
@@ -147,7 +159,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
         return not stop
 
     mbs.SetPreStepUserFunction(bounds)
-    st, n = simulation_settings(opts, t0, t1)
+    st, n = simulation_settings(opts, t0, t1, stiff_rope=scenario.rig.connection == "cable")
     st.timeIntegration.solverType = getattr(exu.DynamicSolverType,
                                             IMPLICIT_SOLVERS[opts["solver"]])
     status, message = "completed", ""

@@ -111,6 +111,7 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
     """Build the mbs for the 8-state ``y0`` (SI) at time ``t0`` (s); ``opts`` from OPTIONS."""
     import exudyn as exu
     from exudyn import itemInterface as ii
+    from exudyn.advancedUtilities import CreateSymbolicUserFunction
 
     r = scenario.rig
     SC = exu.SystemContainer()
@@ -215,9 +216,14 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
             # critical-ish damping of the stiff rope against the lighter body, only while taut
             cc = opts["link_cable_damping_ratio"] * 2.0 * math.sqrt(kc * r.m2)
 
-            def rope(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
-                return kc * deltaL + cc * deltaL_t if deltaL > 0.0 else 0.0
+            # a symbolic user function: evaluated in C++, also in the Jacobian's differences
+            sym = exu.symbolic
 
+            def rope_force(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
+                return sym.IfThenElse(deltaL > 0.0, kc * deltaL + cc * deltaL_t, sym.Real(0.0))
+
+            rope = CreateSymbolicUserFunction(mbs, rope_force, "springForceUserFunction",
+                                              itemTypeName="ObjectConnectorSpringDamper")
             keep.append(rope)
             objects["link"] = mbs.AddObject(ii.SpringDamper(
                 markerNumbers=[mk_1p, mk_2], stiffness=kc, damping=cc, referenceLength=r.l20,
