@@ -155,8 +155,11 @@ def test_unsupported_friction_refused(model):
 
 
 def test_diverging_run_gives_status_diverged():
+    # without numerical damping (spectral radius 1): at 0.9 the one-constraint model rides
+    # out this step and stiffness
     sc = _scenario("engine_agreement:quick", **{"backends.exudyn.timestep": 0.02,
-                                                "backends.exudyn.cable_stiffness": 1e12})
+                                                "backends.exudyn.cable_stiffness": 1e12,
+                                                "backends.exudyn.spectral_radius": 1.0})
     exu = pendulab.simulate(sc, backend="exudyn")
     assert exu.attrs["status"] == "diverged"
     assert exu.time.size < 101
