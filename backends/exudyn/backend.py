@@ -9,7 +9,7 @@ user force between the slider and m1, from the shared compiled friction kernel),
 force (a user force on M's coordinate, shared kernel), the tension-only m1-m2 rope for
 connection "cable" (a spring-damper user force), the slack flag (rope force <= 0), the state
 mapping back to (l1, l2, phi1, phi2) and resampling onto the output times (cubic Hermite on
-positions and velocities of the steps).
+the steps' positions and velocities; the velocities are its derivative).
 
 Cable slack: the reeving system is a linear axial spring-damper; with ``regularizationForce``
 F_reg > 0 Exudyn saturates the compressive rope force smoothly at -F_reg (measured: linear in
@@ -36,7 +36,7 @@ from typing import Any
 
 import exudyn as exu
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
+from scipy.interpolate import CubicHermiteSpline
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
 from pendulab.models import geometry
@@ -178,8 +178,9 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     # a run that failed before its first step stores nothing: three empty columns
     vals = {k: v[:, 1:] if v.ndim == 2 and v.shape[0] else np.zeros((0, 3))
             for k, v in data.items()}
-    finite = np.all(np.isfinite(np.hstack([v for v in vals.values()])), axis=1) if t.size \
-        else np.zeros(0, bool)
+    finite = np.ones(t.size, bool)
+    for v in vals.values():
+        finite &= np.isfinite(v).all(axis=1)
     keep = np.cumprod(finite).astype(bool)
     if not np.all(keep):
         status = "diverged"
@@ -194,11 +195,18 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     return raw, rig
 
 
-def _hermite(t: np.ndarray, x: np.ndarray, v: np.ndarray, tq: np.ndarray) -> np.ndarray:
-    """Cubic Hermite interpolation of samples x with derivatives v at times t onto tq."""
+def _hermite(t: np.ndarray, x: np.ndarray, v: np.ndarray,
+             tq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite interpolation of samples x with derivatives v at times t (s) onto tq:
+    values and their time derivatives. The spline is built on the steps that bracket tq
+    only: a Hermite piece depends on its two ends alone, so it is the same piece as on every
+    step, without fitting 10^5 steps for a few hundred output times."""
     if t.size == 1:
-        return np.repeat(x[:1], tq.size, axis=0)
-    return CubicHermiteSpline(t, x, v, axis=0)(tq)
+        return np.repeat(x[:1], tq.size, axis=0), np.repeat(v[:1], tq.size, axis=0)
+    right = np.clip(np.searchsorted(t, tq), 1, t.size - 1)
+    nodes = np.unique(np.concatenate((right - 1, right)))
+    spline = CubicHermiteSpline(t[nodes], x[nodes], v[nodes], axis=0)
+    return spline(tq), spline(tq, 1)
 
 
 def resample(scenario: Scenario, raw: RawRun, t_out: np.ndarray,
@@ -215,13 +223,9 @@ def resample(scenario: Scenario, raw: RawRun, t_out: np.ndarray,
     d = raw.data
 
     def body(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        p = _hermite(raw.t, d[f"{name}_pos"][:, :2], d[f"{name}_vel"][:, :2], tq)
-        if raw.t.size > 1:
-            v = tuple(CubicSpline(raw.t, d[f"{name}_vel"][:, i])(tq) for i in range(2))
-        else:
-            v = tuple(np.interp(tq, raw.t, d[f"{name}_vel"][:, i]) for i in range(2))
+        p, v = _hermite(raw.t, d[f"{name}_pos"][:, :2], d[f"{name}_vel"][:, :2], tq)
         # Exudyn y up -> model Y down
-        return p[:, 0], -p[:, 1], v[0], -v[1]
+        return p[:, 0], -p[:, 1], v[:, 0], -v[:, 1]
 
     xS, _, vxS, _ = body("slider")
     xM, yM, _, vyM = body("M")
