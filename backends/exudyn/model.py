@@ -31,6 +31,8 @@ from pendulab.models import geometry
 from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.scenario import Scenario
 
+from .friction_force import pulley_friction
+
 # Mass (kg) of the slider: it is prescribed, so its value does not enter the rig's motion.
 SLIDER_MASS = 1.0
 #: inertia (kg m^2) of m1's body: its rotation carries no load and does not enter the motion
@@ -241,25 +243,22 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
             markerNumbers=[m_gc, mc], springForceUserFunction=solenoid,
             visualization=ii.VCoordinateSpringDamper(show=False)))
 
+    # the ODE2 indices of the coordinates the friction force reads, set once assembled
+    ode2 = np.zeros(4, np.int64)
     if scenario.friction.model != "none":
         cable = objects["cable"]
         quasi = scenario.friction.normal_tension == "quasi_static"
         Force = exu.OutputVariableType.ForceLocal
-        Position = exu.OutputVariableType.Position
-        Coordinates = exu.OutputVariableType.Coordinates
+        coordinates = mbs.systemData.GetODE2Coordinates
+        start = np.array([float(pos.x1), -float(pos.y1), x_ref, yM_ref])
+        p_act, M = act.p, act.M
 
         def friction(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
-            p1 = mbs_.GetNodeOutput(n1, Position)
-            xS = x_ref + mbs_.GetNodeOutput(nS, Coordinates)
-            phi1 = math.atan2(p1[0] - xS, -p1[1])
-            X0d_t = act.excitation(t)[1]
-            if quasi:
-                yM = -(yM_ref + mbs_.GetNodeOutput(nM, Coordinates))
-                T0 = act.quasi_static_tension(t, yM)
-            else:
-                # the rope tension of the current Newton iterate: consistent at convergence
-                T0 = mbs_.GetObjectOutput(cable, Force)
-            return act.friction_jump(phi1, deltaL_t, X0d_t, T0)
+            # the current Newton iterate's coordinates in one read; the cable's tension only
+            # where the law uses it
+            T_cable = 0.0 if quasi else mbs_.GetObjectOutput(cable, Force)
+            return pulley_friction(t, coordinates(), ode2, start, deltaL_t, T_cable, quasi, M,
+                                   g, p_act)
 
         keep.append(friction)
         objects["friction"] = mbs.AddObject(ii.SpringDamper(
@@ -279,4 +278,6 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
         objectNumber=objects["cable"], outputVariableType=OV.ForceLocal, storeInternal=True,
         writeToFile=False))
     mbs.Assemble()
+    ltg = mbs.systemData.GetNodeLTGODE2
+    ode2[:] = [ltg(n1)[0], ltg(n1)[1], ltg(nS)[0], ltg(nM)[0]]
     return rig
