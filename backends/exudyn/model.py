@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from pendulab.models import geometry
+from pendulab.models import kernel as K
 from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.scenario import Scenario
 
@@ -231,11 +232,12 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
                 markerNumbers=[mk_1p, mk_2], stiffness=kc, damping=cc, referenceLength=r.l20,
                 springForceUserFunction=rope, visualization=ii.VSpringDamper(show=False)))
 
+    p_act = act.p
     if scenario.coils.enabled:
         def solenoid(mbs_, t, item, displacement, velocity, stiffness, damping, offset):
             # the connector force acts against +displacement of the second marker: return
             # -F so that F (upward, +y) pushes M up
-            return -act.solenoid_force(t, -(yM_ref + displacement))
+            return -K.solenoid(t, -(yM_ref + displacement), p_act)[0]
 
         keep.append(solenoid)
         mc = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=nM, coordinate=0))
@@ -251,7 +253,7 @@ def build_rig(scenario: Scenario, y0: np.ndarray, t0: float, opts: dict[str, Any
         Force = exu.OutputVariableType.ForceLocal
         coordinates = mbs.systemData.GetODE2Coordinates
         start = np.array([float(pos.x1), -float(pos.y1), x_ref, yM_ref])
-        p_act, M = act.p, act.M
+        M = act.M
 
         def friction(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, force):
             # the current Newton iterate's coordinates in one read; the cable's tension only
