@@ -3,17 +3,21 @@
 Model frame (X right, Y down) to Exudyn: x = X, y = -Y; gravity is (0, -g). Items:
 
 - ground (``ObjectGround``) holding the fixed sheave O1 at (-s, 0);
-- M, the slider and m1 as ``NodeRigidBody2D`` + ``ObjectRigidBody2D`` (the reeving system needs
-  rigid-body markers at every sheave and rope end); m2 as ``NodePoint2D`` + ``MassPoint2D``;
-- M on its vertical line, the slider on y = 0 and the rotations of M and the slider held by
-  ``CoordinateConstraint`` s to a ground coordinate; the slider's x follows X0(t) through a
-  ``CoordinateConstraint`` with ``offsetUserFunction`` (X0) and ``offsetUserFunction_t`` (X0');
+- M and the slider as ``Node1D`` + ``ObjectMass1D`` on their lines (M vertical through
+  x = -s below O1, the slider on y = 0): one coordinate each, the displacement from the
+  start, and no constraint holding them there; m1 as ``NodeRigidBody2D`` +
+  ``ObjectRigidBody2D`` (the reeving system needs rigid-body markers at every sheave and rope
+  end; with zero radii the rotation carries no load and stays at rest, unconstrained); m2 as
+  ``NodePoint2D`` + ``MassPoint2D``. The slider's x follows X0(t) through the one
+  ``CoordinateConstraint`` with ``offsetUserFunction`` (X0) and ``offsetUserFunction_t``
+  (X0'). Rigid bodies for all three held by five coordinate constraints gave the same motion
+  (to 2e-9 m) at 1.6x the cost;
 - the cable M -> O1 -> O2 -> m1 as one ``ReevingSystemSprings`` (zero sheave radii, reference
   length Ln, axial stiffness EA and damping DA per length, a regularization force);
 - the m1-m2 link as a ``SpringDamper`` (k, c, free length l20), or for connection "cable" a
-  ``SpringDamper`` whose user function is tension-only (option ``link_stiffness``, else
-  ``rig.link_cable_stiffness``);
-- the solenoid force on M as a ``CoordinateSpringDamper`` user force on M's y coordinate, and
+  ``SpringDamper`` whose symbolic user function (C++) is tension-only (option
+  ``link_stiffness``, else ``rig.link_cable_stiffness``);
+- the solenoid force on M as a ``CoordinateSpringDamper`` user force on M's coordinate, and
   the pulley friction jump T_R as a ``SpringDamper`` user force between the slider and m1 (along
   O2 -> m1, positive = tension): both evaluate the shared compiled actuator kernels at every
   Newton iteration of every step, so they see the same state as the rest of the residual.
