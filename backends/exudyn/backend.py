@@ -9,7 +9,7 @@ user force between the slider and m1, from the shared compiled friction kernel),
 force (a user force on M's coordinate, shared kernel), the tension-only m1-m2 rope for
 connection "cable" (a spring-damper user force), the slack flag (rope force <= 0), the state
 mapping back to (l1, l2, phi1, phi2) and resampling onto the output times (cubic Hermite on
-positions and velocities of the steps).
+the steps' positions and velocities; the velocities are its derivative).
 
 Cable slack: the reeving system is a linear axial spring-damper; with ``regularizationForce``
 F_reg > 0 Exudyn saturates the compressive rope force smoothly at -F_reg (measured: linear in
@@ -36,7 +36,7 @@ from typing import Any
 
 import exudyn as exu
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
+from scipy.interpolate import CubicHermiteSpline
 
 from pendulab.backend import ENGINE_CAPABILITIES, EngineBackend, EngineRun, Progress
 from pendulab.models import geometry
@@ -53,6 +53,10 @@ IMPLICIT_SOLVERS = {"generalized_alpha": "GeneralizedAlpha",
 # with RK44: the slider stays at X0(0), no warning), so they are refused by name.
 EXPLICIT_SOLVERS = ("rk44", "rk33", "rk67", "dopri5", "dverk6", "ode23", "explicit_euler",
                     "explicit_midpoint", "velocity_verlet")
+
+
+#: residual reduction per Newton iteration (-) below which the Jacobian is kept
+NEWTON_CONTRACTIVITY = 3e-3
 
 
 def _solver_check(v: str) -> str | None:
@@ -76,8 +80,9 @@ def link_stiffness(scenario: Scenario, opts: dict[str, Any]) -> float:
     return float(opts.get("link_stiffness") or scenario.rig.link_cable_stiffness)
 
 
-def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
-    """Fixed-step implicit settings, nothing written to files or the console."""
+def simulation_settings(opts: dict[str, Any], t0: float, t1: float, stiff_rope: bool = False):
+    """Fixed-step implicit settings, nothing written to files or the console; ``stiff_rope``:
+    the rig has the tension-only m1-m2 rope (connection "cable")."""
     h = opts["timestep"]
     n = max(1, math.ceil((t1 - t0) / h - 1e-9))
     st = exu.SimulationSettings()
@@ -90,6 +95,13 @@ def simulation_settings(opts: dict[str, Any], t0: float, t1: float):
     # a step that Newton cannot close is halved a few times, then the run counts as diverged
     ti.minimumStepSize = h * 1e-3
     # the Newton tolerances stay at Exudyn's defaults: 1e-12 made the run 250x less accurate
+    # Modified Newton keeps its Jacobian until an iteration shrinks the residual by less than
+    # this factor. At Exudyn's 0.5 the stiff cable's Jacobian (its direction turns with phi1)
+    # goes stale and a step takes 6 iterations at a contraction of about 0.1; at 3e-3 a step
+    # takes 3 with one Jacobian per 90 steps: 1.5x faster, positions within 3e-9 m. With the
+    # stiff m1-m2 rope fresh Jacobians do not contract faster (5 iterations a step at 2
+    # Jacobians a step, measured), so there Exudyn's default stays.
+    ti.newton.modifiedNewtonContractivity = 0.5 if stiff_rope else NEWTON_CONTRACTIVITY
     ti.generalizedAlpha.spectralRadius = opts["spectral_radius"]
     ti.generalizedAlpha.computeInitialAccelerations = True
     st.solution.file.write = False
@@ -120,7 +132,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     rig = build_rig(scenario, y0, t0, opts, act)
     mbs = rig.mbs
     Position = exu.OutputVariableType.Position
-    nM, n1, nS = rig.nodes["M"], rig.nodes["m1"], rig.nodes["slider"]
+    bM, b1, bS = rig.objects["M"], rig.objects["m1"], rig.objects["slider"]
     stop: list[str] = []
     next_out = [min(1, t_out.size - 1)]
 
@@ -133,9 +145,9 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             return True
         next_out[0] = min(next_out[0] + 1, t_out.size - 1)
         # the reference model ends when m1 reaches its pulley or M reaches its pulley
-        p1 = mbs_.GetNodeOutput(n1, Position)
-        pS = mbs_.GetNodeOutput(nS, Position)
-        pM = mbs_.GetNodeOutput(nM, Position)
+        p1 = mbs_.GetObjectOutputBody(b1, Position)
+        pS = mbs_.GetObjectOutputBody(bS, Position)
+        pM = mbs_.GetObjectOutputBody(bM, Position)
         if math.hypot(p1[0] - pS[0], p1[1] - pS[1]) <= 0.0:
             stop.append("l1_lower_bound")
         elif pM[1] >= 0.0:
@@ -147,7 +159,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
         return not stop
 
     mbs.SetPreStepUserFunction(bounds)
-    st, n = simulation_settings(opts, t0, t1)
+    st, n = simulation_settings(opts, t0, t1, stiff_rope=scenario.rig.connection == "cable")
     st.timeIntegration.solverType = getattr(exu.DynamicSolverType,
                                             IMPLICIT_SOLVERS[opts["solver"]])
     status, message = "completed", ""
@@ -163,9 +175,12 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
         exu.config.printToConsole = printing
     data = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in rig.sensors.items()}
     t = data["M_pos"][:, 0] if data["M_pos"].size else np.zeros(0)
-    vals = {k: v[:, 1:] for k, v in data.items()}
-    finite = np.all(np.isfinite(np.hstack([v for v in vals.values()])), axis=1) if t.size \
-        else np.zeros(0, bool)
+    # a run that failed before its first step stores nothing: three empty columns
+    vals = {k: v[:, 1:] if v.ndim == 2 and v.shape[0] else np.zeros((0, 3))
+            for k, v in data.items()}
+    finite = np.ones(t.size, bool)
+    for v in vals.values():
+        finite &= np.isfinite(v).all(axis=1)
     keep = np.cumprod(finite).astype(bool)
     if not np.all(keep):
         status = "diverged"
@@ -180,11 +195,18 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     return raw, rig
 
 
-def _hermite(t: np.ndarray, x: np.ndarray, v: np.ndarray, tq: np.ndarray) -> np.ndarray:
-    """Cubic Hermite interpolation of samples x with derivatives v at times t onto tq."""
+def _hermite(t: np.ndarray, x: np.ndarray, v: np.ndarray,
+             tq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite interpolation of samples x with derivatives v at times t (s) onto tq:
+    values and their time derivatives. The spline is built on the steps that bracket tq
+    only: a Hermite piece depends on its two ends alone, so it is the same piece as on every
+    step, without fitting 10^5 steps for a few hundred output times."""
     if t.size == 1:
-        return np.repeat(x[:1], tq.size, axis=0)
-    return CubicHermiteSpline(t, x, v, axis=0)(tq)
+        return np.repeat(x[:1], tq.size, axis=0), np.repeat(v[:1], tq.size, axis=0)
+    right = np.clip(np.searchsorted(t, tq), 1, t.size - 1)
+    nodes = np.unique(np.concatenate((right - 1, right)))
+    spline = CubicHermiteSpline(t[nodes], x[nodes], v[nodes], axis=0)
+    return spline(tq), spline(tq, 1)
 
 
 def resample(scenario: Scenario, raw: RawRun, t_out: np.ndarray,
@@ -201,13 +223,9 @@ def resample(scenario: Scenario, raw: RawRun, t_out: np.ndarray,
     d = raw.data
 
     def body(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        p = _hermite(raw.t, d[f"{name}_pos"][:, :2], d[f"{name}_vel"][:, :2], tq)
-        if raw.t.size > 1:
-            v = tuple(CubicSpline(raw.t, d[f"{name}_vel"][:, i])(tq) for i in range(2))
-        else:
-            v = tuple(np.interp(tq, raw.t, d[f"{name}_vel"][:, i]) for i in range(2))
+        p, v = _hermite(raw.t, d[f"{name}_pos"][:, :2], d[f"{name}_vel"][:, :2], tq)
         # Exudyn y up -> model Y down
-        return p[:, 0], -p[:, 1], v[0], -v[1]
+        return p[:, 0], -p[:, 1], v[:, 0], -v[:, 1]
 
     xS, _, vxS, _ = body("slider")
     xM, yM, _, vyM = body("M")
