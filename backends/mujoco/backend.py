@@ -25,6 +25,7 @@ equation with M's acceleration of the previous RK4 stage (a lag of half a step).
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -45,24 +46,29 @@ from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.models.geometry import WorldState
 from pendulab.scenario import Scenario
 
+from .data_layout import data_layout
+from .native_control import control_callback
 from .options import ACCURATE_OPTIONS, OPTIONS, TIMESTEPS, spec_options
 from .rig import build_spec, compile_spec
-from .stage_forces import stage_forces
+from .stage_forces import U_GEO, U_IDX, U_OUT, U_P, fill_userdata, stage_forces, userdata_size
 
 
 class _Forces:
-    """The scalar control callback: crank computed force, solenoid, pulley friction.
+    """pendulab's forces at every RK4 stage: crank computed force, solenoid, pulley friction.
 
-    Installed as ``mujoco.mjcb_control`` for the duration of a run that needs it
-    (:attr:`needed`); MuJoCo calls it at every RK4 stage with the stage's time and state. The
-    MjData arrays are cached views (their buffers never move), so each call is plain scalar
-    arithmetic.
+    What the forces need besides the state is written into ``data.userdata``
+    (:func:`.stage_forces.fill_userdata`). Without the crank the callback is the compiled
+    native one (:func:`.native_control.control_callback`), which reads that block through the
+    ``mjData*`` MuJoCo passes; in crank mode this object itself is the (Python) callback: the
+    servo's target is tabulated per output interval in numpy, then the same compiled stage
+    forces run on views of the block. Installed as ``mujoco.mjcb_control`` for the duration
+    of a run that needs it (:attr:`needed`).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
-                 opts: dict[str, Any]):
+                 opts: dict[str, Any], act: ActuatorSet):
         r = scenario.rig
-        self.act = ActuatorSet.from_scenario(scenario)
+        self.act = act
         self.M, self.g = float(r.M), float(r.g)
         w = float(opts["tracking_frequency"])
         self.kp, self.kd = w * w, 2.0 * w
@@ -97,13 +103,18 @@ class _Forces:
         self.t_base = 0.0
         self.half = 1.0
         self.loads = self.solenoid or self.friction
-        self.idx = np.array([self.q_M, self.v_M, self.q_s, self.v_s, self.q_x1, self.v_x1,
-                             self.q_z1, self.v_z1], dtype=np.int64)
-        self.geo = np.array([self.zM0, self.xs0, self.x10, self.z10, self.M, self.g,
-                             self.solenoid, self.friction, self.quasi_static], dtype=float)
-        self.p = np.ascontiguousarray(self.act.p, dtype=float)
+        idx = [self.q_M, self.v_M, self.q_s, self.v_s, self.q_x1, self.v_x1, self.q_z1,
+               self.v_z1]
+        geo = [self.zM0, self.xs0, self.x10, self.z10, self.M, self.g, self.solenoid,
+               self.friction, self.quasi_static]
+        ud = data.userdata
+        fill_userdata(ud, model.nq, model.nv, np.array(idx, float), np.array(geo, float),
+                      np.asarray(self.act.p, dtype=float))
+        self.idx, self.geo, self.p = ud[U_IDX:U_GEO], ud[U_GEO:U_OUT], ud[U_P:]
         #: [F_em (N), T_R (N)] of the last stage
-        self.out = np.zeros(2)
+        self.out = ud[U_OUT:U_P]
+        if self.needed and not self.crank:
+            data_layout().check(data)
 
     @property
     def F_em(self) -> float:
@@ -157,10 +168,13 @@ class Run:
     timestep: float
 
     @property
-    def callback(self) -> _Forces | None:
+    def callback(self) -> _Forces | ctypes._CFuncPtr | None:
         """What to install as ``mujoco.mjcb_control`` for this run: None when pendulab adds
-        no force (MuJoCo then steps in C from one output time to the next)."""
-        return self.forces if self.forces.needed else None
+        no force (MuJoCo then steps in C from one output time to the next), the native
+        callback without the crank, the Python one with it."""
+        if not self.forces.needed:
+            return None
+        return self.forces if self.forces.crank else control_callback()
 
     def advance(self, t_target: float) -> None:
         """Step to ``t_target`` (s) exactly: n equal steps no longer than the timestep."""
@@ -207,10 +221,12 @@ def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_s
             spec.delete(element)
     spec.option.iterations = int(opts["iterations"])
     spec.option.tolerance = float(opts["tolerance"])
+    act = ActuatorSet.from_scenario(scenario)
+    spec.nuserdata = userdata_size(act.p)  # the forces' block (.stage_forces)
     model = compile_spec(spec)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
-    forces = _Forces(model, data, scenario, opts)
+    forces = _Forces(model, data, scenario, opts, act)
     return Run(scenario, opts, model, data, forces, float(opts["timestep"]))
 
 

@@ -1,0 +1,93 @@
+"""The control callback as machine code: :func:`.stage_forces.stage_forces` behind a numba
+``cfunc`` that MuJoCo calls from C at every RK4 stage.
+
+The Python bindings accept a ctypes function pointer as ``mjcb_control`` and install it as the
+raw C callback (MuJoCo's doc/python.rst, "Callbacks": the GIL is not acquired), so a stage
+costs the forces' arithmetic instead of a Python call (about 3 us per stage before, 4 stages
+per step). The callback finds its inputs through the ``mjData*`` it is given: ``time`` and the
+array pointers at the offsets of :func:`.data_layout.data_layout`, and the forces' indices,
+geometry and parameters in ``userdata`` (layout in :mod:`.stage_forces`). It holds no address
+of its own, so one compiled callback serves every run, model and ``mjData`` of the process.
+
+The offsets are closure constants of the compiled function: numba's cache keys a closure by its
+variables' values, so a MuJoCo build with another layout compiles (and caches) its own.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+
+from numba import carray, cfunc, types
+from numba.extending import intrinsic
+
+from .data_layout import data_layout
+from .stage_forces import N_GEO, N_IDX, N_OUT, U_GEO, U_IDX, U_NQ, U_NV, U_OUT, U_P, U_SIZE
+from .stage_forces import stage_forces as _stage_forces
+
+__all__ = ["control_callback"]
+
+_F64 = 8  # bytes per double / pointer word
+
+
+@intrinsic
+def _address(typingctx, ptr):
+    """The integer value of a ``void*``."""
+    sig = types.uintp(types.voidptr)
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], context.get_value_type(types.uintp))
+
+    return sig, codegen
+
+
+@intrinsic
+def _doubles(typingctx, address):
+    """``(double*) address``."""
+    sig = types.CPointer(types.float64)(types.uintp)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _words(typingctx, address):
+    """``(uintptr_t*) address``: to read a pointer field."""
+    sig = types.CPointer(types.uintp)(types.uintp)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+def _compile(offsets: tuple[int, int, int, int, int, int]):
+    o_time, o_qpos, o_qvel, o_qacc, o_qfrc, o_user = offsets
+
+    @cfunc(types.void(types.voidptr, types.voidptr), cache=True, error_model="numpy")
+    def control(model, data):
+        base = _address(data)
+        ud = _words(base + o_user)[0]
+        head = carray(_doubles(ud), (U_P,))
+        n_p = int(head[U_SIZE]) - U_P
+        nq, nv = int(head[U_NQ]), int(head[U_NV])
+        _stage_forces(_doubles(base + o_time)[0],
+                      carray(_doubles(_words(base + o_qpos)[0]), (nq,)),
+                      carray(_doubles(_words(base + o_qvel)[0]), (nv,)),
+                      carray(_doubles(_words(base + o_qacc)[0]), (nv,)),
+                      carray(_doubles(_words(base + o_qfrc)[0]), (nv,)),
+                      carray(_doubles(ud + _F64 * U_IDX), (N_IDX,)),
+                      carray(_doubles(ud + _F64 * U_GEO), (N_GEO,)),
+                      carray(_doubles(ud + _F64 * U_P), (n_p,)),
+                      carray(_doubles(ud + _F64 * U_OUT), (N_OUT,)))
+
+    return control
+
+
+@functools.cache
+def control_callback() -> ctypes._CFuncPtr:
+    """The ctypes function pointer to install with ``mujoco.set_mjcb_control`` (compiled, or
+    loaded from numba's cache, once per process)."""
+    return _compile(data_layout().as_tuple()).ctypes
