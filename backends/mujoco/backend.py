@@ -49,7 +49,7 @@ from pendulab.scenario import Scenario
 from .data_layout import data_layout
 from .native_control import control_callback
 from .options import ACCURATE_OPTIONS, OPTIONS, TIMESTEPS, spec_options
-from .rig import build_spec, compile_spec
+from .rig import build_spec, compile_spec, initial_configuration, initial_qvel
 from .stage_forces import U_GEO, U_IDX, U_OUT, U_P, fill_userdata, stage_forces, userdata_size
 
 
@@ -207,7 +207,8 @@ _BAD_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC,
 def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_state=None,
             t0: float | None = None, offscreen: tuple[int, int] | None = None,
             aspect: float = 4.0 / 3.0, physics_only: bool = False) -> Run:
-    """Build the model for ``scenario`` and set its initial state (keyframe ``initial``).
+    """Build the model for ``scenario`` and set its initial state (what the keyframe
+    ``initial`` of :func:`.rig.build_spec` holds, without the compile that keyframe costs).
 
     ``physics_only`` drops what only draws (geoms, cameras, lights: MuJoCo places every geom
     at every RK4 stage; nothing collides and the bodies carry explicit inertials, so the
@@ -215,17 +216,17 @@ def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_s
     if opts is None:
         opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, initial_state=initial_state, t0=t0, offscreen=offscreen,
-                      aspect=aspect, **spec_options(opts))
-    if physics_only:
-        for element in [*spec.geoms, *spec.cameras, *spec.lights]:
-            spec.delete(element)
+                      aspect=aspect, physics_only=physics_only, keyframe=False,
+                      **spec_options(opts))
     spec.option.iterations = int(opts["iterations"])
     spec.option.tolerance = float(opts["tolerance"])
     act = ActuatorSet.from_scenario(scenario)
     spec.nuserdata = userdata_size(act.p)  # the forces' block (.stage_forces)
     model = compile_spec(spec)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
+    data = mujoco.MjData(model)  # qpos = qpos0: the bodies are placed at the initial state
+    ic = initial_configuration(scenario, initial_state, t0)
+    data.qvel[:] = initial_qvel(model, scenario, ic)
+    data.time = ic.t0
     forces = _Forces(model, data, scenario, opts, act)
     return Run(scenario, opts, model, data, forces, float(opts["timestep"]))
 

@@ -11,6 +11,7 @@ Frames: world x = model X, world z = -model Y, rig in the plane y = 0 (see ``rig
 
 from __future__ import annotations
 
+import functools
 import math
 import textwrap
 from dataclasses import dataclass
@@ -392,14 +393,18 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
                solimp: tuple[float, float, float] = SOLIMP,
                initial_state=None, t0: float | None = None,
                offscreen: tuple[int, int] | None = None,
-               aspect: float = 4.0 / 3.0) -> mujoco.MjSpec:
+               aspect: float = 4.0 / 3.0, physics_only: bool = False,
+               keyframe: bool = True) -> mujoco.MjSpec:
     """The scenario's rig as an :class:`mujoco.MjSpec` (not compiled).
 
     ``solref`` = (time constant s, damping ratio) of the cable limit, the rope link and the
     crank closure; default (5 timestep, 1), the docs/engines.md recipe; ``link_solref`` that
     of the m1-m2 rope (connection "cable"), default (2 timestep, 1): its stretch under the
     link's tension is the rope's error against the reference's rigid link. ``offscreen`` =
-    (width, height) px raises the off-screen buffer for rendering.
+    (width, height) px raises the off-screen buffer for rendering. ``physics_only``: without
+    what only draws (geoms, cameras, lights; nothing collides and the bodies carry explicit
+    inertials, so the dynamics is the same). ``keyframe``: add the keyframe "initial" (it
+    costs a compile; :func:`initial_qvel` gives a run its velocities without one).
     """
     r = scenario.rig
     ex = scenario.excitation
@@ -407,7 +412,7 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
         solref = (5.0 * timestep, 1.0)
     if link_solref is None:
         link_solref = (2.0 * timestep, 1.0)
-    spec = mujoco.MjSpec.from_file(str(RIG_XML))
+    spec = _physics_template().copy() if physics_only else mujoco.MjSpec.from_file(str(RIG_XML))
     spec.modelname = f"pendulab_{scenario.full_name}".replace(":", "_")
     spec.option.timestep = float(timestep)
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
@@ -416,16 +421,17 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
 
     # fixed pulley, frame and coils follow s, Ln and the [coils] table
     spec.site("O1").pos = to_world(-r.s, 0.0)
-    spec.geom("pulley_O1").pos = to_world(-r.s, 0.0, 0.03)
-    spec.geom("pulley_O1_axle").fromto = [-r.s, 0.03, 0.0, -r.s, 0.1, 0.06]
-    spec.geom("slider_rail").size = [rail_half_length(scenario), 0.012, 0.008]
-    co = scenario.coils
-    for name, sign in (("coil_upper", -1.0), ("coil_lower", 1.0)):
-        g = spec.geom(name)
-        g.pos = to_world(-r.s, co.center + sign * co.distance / 2, 0.04)
-        g.size = [co.coil.outer_radius, co.coil.length / 2, 0.0]
-    mag = co.magnet
-    spec.geom("M_plunger").size = [mag.outer_diameter / 2, mag.length / 2, 0.0]
+    if not physics_only:
+        spec.geom("pulley_O1").pos = to_world(-r.s, 0.0, 0.03)
+        spec.geom("pulley_O1_axle").fromto = [-r.s, 0.03, 0.0, -r.s, 0.1, 0.06]
+        spec.geom("slider_rail").size = [rail_half_length(scenario), 0.012, 0.008]
+        co = scenario.coils
+        for name, sign in (("coil_upper", -1.0), ("coil_lower", 1.0)):
+            g = spec.geom(name)
+            g.pos = to_world(-r.s, co.center + sign * co.distance / 2, 0.04)
+            g.size = [co.coil.outer_radius, co.coil.length / 2, 0.0]
+        mag = co.magnet
+        spec.geom("M_plunger").size = [mag.outer_diameter / 2, mag.length / 2, 0.0]
 
     # bodies at their initial positions: every joint starts at qpos = 0
     spec.body("M").pos = to_world(-r.s, ic.yM)
@@ -463,22 +469,57 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
             link.solref_limit = [float(link_solref[0]), float(link_solref[1])]
             link.solimp_limit = [float(v) for v in solimp] + [0.5, 2.0]
 
-    qvel_key: dict[str, float] = {
-        "M_z": -ic.yM_dot, "m1_x": ic.v1[0], "m1_z": -ic.v1[1], "slider_x": ic.X0_dot,
-    }
-    if r.connection != "none":
-        qvel_key.update({"m2_x": ic.v2[0], "m2_z": -ic.v2[1]})
-
     if ex.kind == "crank":
-        _place_crank(spec, scenario, ic, solref, solimp)
-        qvel_key.update({"crank_angle": ic.alpha_dot, "rod_pin": ic.rod_rate})
+        _place_crank(spec, scenario, ic, solref, solimp, physics_only)
         # the slider is carried by the rod: no added inertia on its rail
         spec.joint("slider_x").armature = 0.0
     else:
         spec.delete(spec.equality("rod_slider"))
         spec.delete(spec.body("crank"))
         _slider_oscillator(spec, scenario, ic)
+    if not physics_only:
+        _place_visuals(spec, scenario, offscreen, aspect)
+    if keyframe:
+        # keyframe "initial": qpos = 0 (bodies are placed), initial velocities, at t0
+        model = compile_spec(spec)
+        key = spec.add_key()
+        key.name = "initial"
+        key.time = ic.t0
+        key.qpos = model.qpos0.tolist()
+        key.qvel = initial_qvel(model, scenario, ic).tolist()
+    return spec
 
+
+def initial_qvel(model: mujoco.MjModel, scenario: Scenario,
+                 ic: InitialConfiguration) -> np.ndarray:
+    """The joint velocities (m/s, rad/s) of ``model`` at the initial configuration ``ic``
+    (the model built by :func:`build_spec` from the same state; qpos = qpos0 there)."""
+    qvel_key: dict[str, float] = {
+        "M_z": -ic.yM_dot, "m1_x": ic.v1[0], "m1_z": -ic.v1[1], "slider_x": ic.X0_dot,
+    }
+    if scenario.rig.connection != "none":
+        qvel_key.update({"m2_x": ic.v2[0], "m2_z": -ic.v2[1]})
+    if scenario.excitation.kind == "crank":
+        qvel_key.update({"crank_angle": ic.alpha_dot, "rod_pin": ic.rod_rate})
+    qvel = np.zeros(model.nv)
+    for name, v in qvel_key.items():
+        qvel[model.jnt_dofadr[model.joint(name).id]] = v
+    return qvel
+
+
+@functools.cache
+def _physics_template() -> mujoco.MjSpec:
+    """``rig.xml`` without what only draws (geoms, cameras, lights), parsed once: a run's
+    spec is a copy of it."""
+    spec = mujoco.MjSpec.from_file(str(RIG_XML))
+    for element in [*spec.geoms, *spec.cameras, *spec.lights]:
+        spec.delete(element)
+    return spec
+
+
+def _place_visuals(spec: mujoco.MjSpec, scenario: Scenario,
+                   offscreen: tuple[int, int] | None, aspect: float) -> None:
+    """Cameras framed for the run, the dressing, the off-screen buffer."""
     video = offscreen is not None
     ext = run_extent(scenario) if video else _initial_extent(scenario)
     layout = video_layout(scenario, offscreen, ext, aspect)
@@ -500,18 +541,6 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
         spec.visual.global_.offwidth = max(int(offscreen[0]), 64)
         spec.visual.global_.offheight = max(int(offscreen[1]), 64)
 
-    # keyframe "initial": qpos = 0 (bodies are placed), initial velocities, at t0
-    model = compile_spec(spec)
-    qvel = np.zeros(model.nv)
-    for name, v in qvel_key.items():
-        qvel[model.jnt_dofadr[model.joint(name).id]] = v
-    key = spec.add_key()
-    key.name = "initial"
-    key.time = ic.t0
-    key.qpos = model.qpos0.tolist()
-    key.qvel = qvel.tolist()
-    return spec
-
 
 def _slider_oscillator(spec: mujoco.MjSpec, scenario: Scenario,
                       ic: InitialConfiguration) -> None:
@@ -530,7 +559,7 @@ def _slider_oscillator(spec: mujoco.MjSpec, scenario: Scenario,
 
 
 def _place_crank(spec: mujoco.MjSpec, scenario: Scenario, ic: InitialConfiguration,
-                 solref, solimp) -> None:
+                 solref, solimp, physics_only: bool = False) -> None:
     """Crank, rod and closure at the initial servo angle (crank frame shifted so y2 = 0)."""
     cd = CrankDrive.from_scenario(scenario)
     a, b = cd.crank, cd.rod
@@ -543,7 +572,8 @@ def _place_crank(spec: mujoco.MjSpec, scenario: Scenario, ic: InitialConfigurati
     j.ref = float(al)
     j.armature = CRANK_ARMATURE
     pin = [-a * math.sin(al), 0.0, -a * math.cos(al)]  # world offset from the axis
-    spec.geom("crank_arm").fromto = [0.0, 0.0, 0.0, *pin]
+    if not physics_only:
+        spec.geom("crank_arm").fromto = [0.0, 0.0, 0.0, *pin]
     rod = spec.body("rod")
     rod.pos = pin
     axis_w = to_world(ax, ay, DRIVE_DEPTH)
@@ -552,7 +582,8 @@ def _place_crank(spec: mujoco.MjSpec, scenario: Scenario, ic: InitialConfigurati
     length = math.hypot(tip[0], tip[2])
     if abs(length - b) > 1e-9 * max(1.0, b):
         raise AssertionError(f"crank closure off by {length - b:.3g} m at the start")
-    spec.geom("rod_bar").fromto = [0.0, 0.0, 0.0, *tip]
+    if not physics_only:
+        spec.geom("rod_bar").fromto = [0.0, 0.0, 0.0, *tip]
     spec.site("rod_tip").pos = tip
     spec.site("slider_pin").pos = [0.0, DRIVE_DEPTH, 0.0]
     eq = spec.equality("rod_slider")
