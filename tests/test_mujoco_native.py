@@ -47,6 +47,24 @@ def test_layout_is_checked_on_the_run_data():
     sc = pendulab.load_scenario("fig09_bifurcation")
     run = prepare(sc, physics_only=True)
     layout = data_layout()
-    layout.check(run.data)
+    layout.check(run.model, run.data)
     with pytest.raises(RuntimeError, match="qvel"):
-        dataclasses.replace(layout, qvel=layout.qpos).check(run.data)
+        dataclasses.replace(layout, qvel=layout.qpos).check(run.model, run.data)
+    with pytest.raises(RuntimeError, match="nuserdata"):
+        dataclasses.replace(layout, nuserdata=layout.nuserdata + 4).check(run.model, run.data)
+
+
+def test_native_callback_leaves_other_models_alone():
+    # installed while a model without pendulab's userdata block steps: no force, no crash
+    m = mujoco.MjModel.from_xml_string(
+        '<mujoco><size nuserdata="2"/><worldbody><body><joint type="slide"/>'
+        '<geom size="0.1" mass="1"/></body></worldbody></mujoco>')
+    d = mujoco.MjData(m)
+    d.qvel[0] = 1.0
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(control_callback())
+    try:
+        mujoco.mj_step(m, d, 10)
+    finally:
+        mujoco.set_mjcb_control(previous)
+    assert d.qfrc_applied[0] == 0.0 and d.userdata.tolist() == [0.0, 0.0]

@@ -114,7 +114,7 @@ class _Forces:
         #: [F_em (N), T_R (N)] of the last stage
         self.out = ud[U_OUT:U_P]
         if self.needed and not self.crank:
-            data_layout().check(data)
+            data_layout().check(model, data)
 
     @property
     def F_em(self) -> float:
@@ -322,58 +322,66 @@ class MujocoBackend(EngineBackend):
 
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
-        r = scenario.rig
         run = prepare(scenario, opts, initial_state=y0, t0=float(times[0]), physics_only=True)
-        sampler = _Sampler(run)
-        rows: list[np.ndarray] = []
-        tension: list[float] = []
-        F_em: list[float] = []
-        T_R: list[float] = []
-        status = "completed"
         previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(run.callback)
         try:
-            mujoco.mj_forward(run.model, run.data)
-            for k, t in enumerate(times):
-                if k:
-                    run.advance(float(t))
-                    if progress(float(t)):
-                        status = "budget_exceeded"
-                        break
-                if run.diverged():
-                    status = "diverged"
-                    break
-                row = sampler.read()
-                T = cable_tension(run.model, run.data)
-                # stop stepping at a bound: the model ends there, with the bound's status
-                # (row: X0, xM, zM, x1, z1, ...: model Y = -z)
-                why = l1_bound(math.hypot(row[3] - row[0], row[4]), -row[2], row[0],
-                               not T > 0.0, r)
-                if why:
-                    status = why
-                    break
-                rows.append(row)
-                tension.append(T)
-                F_em.append(run.forces.F_em)
-                T_R.append(run.forces.T_R)
+            return stepped(run, times, progress)
         finally:
             mujoco.set_mjcb_control(previous)
-        n = len(rows)
-        has_m2 = r.connection != "none"
-        world = (WorldState(**{k: v for k, v in sampler.columns(rows).items() if v is not None})
-                 if n else WorldState.empty(has_m2))
-        tension_a = np.asarray(tension, dtype=float)
-        return EngineRun(
-            times[:n], world, tension_a, np.asarray(T_R, dtype=float),
-            np.asarray(F_em, dtype=float), ~(tension_a > 0.0), status,
-            attrs={"engine_cable": "tension-only tendon limit (slack where it carries no "
-                                   "tension, also for cable = 'bilateral')",
-                   "timestep": float(opts["timestep"]), "integrator": opts["integrator"],
-                   "solref": list(spec_options(opts)["solref"]),
-                   "link_solref": list(spec_options(opts)["link_solref"]),
-                   "solimp": list(opts["solimp"]),
-                   "tracking_frequency": float(opts["tracking_frequency"]),
-                   "normal_tension_lag": ("half an RK4 step (M's acceleration of the previous "
-                                          "stage)" if scenario.friction.normal_tension ==
-                                          "dynamic" else "none")})
+
+
+def stepped(run: Run, times: np.ndarray, progress: Progress) -> EngineRun:
+    """Step the prepared ``run`` over the output times ``times`` (s, ``times[0]`` its start),
+    sampling at each; the caller has installed ``run.callback`` (or, for runs on several
+    threads, the native callback every one of them uses)."""
+    scenario, opts = run.scenario, run.opts
+    r = scenario.rig
+    sampler = _Sampler(run)
+    rows: list[np.ndarray] = []
+    tension: list[float] = []
+    F_em: list[float] = []
+    T_R: list[float] = []
+    status = "completed"
+    mujoco.mj_forward(run.model, run.data)
+    for k, t in enumerate(times):
+        if k:
+            run.advance(float(t))
+            if progress(float(t)):
+                status = "budget_exceeded"
+                break
+        if run.diverged():
+            status = "diverged"
+            break
+        row = sampler.read()
+        T = cable_tension(run.model, run.data)
+        # stop stepping at a bound: the model ends there, with the bound's status
+        # (row: X0, xM, zM, x1, z1, ...: model Y = -z)
+        why = l1_bound(math.hypot(row[3] - row[0], row[4]), -row[2], row[0],
+                       not T > 0.0, r)
+        if why:
+            status = why
+            break
+        rows.append(row)
+        tension.append(T)
+        F_em.append(run.forces.F_em)
+        T_R.append(run.forces.T_R)
+    n = len(rows)
+    has_m2 = r.connection != "none"
+    world = (WorldState(**{k: v for k, v in sampler.columns(rows).items() if v is not None})
+         if n else WorldState.empty(has_m2))
+    tension_a = np.asarray(tension, dtype=float)
+    return EngineRun(
+    times[:n], world, tension_a, np.asarray(T_R, dtype=float),
+    np.asarray(F_em, dtype=float), ~(tension_a > 0.0), status,
+    attrs={"engine_cable": "tension-only tendon limit (slack where it carries no "
+                           "tension, also for cable = 'bilateral')",
+           "timestep": float(opts["timestep"]), "integrator": opts["integrator"],
+           "solref": list(spec_options(opts)["solref"]),
+           "link_solref": list(spec_options(opts)["link_solref"]),
+           "solimp": list(opts["solimp"]),
+           "tracking_frequency": float(opts["tracking_frequency"]),
+           "normal_tension_lag": ("half an RK4 step (M's acceleration of the previous "
+                                  "stage)" if scenario.friction.normal_tension ==
+                                  "dynamic" else "none")})
 

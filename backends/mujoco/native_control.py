@@ -6,7 +6,8 @@ raw C callback (MuJoCo's doc/python.rst, "Callbacks": the GIL is not acquired), 
 costs the forces' arithmetic instead of a Python call (about 3 us per stage before, 4 stages
 per step). The callback finds its inputs through the ``mjData*`` it is given: ``time`` and the
 array pointers at the offsets of :func:`.data_layout.data_layout`, and the forces' indices,
-geometry and parameters in ``userdata`` (layout in :mod:`.stage_forces`). It holds no address
+geometry and parameters in ``userdata`` (layout in :mod:`.stage_forces`); a model whose
+``nuserdata`` is not that block's size gets no force. It holds no address
 of its own, so one compiled callback serves every run, model and ``mjData`` of the process.
 
 The offsets are closure constants of the compiled function: numba's cache keys a closure by its
@@ -53,6 +54,17 @@ def _doubles(typingctx, address):
 
 
 @intrinsic
+def _ints(typingctx, address):
+    """``(int*) address``: to read an int field."""
+    sig = types.CPointer(types.intc)(types.uintp)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
 def _words(typingctx, address):
     """``(uintptr_t*) address``: to read a pointer field."""
     sig = types.CPointer(types.uintp)(types.uintp)
@@ -63,15 +75,22 @@ def _words(typingctx, address):
     return sig, codegen
 
 
-def _compile(offsets: tuple[int, int, int, int, int, int]):
-    o_time, o_qpos, o_qvel, o_qacc, o_qfrc, o_user = offsets
+def _compile(offsets: tuple[int, int, int, int, int, int, int]):
+    o_time, o_qpos, o_qvel, o_qacc, o_qfrc, o_user, o_nuser = offsets
 
     @cfunc(types.void(types.voidptr, types.voidptr), cache=True, error_model="numpy")
     def control(model, data):
+        # a model without pendulab's block (compiling a spec runs a forward pass; another
+        # library's model) gets no force
+        n_user = _ints(_address(model) + o_nuser)[0]
+        if n_user < U_P:
+            return
         base = _address(data)
         ud = _words(base + o_user)[0]
         head = carray(_doubles(ud), (U_P,))
-        n_p = int(head[U_SIZE]) - U_P
+        if int(head[U_SIZE]) != n_user:
+            return
+        n_p = n_user - U_P
         nq, nv = int(head[U_NQ]), int(head[U_NV])
         _stage_forces(_doubles(base + o_time)[0],
                       carray(_doubles(_words(base + o_qpos)[0]), (nq,)),

@@ -23,7 +23,10 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="1e-4" integrator="RK4" gravity="0 0 -9.81" solver="Newton"
           iterations="50" tolerance="1e-12">
-    <flag contact="disable"/>
+    <!-- nothing collides; every constraint (cable, rope, crank closure) couples the same
+         bodies, so they are one island: discovering it costs ~5 % of a step and changes
+         nothing but round-off -->
+    <flag contact="disable" island="disable"/>
   </option>
 
   <visual>
