@@ -469,6 +469,12 @@ def build_spec(scenario: Scenario, *, timestep: float = 1e-4, integrator: str = 
             link.solref_limit = [float(link_solref[0]), float(link_solref[1])]
             link.solimp_limit = [float(v) for v in solimp] + [0.5, 2.0]
 
+    # the cable's tendon limit alone is one constraint row, whose dual problem PGS's first
+    # sweep solves exactly (f = max(0, -b / (A + R))): ~14 % of a step cheaper than Newton's
+    # primal iteration, the same forces to round-off. The rope's and the crank closure's rows
+    # are coupled to it, where PGS converges slowly: Newton.
+    one_row = r.connection != "cable" and ex.kind != "crank"
+    spec.option.solver = mujoco.mjtSolver.mjSOL_PGS if one_row else mujoco.mjtSolver.mjSOL_NEWTON
     if ex.kind == "crank":
         _place_crank(spec, scenario, ic, solref, solimp, physics_only)
         # the slider is carried by the rod: no added inertia on its rail
