@@ -41,7 +41,10 @@ def userdata_size(p: np.ndarray) -> int:
 
 def fill_userdata(ud: np.ndarray, nq: int, nv: int, idx: np.ndarray, geo: np.ndarray,
                   p: np.ndarray) -> None:
-    """Write the layout above into ``ud`` (the model's ``nuserdata`` = :func:`userdata_size`)."""
+    """Write the layout above into ``ud`` (the model's ``nuserdata`` = :func:`userdata_size`).
+
+    ``mj_resetData`` zeroes ``userdata``: a reset run needs the block written again (the
+    native callback applies no force to a block whose size entry does not match)."""
     if ud.size != userdata_size(p):
         raise ValueError(f"userdata holds {ud.size} values, the forces need "
                          f"{userdata_size(p)}")
