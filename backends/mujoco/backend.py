@@ -25,6 +25,7 @@ equation with M's acceleration of the previous RK4 stage (a lag of half a step).
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -45,24 +46,29 @@ from pendulab.models.actuators.shared import ActuatorSet
 from pendulab.models.geometry import WorldState
 from pendulab.scenario import Scenario
 
+from .data_layout import data_layout
+from .native_control import control_callback
 from .options import ACCURATE_OPTIONS, OPTIONS, TIMESTEPS, spec_options
-from .rig import build_spec, compile_spec
-from .stage_forces import stage_forces
+from .rig import build_spec, compile_spec, initial_configuration, initial_qvel
+from .stage_forces import U_GEO, U_IDX, U_OUT, U_P, fill_userdata, stage_forces, userdata_size
 
 
 class _Forces:
-    """The scalar control callback: crank computed force, solenoid, pulley friction.
+    """pendulab's forces at every RK4 stage: crank computed force, solenoid, pulley friction.
 
-    Installed as ``mujoco.mjcb_control`` for the duration of a run that needs it
-    (:attr:`needed`); MuJoCo calls it at every RK4 stage with the stage's time and state. The
-    MjData arrays are cached views (their buffers never move), so each call is plain scalar
-    arithmetic.
+    What the forces need besides the state is written into ``data.userdata``
+    (:func:`.stage_forces.fill_userdata`). Without the crank the callback is the compiled
+    native one (:func:`.native_control.control_callback`), which reads that block through the
+    ``mjData*`` MuJoCo passes; in crank mode this object itself is the (Python) callback: the
+    servo's target is tabulated per output interval in numpy, then the same compiled stage
+    forces run on views of the block. Installed as ``mujoco.mjcb_control`` for the duration
+    of a run that needs it (:attr:`needed`).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
-                 opts: dict[str, Any]):
+                 opts: dict[str, Any], act: ActuatorSet):
         r = scenario.rig
-        self.act = ActuatorSet.from_scenario(scenario)
+        self.act = act
         self.M, self.g = float(r.M), float(r.g)
         w = float(opts["tracking_frequency"])
         self.kp, self.kd = w * w, 2.0 * w
@@ -97,13 +103,18 @@ class _Forces:
         self.t_base = 0.0
         self.half = 1.0
         self.loads = self.solenoid or self.friction
-        self.idx = np.array([self.q_M, self.v_M, self.q_s, self.v_s, self.q_x1, self.v_x1,
-                             self.q_z1, self.v_z1], dtype=np.int64)
-        self.geo = np.array([self.zM0, self.xs0, self.x10, self.z10, self.M, self.g,
-                             self.solenoid, self.friction, self.quasi_static], dtype=float)
-        self.p = np.ascontiguousarray(self.act.p, dtype=float)
+        idx = [self.q_M, self.v_M, self.q_s, self.v_s, self.q_x1, self.v_x1, self.q_z1,
+               self.v_z1]
+        geo = [self.zM0, self.xs0, self.x10, self.z10, self.M, self.g, self.solenoid,
+               self.friction, self.quasi_static]
+        ud = data.userdata
+        fill_userdata(ud, model.nq, model.nv, np.array(idx, float), np.array(geo, float),
+                      np.asarray(self.act.p, dtype=float))
+        self.idx, self.geo, self.p = ud[U_IDX:U_GEO], ud[U_GEO:U_OUT], ud[U_P:]
         #: [F_em (N), T_R (N)] of the last stage
-        self.out = np.zeros(2)
+        self.out = ud[U_OUT:U_P]
+        if self.needed and not self.crank:
+            data_layout().check(model, data)
 
     @property
     def F_em(self) -> float:
@@ -157,10 +168,13 @@ class Run:
     timestep: float
 
     @property
-    def callback(self) -> _Forces | None:
+    def callback(self) -> _Forces | ctypes._CFuncPtr | None:
         """What to install as ``mujoco.mjcb_control`` for this run: None when pendulab adds
-        no force (MuJoCo then steps in C from one output time to the next)."""
-        return self.forces if self.forces.needed else None
+        no force (MuJoCo then steps in C from one output time to the next), the native
+        callback without the crank, the Python one with it."""
+        if not self.forces.needed:
+            return None
+        return self.forces if self.forces.crank else control_callback()
 
     def advance(self, t_target: float) -> None:
         """Step to ``t_target`` (s) exactly: n equal steps no longer than the timestep."""
@@ -193,7 +207,8 @@ _BAD_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC,
 def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_state=None,
             t0: float | None = None, offscreen: tuple[int, int] | None = None,
             aspect: float = 4.0 / 3.0, physics_only: bool = False) -> Run:
-    """Build the model for ``scenario`` and set its initial state (keyframe ``initial``).
+    """Build the model for ``scenario`` and set its initial state (what the keyframe
+    ``initial`` of :func:`.rig.build_spec` holds, without the compile that keyframe costs).
 
     ``physics_only`` drops what only draws (geoms, cameras, lights: MuJoCo places every geom
     at every RK4 stage; nothing collides and the bodies carry explicit inertials, so the
@@ -201,16 +216,18 @@ def prepare(scenario: Scenario, opts: dict[str, Any] | None = None, *, initial_s
     if opts is None:
         opts = resolve_options(scenario, "mujoco", OPTIONS)
     spec = build_spec(scenario, initial_state=initial_state, t0=t0, offscreen=offscreen,
-                      aspect=aspect, **spec_options(opts))
-    if physics_only:
-        for element in [*spec.geoms, *spec.cameras, *spec.lights]:
-            spec.delete(element)
+                      aspect=aspect, physics_only=physics_only, keyframe=False,
+                      **spec_options(opts))
     spec.option.iterations = int(opts["iterations"])
     spec.option.tolerance = float(opts["tolerance"])
+    act = ActuatorSet.from_scenario(scenario)
+    spec.nuserdata = userdata_size(act.p)  # the forces' block (.stage_forces)
     model = compile_spec(spec)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
-    forces = _Forces(model, data, scenario, opts)
+    data = mujoco.MjData(model)  # qpos = qpos0: the bodies are placed at the initial state
+    ic = initial_configuration(scenario, initial_state, t0)
+    data.qvel[:] = initial_qvel(model, scenario, ic)
+    data.time = ic.t0
+    forces = _Forces(model, data, scenario, opts, act)
     return Run(scenario, opts, model, data, forces, float(opts["timestep"]))
 
 
@@ -305,58 +322,66 @@ class MujocoBackend(EngineBackend):
 
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
-        r = scenario.rig
         run = prepare(scenario, opts, initial_state=y0, t0=float(times[0]), physics_only=True)
-        sampler = _Sampler(run)
-        rows: list[np.ndarray] = []
-        tension: list[float] = []
-        F_em: list[float] = []
-        T_R: list[float] = []
-        status = "completed"
         previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(run.callback)
         try:
-            mujoco.mj_forward(run.model, run.data)
-            for k, t in enumerate(times):
-                if k:
-                    run.advance(float(t))
-                    if progress(float(t)):
-                        status = "budget_exceeded"
-                        break
-                if run.diverged():
-                    status = "diverged"
-                    break
-                row = sampler.read()
-                T = cable_tension(run.model, run.data)
-                # stop stepping at a bound: the model ends there, with the bound's status
-                # (row: X0, xM, zM, x1, z1, ...: model Y = -z)
-                why = l1_bound(math.hypot(row[3] - row[0], row[4]), -row[2], row[0],
-                               not T > 0.0, r)
-                if why:
-                    status = why
-                    break
-                rows.append(row)
-                tension.append(T)
-                F_em.append(run.forces.F_em)
-                T_R.append(run.forces.T_R)
+            return stepped(run, times, progress)
         finally:
             mujoco.set_mjcb_control(previous)
-        n = len(rows)
-        has_m2 = r.connection != "none"
-        world = (WorldState(**{k: v for k, v in sampler.columns(rows).items() if v is not None})
-                 if n else WorldState.empty(has_m2))
-        tension_a = np.asarray(tension, dtype=float)
-        return EngineRun(
-            times[:n], world, tension_a, np.asarray(T_R, dtype=float),
-            np.asarray(F_em, dtype=float), ~(tension_a > 0.0), status,
-            attrs={"engine_cable": "tension-only tendon limit (slack where it carries no "
-                                   "tension, also for cable = 'bilateral')",
-                   "timestep": float(opts["timestep"]), "integrator": opts["integrator"],
-                   "solref": list(spec_options(opts)["solref"]),
-                   "link_solref": list(spec_options(opts)["link_solref"]),
-                   "solimp": list(opts["solimp"]),
-                   "tracking_frequency": float(opts["tracking_frequency"]),
-                   "normal_tension_lag": ("half an RK4 step (M's acceleration of the previous "
-                                          "stage)" if scenario.friction.normal_tension ==
-                                          "dynamic" else "none")})
+
+
+def stepped(run: Run, times: np.ndarray, progress: Progress) -> EngineRun:
+    """Step the prepared ``run`` over the output times ``times`` (s, ``times[0]`` its start),
+    sampling at each; the caller has installed ``run.callback`` (or, for runs on several
+    threads, the native callback every one of them uses)."""
+    scenario, opts = run.scenario, run.opts
+    r = scenario.rig
+    sampler = _Sampler(run)
+    rows: list[np.ndarray] = []
+    tension: list[float] = []
+    F_em: list[float] = []
+    T_R: list[float] = []
+    status = "completed"
+    mujoco.mj_forward(run.model, run.data)
+    for k, t in enumerate(times):
+        if k:
+            run.advance(float(t))
+            if progress(float(t)):
+                status = "budget_exceeded"
+                break
+        if run.diverged():
+            status = "diverged"
+            break
+        row = sampler.read()
+        T = cable_tension(run.model, run.data)
+        # stop stepping at a bound: the model ends there, with the bound's status
+        # (row: X0, xM, zM, x1, z1, ...: model Y = -z)
+        why = l1_bound(math.hypot(row[3] - row[0], row[4]), -row[2], row[0],
+                       not T > 0.0, r)
+        if why:
+            status = why
+            break
+        rows.append(row)
+        tension.append(T)
+        F_em.append(run.forces.F_em)
+        T_R.append(run.forces.T_R)
+    n = len(rows)
+    has_m2 = r.connection != "none"
+    world = (WorldState(**{k: v for k, v in sampler.columns(rows).items() if v is not None})
+         if n else WorldState.empty(has_m2))
+    tension_a = np.asarray(tension, dtype=float)
+    return EngineRun(
+    times[:n], world, tension_a, np.asarray(T_R, dtype=float),
+    np.asarray(F_em, dtype=float), ~(tension_a > 0.0), status,
+    attrs={"engine_cable": "tension-only tendon limit (slack where it carries no "
+                           "tension, also for cable = 'bilateral')",
+           "timestep": float(opts["timestep"]), "integrator": opts["integrator"],
+           "solref": list(spec_options(opts)["solref"]),
+           "link_solref": list(spec_options(opts)["link_solref"]),
+           "solimp": list(opts["solimp"]),
+           "tracking_frequency": float(opts["tracking_frequency"]),
+           "normal_tension_lag": ("half an RK4 step (M's acceleration of the previous "
+                                  "stage)" if scenario.friction.normal_tension ==
+                                  "dynamic" else "none")})
 
