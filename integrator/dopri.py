@@ -188,7 +188,7 @@ def _rms(x: np.ndarray) -> float:
     return np.sqrt(s) / x.size**0.5
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _copy(dst: np.ndarray, src: np.ndarray) -> None:
     """``dst[:] = src`` (equal sizes) as a loop: the same values, without numba's
     slice-assignment shape check, whose error message alone (string formatting) took ~3 s of
@@ -197,7 +197,7 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
         dst[i] = src[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _all_finite(x: np.ndarray) -> bool:
     for v in x:
         if not np.isfinite(v):
@@ -205,7 +205,7 @@ def _all_finite(x: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _atol_at(atol: np.ndarray, j: int) -> float:
     return atol[0] if atol.size == 1 else atol[j]
 
@@ -251,6 +251,55 @@ def _stage_state(K, A, s, y, h, out):
             if a != 0.0:
                 acc += a * K[m, j]
         out[j] = y[j] + acc * h
+
+
+# The Dormand-Prince 5(4) tableau as module globals: numba freezes global arrays into the
+# compiled code, so LLVM unrolls the stage sums and drops the zero coefficients at compile
+# time (the kernel's tableau is otherwise a run-time array, its zero tests run-time branches).
+_D5_A = tab.DOPRI5_A
+_D5_B = tab.DOPRI5_B
+_D5_C = tab.DOPRI5_C
+_D5_E = tab.DOPRI5_E
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _dopri5_stages(rhs, p, mode, t, t_new, h, y, K, work, y_new):
+    """Stages 2-6, y_new and f(t_new, y_new) (into K[6]) of one Dormand-Prince 5(4) step:
+    the generic stage loop's operations in its order (the same bits), on constant
+    coefficients."""
+    n = y.size
+    for s in range(1, 6):
+        for j in range(n):
+            acc = 0.0
+            for m in range(s):
+                if _D5_A[s, m] != 0.0:
+                    acc += _D5_A[s, m] * K[m, j]
+            work[j] = y[j] + acc * h
+        rhs(t + _D5_C[s] * h, work, p, mode, K[s])
+    for j in range(n):
+        acc = 0.0
+        for m in range(6):
+            if _D5_B[m] != 0.0:
+                acc += K[m, j] * _D5_B[m]
+        y_new[j] = y[j] + h * acc
+    rhs(t_new, y_new, p, mode, K[6])  # t_new, not t + h: they differ in the last bit
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _dopri5_error_norm(K, y, y_new, h, rtol, atol):
+    """scipy's RMS error norm of a Dormand-Prince 5(4) step, the generic loop's operations on
+    constant weights."""
+    n = y.size
+    s2 = 0.0
+    for j in range(n):
+        scale = _atol_at(atol, j) + max(abs(y[j]), abs(y_new[j])) * rtol
+        e = 0.0
+        for m in range(7):
+            if _D5_E[m] != 0.0:
+                e += K[m, j] * _D5_E[m]
+        e = e * h / scale
+        s2 += e * e
+    return np.sqrt(s2) / n**0.5
 
 
 @njit(cache=True, error_model="numpy")
@@ -507,32 +556,26 @@ def _integrate_impl(
             h = t_new - t
             h_abs = abs(h)
 
-            for s in range(1, n_stages):
-                _stage_state(K, A, s, y, h, work)
-                rhs(t + C[s] * h, work, p, mode, K[s])
-            for j in range(n):
-                acc = 0.0
-                for m in range(n_stages):
-                    if B[m] != 0.0:
-                        acc += K[m, j] * B[m]
-                y_new[j] = y[j] + h * acc
-            rhs(t_new, y_new, p, mode, K[n_stages])
+            if method_code == DOPRI5:
+                _dopri5_stages(rhs, p, mode, t, t_new, h, y, K, work, y_new)
+            else:
+                for s in range(1, n_stages):
+                    _stage_state(K, A, s, y, h, work)
+                    rhs(t + C[s] * h, work, p, mode, K[s])
+                for j in range(n):
+                    acc = 0.0
+                    for m in range(n_stages):
+                        if B[m] != 0.0:
+                            acc += K[m, j] * B[m]
+                    y_new[j] = y[j] + h * acc
+                rhs(t_new, y_new, p, mode, K[n_stages])
             n_rhs += n_stages
 
             finite = _all_finite(y_new) and _all_finite(K[n_stages])
             error_norm = np.inf
             if finite:
-                if error_kind == _ERROR_PLAIN:
-                    s2 = 0.0
-                    for j in range(n):
-                        scale = _atol_at(atol, j) + max(abs(y[j]), abs(y_new[j])) * rtol
-                        e = 0.0
-                        for m in range(n_stages + 1):
-                            if E[m] != 0.0:
-                                e += K[m, j] * E[m]
-                        e = e * h / scale
-                        s2 += e * e
-                    error_norm = np.sqrt(s2) / n**0.5
+                if error_kind == _ERROR_PLAIN:  # Dormand-Prince 5(4), the only plain estimate
+                    error_norm = _dopri5_error_norm(K, y, y_new, h, rtol, atol)
                 else:
                     e5_2 = 0.0
                     e3_2 = 0.0

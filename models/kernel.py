@@ -195,7 +195,7 @@ def _rhs_analysis_arrays(t, y, p, dydt):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3):
     """dy/dt of the spring link from its mass matrix (the generated scalars, structural zeros
     put back) and right-hand side: ``linalg.lu_solve4``, the array form's pivots and
@@ -275,9 +275,10 @@ def reference_functions(p: np.ndarray) -> tuple:
     only the ones it is handed."""
     if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
         return rhs, events, jump, diagnostics
-    f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
     jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
-    return f, events_smooth, jump_f, diagnostics_smooth
+    if p[P.ANALYSIS_PATH] == 1.0:
+        return analysis_rhs(p), events_analysis, jump_f, diagnostics_smooth
+    return rhs_smooth, events_smooth, jump_f, diagnostics_smooth
 
 
 @njit(cache=True, error_model="numpy")
@@ -287,6 +288,20 @@ def slider_position(t, p):
         return p[P.EXC_PRM] * math.sin(p[P.EXC_PRM + 1] * t + p[P.EXC_PRM + 2])
     X0, _, _ = excitation(t, p)
     return X0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def upper_bound_gap(t, y, p):
+    """The taut upper-bound event's value (m): Ln - s - X0 - l1, or, for the sine slider
+    while l1 stays more than its amplitude f0 below Ln - s, the smaller positive
+    Ln - s - f0 - l1. Same sign and same zero either way (|X0| <= f0), so the event fires at
+    the same time; the bound is far in every sweep, and the sine was half of what the events
+    cost per step (~50 of ~95 ns)."""
+    if int(p[P.EXC_KIND]) == 1:
+        margin = p[P.LN] - p[P.S] - abs(p[P.EXC_PRM]) - y[0]
+        if margin > 0.0:
+            return margin
+    return p[P.LN] - p[P.S] - slider_position(t, p) - y[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -461,7 +476,7 @@ def _rhs(t, y, p, mode, dydt, exact):
         dydt[iz + 1] = lugre_zdot(y[iz + 1], v2, p[P.MU2], p)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def section_value(y, p):
     """The Poincare hyperplane's value n . y - c (1.0, never zero, when no section is set)."""
     if p[P.SECTION_ON] != 1.0:
@@ -484,16 +499,30 @@ def events_smooth(t, y, p, mode, g):
 
 
 @njit(cache=True, error_model="numpy")
+def events_analysis(t, y, p, mode, g):
+    """:func:`events` on the analysis path (``p[ANALYSIS_PATH] = 1``: smooth friction,
+    bilateral cable, no m1-m2 rope, so the mode stays 0 and only the l1 bounds and the
+    section can fire): the values :func:`events_smooth` writes there, in one function
+    without array-taking calls, whose reference counting was most of its cost."""
+    g[0] = y[0] - p[P.L1_MIN]
+    g[1] = upper_bound_gap(t, y, p)
+    g[2] = 1.0
+    g[3] = section_value(y, p)
+    g[4] = 1.0
+    g[5] = 1.0
+    g[EV_LINK] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
 def _events(t, y, p, mode, g, exact):
-    X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
         g[1] = yM  # M reaches its pulley
         # slack path length deficit: becomes zero (decreasing) when the cable re-tensions
-        g[2] = p[P.LN] - (yM + p[P.S] + X0 + y[0])
+        g[2] = p[P.LN] - (yM + p[P.S] + slider_position(t, p) + y[0])
     else:
-        g[1] = p[P.LN] - p[P.S] - X0 - y[0]
+        g[1] = upper_bound_gap(t, y, p)
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
             if exact is not None:
                 _ss_events(t, y, p, mode, g)
