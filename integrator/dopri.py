@@ -286,9 +286,10 @@ def _dopri5_stages(rhs, p, mode, t, t_new, h, y, K, work, y_new):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dopri5_error_norm(K, y, y_new, h, rtol, atol):
+def _dopri5_error_norm(K, y, y_new, h, rtol, atol, root_n):
     """scipy's RMS error norm of a Dormand-Prince 5(4) step, the generic loop's operations on
-    constant weights."""
+    constant weights; ``root_n`` = ``y.size ** 0.5``, computed once per run (a pow call per
+    step otherwise)."""
     n = y.size
     s2 = 0.0
     for j in range(n):
@@ -299,7 +300,7 @@ def _dopri5_error_norm(K, y, y_new, h, rtol, atol):
                 e += K[m, j] * _D5_E[m]
         e = e * h / scale
         s2 += e * e
-    return np.sqrt(s2) / n**0.5
+    return np.sqrt(s2) / root_n
 
 
 @njit(cache=True, error_model="numpy")
@@ -474,6 +475,7 @@ def _integrate_impl(
     n_ext = A.shape[0]
     n_coef = Pd.shape[1] if dense_kind == _DENSE_POWERS else Pd.shape[0] + 3
     error_exponent = -1.0 / (error_order + 1)
+    root_n = n**0.5
     if not max_step > 0.0:
         max_step = np.inf
 
@@ -575,7 +577,7 @@ def _integrate_impl(
             error_norm = np.inf
             if finite:
                 if error_kind == _ERROR_PLAIN:  # Dormand-Prince 5(4), the only plain estimate
-                    error_norm = _dopri5_error_norm(K, y, y_new, h, rtol, atol)
+                    error_norm = _dopri5_error_norm(K, y, y_new, h, rtol, atol, root_n)
                 else:
                     e5_2 = 0.0
                     e3_2 = 0.0

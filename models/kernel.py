@@ -196,19 +196,22 @@ def _rhs_analysis_arrays(t, y, p, dydt):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3):
-    """dy/dt of the spring link from its mass matrix (the generated scalars, structural zeros
-    put back) and right-hand side: ``linalg.lu_solve4``, the array form's pivots and
-    operations, so the same bits."""
+def _spring_rates(dydt, n, l1d, l2d, phi1d, phi2d, a00, a01, a03, a11, a12, a22, a23, a33,
+                  b0, b1, b2, b3):
+    """dy/dt (n components) of the spring link from the rates, its mass matrix (the generated
+    scalars, structural zeros put back) and right-hand side: ``linalg.lu_solve4``, the array
+    form's pivots and operations, so the same bits. Takes the rates as scalars: the callers
+    read y and p once at their top, so numba's reference counting of those arrays pairs up
+    within one block and is pruned (it was a quarter of the integrator's time)."""
     x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
                                a03, 0.0, a23, a33, b0, b1, b2, b3)
     if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
         for i in range(8):
             dydt[i] = np.nan
     else:
-        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[0], dydt[1], dydt[2], dydt[3] = l1d, l2d, phi1d, phi2d
         dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
-    for i in range(8, y.size):
+    for i in range(8, n):
         dydt[i] = 0.0
 
 
@@ -227,7 +230,8 @@ def _rhs_analysis_spring(t, y, p, dydt):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
-    _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3)
+    _spring_rates(dydt, y.size, y[4], y[5], y[6], y[7], a00, a01, a03, a11, a12, a22, a23, a33,
+                  b0, b1, b2, b3)
 
 
 @njit(cache=True, error_model="numpy")
@@ -243,16 +247,20 @@ def rhs_analysis_sine_tanh(t, y, p, mode, dydt):
     X0d = f0 * w * math.cos(ph)
     X0dd = -f0 * w * w * math.sin(ph)
     eps, mu1, mu2 = p[P.EPS], p[P.MU1], p[P.MU2]
-    f1 = mu1 * math.tanh((p[P.CS] * X0d + y[4]) / eps)
-    f2 = mu2 * math.tanh(y[4] / eps)
-    M = p[P.M]
-    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    # y and p read here, in one block (see _spring_rates); the branch below only on scalars
+    l1, l2, phi1, phi2, l1d, l2d, phi1d, phi2d = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
+    n = y.size
+    M, m1, m2, l20, k, c, g = p[P.M], p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
+    s, Ln, nd, cs, pd1, pd2 = p[P.S], p[P.LN], p[P.ND], p[P.CS], p[P.D1], p[P.D2]
+    f1 = mu1 * math.tanh((cs * X0d + l1d) / eps)
+    f2 = mu2 * math.tanh(l1d / eps)
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (pd1, pd2)  # as _eom
     (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
      b0, b1, b2, b3) = eom_spring_scalars(
-        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, 0.0, f1, f2, M,
-        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
-        p[P.ND], p[P.CS])
-    _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3)
+        l1, l2, phi1, phi2, l1d, l2d, phi1d, phi2d, X0d, X0dd, 0.0, f1, f2, M, m1, m2, l20,
+        k, c, g, s, Ln, d1, d2, nd, cs)
+    _spring_rates(dydt, n, l1d, l2d, phi1d, phi2d, a00, a01, a03, a11, a12, a22, a23, a33,
+                  b0, b1, b2, b3)
 
 
 def analysis_rhs(p: np.ndarray):
