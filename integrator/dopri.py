@@ -11,6 +11,13 @@ cancellation that numpy's BLAS adds up in another order. DOP853 skips the 3 dens
 steps whose only output is the step end. Tableaus are data (``tableaus.py``); there is one
 stepping kernel. Integration runs forward in time only.
 
+Dormand-Prince 5(4)'s stages and error norm run on its tableau frozen into the compiled code
+(``_dopri5_stages``, ``_dopri5_error_norm``: the generic loop's operations in its order, so the
+same bits), and the helpers of the step loop are inlined by numba (``inline="always"``): a
+numba function that takes arrays counts references to them on entry and exit with atomic
+instructions that LLVM could not prune across the integrator's calls, and those were about a
+quarter of a Fig. 9 run's time (``perf`` on ``benchmarks/sweep_speed.py --cpu``).
+
 The system is three numba-jitted functions (module-level ``@njit(cache=True)`` functions; the
 project compiles everything with ``error_model="numpy"``: IEEE division, no exceptions)::
 

@@ -143,3 +143,38 @@ def test_scalar_spring_jacobian_is_bit_identical_to_the_array_form():
         K._jacobian_arrays(t, y, p, Jref, qref)
         np.testing.assert_array_equal(J, Jref)
         np.testing.assert_array_equal(q, qref)
+
+
+@pytest.mark.parametrize("section", [False, True])
+def test_analysis_events_write_what_the_smooth_events_write(section):
+    # the upper-bound value may be the cheaper Ln - s - f0 - l1 far from the bound: the same
+    # sign there, and the exact value (so the same zero) within f0 of it
+    sc = load_scenario("fig09_bifurcation")
+    p = pack(sc).p
+    p[P.ANALYSIS_PATH] = 1.0
+    if section:
+        p[P.SECTION_ON], p[P.SECTION_OFFSET] = 1.0, 0.3
+        p[P.SECTION_NORMAL:P.SECTION_NORMAL + 8] = np.linspace(-1.0, 1.0, 8)
+    _, events, _, _ = K.reference_functions(p)
+    assert events is K.events_analysis
+    top = p[P.LN] - p[P.S]
+    f0 = p[P.EXC_PRM]
+    rng = np.random.default_rng(5)
+    near = 0
+    for i in range(3000):
+        y = np.array(sc.initial_state(), dtype=float) + 0.3 * rng.standard_normal(8)
+        if i % 2:  # m1 within a few f0 of the upper bound
+            y[0] = top + f0 * rng.uniform(-3.0, 3.0)
+        t = float(rng.uniform(0.0, 1000.0))
+        g_fast, g_ref = np.full(K.N_EVENTS, np.nan), np.full(K.N_EVENTS, np.nan)
+        K.events_analysis(t, y, p, 0, g_fast)
+        K.events_smooth(t, y, p, 0, g_ref)
+        up = K.EV_L1_UPPER
+        others = [k for k in range(K.N_EVENTS) if k != up]
+        np.testing.assert_array_equal(g_fast[others], g_ref[others])
+        assert np.sign(g_fast[up]) == np.sign(g_ref[up])
+        assert 0.0 < g_fast[up] <= g_ref[up] or g_fast[up] == g_ref[up]
+        if y[0] > top - f0:
+            near += 1
+            assert g_fast[up] == g_ref[up]
+    assert near > 500
