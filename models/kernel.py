@@ -299,6 +299,16 @@ def slider_position(t, p):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _sine_upper_gap(t, l1, top, f0, w, th):
+    """:func:`upper_bound_gap` of the sine slider X0 = f0 sin(w t + th), from scalars
+    (``top`` = Ln - s)."""
+    margin = top - abs(f0) - l1
+    if margin > 0.0:
+        return margin
+    return top - f0 * math.sin(w * t + th) - l1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def upper_bound_gap(t, y, p):
     """The taut upper-bound event's value (m): Ln - s - X0 - l1, or, for the sine slider
     while l1 stays more than its amplitude f0 below Ln - s, the smaller positive
@@ -306,9 +316,8 @@ def upper_bound_gap(t, y, p):
     the same time; the bound is far in every sweep, and the sine was half of what the events
     cost per step (~50 of ~95 ns)."""
     if int(p[P.EXC_KIND]) == 1:
-        margin = p[P.LN] - p[P.S] - abs(p[P.EXC_PRM]) - y[0]
-        if margin > 0.0:
-            return margin
+        return _sine_upper_gap(t, y[0], p[P.LN] - p[P.S], p[P.EXC_PRM], p[P.EXC_PRM + 1],
+                               p[P.EXC_PRM + 2])
     return p[P.LN] - p[P.S] - slider_position(t, p) - y[0]
 
 
@@ -510,12 +519,32 @@ def events_smooth(t, y, p, mode, g):
 def events_analysis(t, y, p, mode, g):
     """:func:`events` on the analysis path (``p[ANALYSIS_PATH] = 1``: smooth friction,
     bilateral cable, no m1-m2 rope, so the mode stays 0 and only the l1 bounds and the
-    section can fire): the values :func:`events_smooth` writes there, in one function
-    without array-taking calls, whose reference counting was most of its cost."""
-    g[0] = y[0] - p[P.L1_MIN]
-    g[1] = upper_bound_gap(t, y, p)
+    section can fire): the values :func:`events_smooth` writes there. y and p are read once
+    at the top and the section's sum is written out (:func:`section_value`'s operations), so
+    numba's atomic reference counts of the arrays pair up in one block and are pruned (they
+    were most of this function's cost)."""
+    l1 = y[0]
+    l1_min, top, sine = p[P.L1_MIN], p[P.LN] - p[P.S], int(p[P.EXC_KIND]) == 1
+    f0, w, th = p[P.EXC_PRM], p[P.EXC_PRM + 1], p[P.EXC_PRM + 2]
+    on = p[P.SECTION_ON] == 1.0
+    n = P.SECTION_NORMAL
+    acc = -p[P.SECTION_OFFSET]
+    acc += p[n] * y[0]
+    acc += p[n + 1] * y[1]
+    acc += p[n + 2] * y[2]
+    acc += p[n + 3] * y[3]
+    acc += p[n + 4] * y[4]
+    acc += p[n + 5] * y[5]
+    acc += p[n + 6] * y[6]
+    acc += p[n + 7] * y[7]
+    if sine:
+        gap = _sine_upper_gap(t, l1, top, f0, w, th)
+    else:
+        gap = top - slider_position(t, p) - l1
+    g[0] = l1 - l1_min
+    g[1] = gap
     g[2] = 1.0
-    g[3] = section_value(y, p)
+    g[3] = acc if on else 1.0
     g[4] = 1.0
     g[5] = 1.0
     g[EV_LINK] = 1.0
