@@ -12,11 +12,11 @@ steps whose only output is the step end. Tableaus are data (``tableaus.py``); th
 stepping kernel. Integration runs forward in time only.
 
 Dormand-Prince 5(4)'s stages and error norm run on its tableau frozen into the compiled code
-(``_dopri5_stages``, ``_dopri5_error_norm``: the generic loop's operations in its order, so the
-same bits), and the helpers of the step loop are inlined by numba (``inline="always"``): a
-numba function that takes arrays counts references to them on entry and exit with atomic
-instructions that LLVM could not prune across the integrator's calls, and those were about a
-quarter of a Fig. 9 run's time (``perf`` on ``benchmarks/sweep_speed.py --cpu``).
+(the generic loop's operations in its order, so the same bits), written out in the step loop
+with its error norm and copies: a numba function that takes arrays, even one numba inlines,
+counts references to them on entry and exit with atomic instructions that LLVM could not
+prune across the integrator's calls, and those were about a quarter of a Fig. 9 run's time
+(``perf`` on ``benchmarks/sweep_speed.py --cpu``).
 
 The system is three numba-jitted functions (module-level ``@njit(cache=True)`` functions; the
 project compiles everything with ``error_model="numpy"``: IEEE division, no exceptions)::
@@ -269,47 +269,6 @@ _D5_C = tab.DOPRI5_C
 _D5_E = tab.DOPRI5_E
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _dopri5_stages(rhs, p, mode, t, t_new, h, y, K, work, y_new):
-    """Stages 2-6, y_new and f(t_new, y_new) (into K[6]) of one Dormand-Prince 5(4) step:
-    the generic stage loop's operations in its order (the same bits), on constant
-    coefficients."""
-    n = y.size
-    for s in range(1, 6):
-        for j in range(n):
-            acc = 0.0
-            for m in range(s):
-                if _D5_A[s, m] != 0.0:
-                    acc += _D5_A[s, m] * K[m, j]
-            work[j] = y[j] + acc * h
-        rhs(t + _D5_C[s] * h, work, p, mode, K[s])
-    for j in range(n):
-        acc = 0.0
-        for m in range(6):
-            if _D5_B[m] != 0.0:
-                acc += K[m, j] * _D5_B[m]
-        y_new[j] = y[j] + h * acc
-    rhs(t_new, y_new, p, mode, K[6])  # t_new, not t + h: they differ in the last bit
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _dopri5_error_norm(K, y, y_new, h, rtol, atol, root_n):
-    """scipy's RMS error norm of a Dormand-Prince 5(4) step, the generic loop's operations on
-    constant weights; ``root_n`` = ``y.size ** 0.5``, computed once per run (a pow call per
-    step otherwise)."""
-    n = y.size
-    s2 = 0.0
-    for j in range(n):
-        scale = _atol_at(atol, j) + max(abs(y[j]), abs(y_new[j])) * rtol
-        e = 0.0
-        for m in range(7):
-            if _D5_E[m] != 0.0:
-                e += K[m, j] * _D5_E[m]
-        e = e * h / scale
-        s2 += e * e
-    return np.sqrt(s2) / root_n
-
-
 @njit(cache=True, error_model="numpy")
 def _build_dense(rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t_old, h, y_old, y_new, work, F):
     """Fill F with the step's interpolation coefficients; returns the RHS calls it made."""
@@ -483,6 +442,8 @@ def _integrate_impl(
     n_coef = Pd.shape[1] if dense_kind == _DENSE_POWERS else Pd.shape[0] + 3
     error_exponent = -1.0 / (error_order + 1)
     root_n = n**0.5
+    atol_scalar = atol.size == 1
+    atol_0 = atol[0]
     if not max_step > 0.0:
         max_step = np.inf
 
@@ -566,7 +527,25 @@ def _integrate_impl(
             h_abs = abs(h)
 
             if method_code == DOPRI5:
-                _dopri5_stages(rhs, p, mode, t, t_new, h, y, K, work, y_new)
+                # Dormand-Prince 5(4) on its constant tableau, the generic loop's operations in
+                # its order (the same bits); written out here, as the error norm and the copies
+                # below: a call, even one numba inlines, counts references to its array
+                # arguments with atomic instructions at every step
+                for s in range(1, 6):
+                    for j in range(n):
+                        acc = 0.0
+                        for m in range(s):
+                            if _D5_A[s, m] != 0.0:
+                                acc += _D5_A[s, m] * K[m, j]
+                        work[j] = y[j] + acc * h
+                    rhs(t + _D5_C[s] * h, work, p, mode, K[s])
+                for j in range(n):
+                    acc = 0.0
+                    for m in range(6):
+                        if _D5_B[m] != 0.0:
+                            acc += K[m, j] * _D5_B[m]
+                    y_new[j] = y[j] + h * acc
+                rhs(t_new, y_new, p, mode, K[6])  # t_new, not t + h: they differ in the last bit
             else:
                 for s in range(1, n_stages):
                     _stage_state(K, A, s, y, h, work)
@@ -580,11 +559,24 @@ def _integrate_impl(
                 rhs(t_new, y_new, p, mode, K[n_stages])
             n_rhs += n_stages
 
-            finite = _all_finite(y_new) and _all_finite(K[n_stages])
+            finite = True
+            for j in range(n):
+                if not (np.isfinite(y_new[j]) and np.isfinite(K[n_stages, j])):
+                    finite = False
             error_norm = np.inf
             if finite:
                 if error_kind == _ERROR_PLAIN:  # Dormand-Prince 5(4), the only plain estimate
-                    error_norm = _dopri5_error_norm(K, y, y_new, h, rtol, atol, root_n)
+                    s2 = 0.0
+                    for j in range(n):
+                        a_j = atol_0 if atol_scalar else atol[j]
+                        scale = a_j + max(abs(y[j]), abs(y_new[j])) * rtol
+                        e = 0.0
+                        for m in range(7):
+                            if _D5_E[m] != 0.0:
+                                e += K[m, j] * _D5_E[m]
+                        e = e * h / scale
+                        s2 += e * e
+                    error_norm = np.sqrt(s2) / root_n  # root_n once per run: no pow per step
                 else:
                     e5_2 = 0.0
                     e3_2 = 0.0
@@ -673,7 +665,8 @@ def _integrate_impl(
                     event_k = k
                     t_seg = t_root
         if event_k < 0 or t_seg == t_new:
-            _copy(y_seg, y_new)
+            for j in range(n):
+                y_seg[j] = y_new[j]
         elif t_seg == t:
             _copy(y_seg, y)
         else:
@@ -694,9 +687,11 @@ def _integrate_impl(
 
         if event_k < 0:
             t = t_new
-            _copy(y, y_new)
-            _copy(K[0], K[n_stages])
-            _copy(g_old, g_new)
+            for j in range(n):
+                y[j] = y_new[j]
+                K[0, j] = K[n_stages, j]
+            for k in range(n_events):
+                g_old[k] = g_new[k]
             continue
 
         if n_ev < cap:
