@@ -195,7 +195,7 @@ def _rms(x: np.ndarray) -> float:
     return np.sqrt(s) / x.size**0.5
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _copy(dst: np.ndarray, src: np.ndarray) -> None:
     """``dst[:] = src`` (equal sizes) as a loop: the same values, without numba's
     slice-assignment shape check, whose error message alone (string formatting) took ~3 s of
@@ -204,7 +204,7 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
         dst[i] = src[i]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _all_finite(x: np.ndarray) -> bool:
     for v in x:
         if not np.isfinite(v):
@@ -212,7 +212,7 @@ def _all_finite(x: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _atol_at(atol: np.ndarray, j: int) -> float:
     return atol[0] if atol.size == 1 else atol[j]
 
