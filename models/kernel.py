@@ -195,20 +195,23 @@ def _rhs_analysis_arrays(t, y, p, dydt):
 
 
 
-@njit(cache=True, error_model="numpy")
-def _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3):
-    """dy/dt of the spring link from its mass matrix (the generated scalars, structural zeros
-    put back) and right-hand side: ``linalg.lu_solve4``, the array form's pivots and
-    operations, so the same bits."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _spring_rates(dydt, n, l1d, l2d, phi1d, phi2d, a00, a01, a03, a11, a12, a22, a23, a33,
+                  b0, b1, b2, b3):
+    """dy/dt (n components) of the spring link from the rates, its mass matrix (the generated
+    scalars, structural zeros put back) and right-hand side: ``linalg.lu_solve4``, the array
+    form's pivots and operations, so the same bits. Takes the rates as scalars: the callers
+    read y and p once at their top, so numba's reference counting of those arrays pairs up
+    within one block and is pruned (it was a quarter of the integrator's time)."""
     x0, x1, x2, x3 = lu_solve4(a00, a01, 0.0, a03, a01, a11, a12, 0.0, 0.0, a12, a22, a23,
                                a03, 0.0, a23, a33, b0, b1, b2, b3)
     if np.isnan(x0) and np.isnan(x3):  # a zero pivot: all NaN, as the array form
         for i in range(8):
             dydt[i] = np.nan
     else:
-        dydt[0], dydt[1], dydt[2], dydt[3] = y[4], y[5], y[6], y[7]
+        dydt[0], dydt[1], dydt[2], dydt[3] = l1d, l2d, phi1d, phi2d
         dydt[4], dydt[5], dydt[6], dydt[7] = x0, x1, x2, x3
-    for i in range(8, y.size):
+    for i in range(8, n):
         dydt[i] = 0.0
 
 
@@ -227,7 +230,8 @@ def _rhs_analysis_spring(t, y, p, dydt):
         y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
         p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
         p[P.ND], p[P.CS])
-    _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3)
+    _spring_rates(dydt, y.size, y[4], y[5], y[6], y[7], a00, a01, a03, a11, a12, a22, a23, a33,
+                  b0, b1, b2, b3)
 
 
 @njit(cache=True, error_model="numpy")
@@ -243,16 +247,20 @@ def rhs_analysis_sine_tanh(t, y, p, mode, dydt):
     X0d = f0 * w * math.cos(ph)
     X0dd = -f0 * w * w * math.sin(ph)
     eps, mu1, mu2 = p[P.EPS], p[P.MU1], p[P.MU2]
-    f1 = mu1 * math.tanh((p[P.CS] * X0d + y[4]) / eps)
-    f2 = mu2 * math.tanh(y[4] / eps)
-    M = p[P.M]
-    d1, d2 = (0.0, 0.0) if M == 0.0 else (p[P.D1], p[P.D2])  # as _eom
+    # y and p read here, in one block (see _spring_rates); the branch below only on scalars
+    l1, l2, phi1, phi2, l1d, l2d, phi1d, phi2d = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
+    n = y.size
+    M, m1, m2, l20, k, c, g = p[P.M], p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
+    s, Ln, nd, cs, pd1, pd2 = p[P.S], p[P.LN], p[P.ND], p[P.CS], p[P.D1], p[P.D2]
+    f1 = mu1 * math.tanh((cs * X0d + l1d) / eps)
+    f2 = mu2 * math.tanh(l1d / eps)
+    d1, d2 = (0.0, 0.0) if M == 0.0 else (pd1, pd2)  # as _eom
     (a00, a01, _, a03, a11, a12, _, a22, a23, a33,
      b0, b1, b2, b3) = eom_spring_scalars(
-        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, 0.0, f1, f2, M,
-        p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
-        p[P.ND], p[P.CS])
-    _spring_rates(y, dydt, a00, a01, a03, a11, a12, a22, a23, a33, b0, b1, b2, b3)
+        l1, l2, phi1, phi2, l1d, l2d, phi1d, phi2d, X0d, X0dd, 0.0, f1, f2, M, m1, m2, l20,
+        k, c, g, s, Ln, d1, d2, nd, cs)
+    _spring_rates(dydt, n, l1d, l2d, phi1d, phi2d, a00, a01, a03, a11, a12, a22, a23, a33,
+                  b0, b1, b2, b3)
 
 
 def analysis_rhs(p: np.ndarray):
@@ -275,9 +283,10 @@ def reference_functions(p: np.ndarray) -> tuple:
     only the ones it is handed."""
     if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
         return rhs, events, jump, diagnostics
-    f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
     jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
-    return f, events_smooth, jump_f, diagnostics_smooth
+    if p[P.ANALYSIS_PATH] == 1.0:
+        return analysis_rhs(p), events_analysis, jump_f, diagnostics_smooth
+    return rhs_smooth, events_smooth, jump_f, diagnostics_smooth
 
 
 @njit(cache=True, error_model="numpy")
@@ -287,6 +296,29 @@ def slider_position(t, p):
         return p[P.EXC_PRM] * math.sin(p[P.EXC_PRM + 1] * t + p[P.EXC_PRM + 2])
     X0, _, _ = excitation(t, p)
     return X0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sine_upper_gap(t, l1, top, f0, w, th):
+    """:func:`upper_bound_gap` of the sine slider X0 = f0 sin(w t + th), from scalars
+    (``top`` = Ln - s)."""
+    margin = top - abs(f0) - l1
+    if margin > 0.0:
+        return margin
+    return top - f0 * math.sin(w * t + th) - l1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def upper_bound_gap(t, y, p):
+    """The taut upper-bound event's value (m): Ln - s - X0 - l1, or, for the sine slider
+    while l1 stays more than its amplitude f0 below Ln - s, the smaller positive
+    Ln - s - f0 - l1. Same sign and same zero either way (|X0| <= f0), so the event fires at
+    the same time; the bound is far in every sweep, and the sine was half of what the events
+    cost per step (~50 of ~95 ns)."""
+    if int(p[P.EXC_KIND]) == 1:
+        return _sine_upper_gap(t, y[0], p[P.LN] - p[P.S], p[P.EXC_PRM], p[P.EXC_PRM + 1],
+                               p[P.EXC_PRM + 2])
+    return p[P.LN] - p[P.S] - slider_position(t, p) - y[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -461,7 +493,7 @@ def _rhs(t, y, p, mode, dydt, exact):
         dydt[iz + 1] = lugre_zdot(y[iz + 1], v2, p[P.MU2], p)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def section_value(y, p):
     """The Poincare hyperplane's value n . y - c (1.0, never zero, when no section is set)."""
     if p[P.SECTION_ON] != 1.0:
@@ -484,16 +516,50 @@ def events_smooth(t, y, p, mode, g):
 
 
 @njit(cache=True, error_model="numpy")
+def events_analysis(t, y, p, mode, g):
+    """:func:`events` on the analysis path (``p[ANALYSIS_PATH] = 1``: smooth friction,
+    bilateral cable, no m1-m2 rope, so the mode stays 0 and only the l1 bounds and the
+    section can fire): the values :func:`events_smooth` writes there. y and p are read once
+    at the top and the section's sum is written out (:func:`section_value`'s operations), so
+    numba's atomic reference counts of the arrays pair up in one block and are pruned (they
+    were most of this function's cost)."""
+    l1 = y[0]
+    l1_min, top, sine = p[P.L1_MIN], p[P.LN] - p[P.S], int(p[P.EXC_KIND]) == 1
+    f0, w, th = p[P.EXC_PRM], p[P.EXC_PRM + 1], p[P.EXC_PRM + 2]
+    on = p[P.SECTION_ON] == 1.0
+    n = P.SECTION_NORMAL
+    acc = -p[P.SECTION_OFFSET]
+    acc += p[n] * y[0]
+    acc += p[n + 1] * y[1]
+    acc += p[n + 2] * y[2]
+    acc += p[n + 3] * y[3]
+    acc += p[n + 4] * y[4]
+    acc += p[n + 5] * y[5]
+    acc += p[n + 6] * y[6]
+    acc += p[n + 7] * y[7]
+    if sine:
+        gap = _sine_upper_gap(t, l1, top, f0, w, th)
+    else:
+        gap = top - slider_position(t, p) - l1
+    g[0] = l1 - l1_min
+    g[1] = gap
+    g[2] = 1.0
+    g[3] = acc if on else 1.0
+    g[4] = 1.0
+    g[5] = 1.0
+    g[EV_LINK] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
 def _events(t, y, p, mode, g, exact):
-    X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
         g[1] = yM  # M reaches its pulley
         # slack path length deficit: becomes zero (decreasing) when the cable re-tensions
-        g[2] = p[P.LN] - (yM + p[P.S] + X0 + y[0])
+        g[2] = p[P.LN] - (yM + p[P.S] + slider_position(t, p) + y[0])
     else:
-        g[1] = p[P.LN] - p[P.S] - X0 - y[0]
+        g[1] = upper_bound_gap(t, y, p)
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
             if exact is not None:
                 _ss_events(t, y, p, mode, g)
