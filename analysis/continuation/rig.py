@@ -8,10 +8,16 @@ upper end (each half may roam the whole range after a fold), and the two halves 
 at the seed, the lower one reversed.
 
 On an engine (``backend`` other than "reference") the period map is
-:class:`.engine_map.EnginePeriodMap` (finite-difference monodromy) and the seed is the
-reference's orbit at the seed parameter (continued here at the tight tolerances), corrected by
-Newton on the engine's map: the engine's own transient would cost thousands of engine periods.
-Newton and location tolerances follow the engine's noise (:func:`.engine_map.engine_newton_tol`).
+:class:`.engine_map.EnginePeriodMap` (finite-difference monodromy). By default
+(``engine_spacing`` a number) the reference's branch is continued first and the engine's is
+corrected along it (:mod:`.engine_branch`: the reference predicts, one engine orbit every
+``engine_spacing`` of arclength and next to every reference event, the engine locating its own
+events). With ``engine_spacing=None`` the engine runs its own pseudo-arclength continuation
+from the reference's orbit at the seed parameter, corrected by Newton on the engine's map (the
+engine's own transient would cost thousands of engine periods), at the reference's step
+control. Newton and location tolerances follow the engine's noise
+(:func:`.engine_map.engine_newton_tol`). ``runner`` sends the independent runs of each
+finite-difference monodromy to the engine (:mod:`.engine_runs`, e.g. worker processes).
 A :class:`.store.BranchStore` keeps every accepted orbit; a resumed run reads them back.
 """
 
@@ -27,12 +33,14 @@ import numpy as np
 
 from ..stroboscopic import stroboscopic_map
 from .arclength import Branch, ContinuationSettings, _empty, continue_branch
+from .engine_branch import DEFAULT_SPACING, track_branch
 from .floquet import is_stable, multipliers, test_values
 from .period_map import IteratedMap
 from .rig_map import RigPeriodMap
 from .shooting import NewtonResult, correct_on_branch, solve_orbit
 
 if TYPE_CHECKING:
+    from .engine_runs import RunBatch
     from .store import BranchStore
 
 __all__ = ["RigContinuation", "continue_rig", "scenario_value"]
@@ -129,10 +137,13 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
                  settings: ContinuationSettings | None = None,
                  on_point: Callable[[float], None] | None = None,
                  backend: str = "reference", fd_noise: float | None = None,
-                 store: BranchStore | None = None) -> RigContinuation:
+                 store: BranchStore | None = None,
+                 engine_spacing: float | None = DEFAULT_SPACING,
+                 runner: RunBatch | None = None) -> RigContinuation:
     """The period-``period`` branch of ``scenario`` in ``key`` over [start, stop] on
     ``backend`` (engines: finite-difference monodromies, ``fd_noise`` overriding the engine's
-    measured period-map noise); ``store`` keeps and resumes the accepted orbits."""
+    measured period-map noise, ``engine_spacing`` and ``runner`` as in the module
+    docstring); ``store`` keeps and resumes the accepted orbits."""
     begin = time.perf_counter()
     settings = settings or ContinuationSettings(ds=0.01, ds_max=0.03)
     lo, hi = min(start, stop), max(start, stop)
@@ -142,8 +153,11 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
     else:
         from .engine_map import EnginePeriodMap
 
-        one_period = EnginePeriodMap(scenario, key, backend, fd_noise=fd_noise)
+        one_period = EnginePeriodMap(scenario, key, backend, fd_noise=fd_noise, runner=runner)
     period_map = one_period if period == 1 else IteratedMap(one_period, period)
+    if backend != "reference" and engine_spacing is not None:
+        return _tracked(scenario, key, start, stop, period, rtol, atol, settings, on_point,
+                        one_period, period_map, store, engine_spacing, begin)
 
     def cost() -> int:
         return int(getattr(one_period, "n_rhs", getattr(one_period, "n_runs", 0)))
@@ -186,3 +200,24 @@ def continue_rig(scenario, key: str, start: float, stop: float, *, period: int =
     return RigContinuation(_join(*halves), key, seed, first.status.value, rtol, atol,
                            time.perf_counter() - begin, cost(), backend,
                            store.resumed if store is not None else 0, one_period.n_maps)
+
+
+def _tracked(scenario, key: str, start: float, stop: float, period: int, rtol: float,
+             atol: float, settings: ContinuationSettings, on_point, one_period, period_map,
+             store: BranchStore | None, spacing: float, begin: float) -> RigContinuation:
+    """The engine's branch along the reference's (:func:`.engine_branch.track_branch`); the
+    reference branch is recomputed on resume (it is deterministic: the same orbits)."""
+    reference = continue_rig(scenario, key, start, stop, period=period, rtol=rtol, atol=atol,
+                             settings=settings)
+    ref_one = RigPeriodMap(scenario, key, rtol=rtol, atol=atol)
+    ref_map = ref_one if period == 1 else IteratedMap(ref_one, period)
+    history = store.history(0) if store is not None else []
+    on_accept = store.writer(0, len(history)) if store is not None else None
+    branch = track_branch(period_map, reference.branch, ref_map,
+                          settings=engine_settings(one_period.fd_noise, settings),
+                          spacing=spacing, history=history, on_accept=on_accept,
+                          on_point=on_point)
+    return RigContinuation(branch, key, reference.seed, reference.seed_status, rtol, atol,
+                           time.perf_counter() - begin, int(one_period.n_runs),
+                           one_period.backend, store.resumed if store is not None else 0,
+                           one_period.n_maps)
