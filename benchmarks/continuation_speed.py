@@ -4,10 +4,12 @@ accurate options (target <= 15 min).
 
 Wall and CPU time are printed: on a loaded machine the CPU time (one process, one thread) is
 what two idle cores would take. The reference seeds the branch from the scenario's own
-transient (8000 periods at 8.168 rad/s) and continues it with exact monodromies. An engine
-starts from the reference's orbit at the seed and continues with finite-difference
-monodromies: one per orbit (9 one-period engine runs), the corrector iterating by the chord
-method on state-only runs.
+transient (8000 periods at 8.168 rad/s) and continues it with exact monodromies. An engine's
+branch is corrected along the reference's (:mod:`pendulab.analysis.continuation.engine_branch`:
+one engine orbit every 0.1 of arclength and next to each reference event, each with a
+finite-difference monodromy of 8 + 1 one-period runs, the engine locating its own events),
+the runs of each monodromy on ``--workers`` processes. CPU time is this process's plus the
+workers'.
 
 ``--engines NAME,...`` runs those engines' branches in full. ``--project NAME,...`` measures
 only an engine's CPU cost of one one-period run (best of ``--repeat``) and projects its branch
@@ -20,6 +22,7 @@ and locations: about as many runs).
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -27,6 +30,7 @@ import numpy as np
 import pendulab
 from pendulab import progress
 from pendulab.analysis.continuation.engine_map import EnginePeriodMap
+from pendulab.analysis.continuation.engine_runs import ProcessRuns
 from pendulab.analysis.continuation.rig import RigContinuation, continue_rig
 from pendulab.validation.settings import validation_overrides
 
@@ -60,6 +64,10 @@ def main() -> int:
     ap.add_argument("--engines", default="", help="engines whose branch runs in full")
     ap.add_argument("--project", default="", help="engines projected from one map evaluation")
     ap.add_argument("--repeat", type=int, default=2, help="best of N map evaluations")
+    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                    help="processes for the runs of each finite-difference monodromy")
+    ap.add_argument("--spacing", type=float, default=0.1,
+                    help="arclength between tracked engine orbits")
     args = ap.parse_args()
     progress.set_enabled(False)
     sc = pendulab.load_scenario("fig09_bifurcation")
@@ -71,13 +79,15 @@ def main() -> int:
     seed_orbit = ref.branch.y[j]
     basis = None  # (engine, runs, CPU s per run) of the first engine run in full
     for name in filter(None, args.engines.split(",")):
+        engine_sc = sc.replace(**validation_overrides(name))
         cpu = time.process_time()
-        run = continue_rig(sc.replace(**validation_overrides(name)), KEY, START, STOP,
-                           backend=name)
-        cpu = time.process_time() - cpu
+        with ProcessRuns(engine_sc, name, KEY, workers=args.workers) as runner:
+            run = continue_rig(engine_sc, KEY, START, STOP, backend=name, runner=runner,
+                               engine_spacing=args.spacing)
+        cpu = time.process_time() - cpu + runner.worker_cpu_s
         _report(name, run, cpu)
-        print(f"{'':10s} {run.n_rhs} one-period engine runs, {cpu / max(run.n_rhs, 1):.3f} s "
-              "CPU per run")
+        print(f"{'':10s} {run.n_rhs} one-period engine runs on {args.workers} workers, "
+              f"{cpu / max(run.n_rhs, 1):.3f} s CPU per run (the reference branch included)")
         basis = basis or (name, run.n_rhs)
     for name in filter(None, args.project.split(",")):
         per = _per_run(sc.replace(**validation_overrides(name)), name, seed_orbit, args.repeat)

@@ -574,6 +574,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--follow", default="all", choices=("all", "fold", "period_doubling",
                                                        "neimark_sacker"),
                    help="which located bifurcations get a curve (default all)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="engines: processes for the runs of each finite-difference monodromy "
+                        "(default: the usable CPUs, at most 9; 1: in this process)")
     p.add_argument("--resume", action="store_true",
                    help="continue the branch stored in OUTPUT/store by a killed run")
     _output(p, "output folder (branch.nc, bifurcations.json, the plot)")

@@ -1,9 +1,12 @@
 """``pendulab continuation SCENARIO --param KEY --range A:B [--backend B] [--period K]
-[--second-param KEY2 --second-range C:D] [--diagram orbit_diagram.nc] [--resume] -o DIR``:
+[--second-param KEY2 --second-range C:D] [--diagram orbit_diagram.nc] [--workers N] [--resume]
+-o DIR``:
 branch.nc, bifurcations.json and continuation.png (with a second key also curves.nc and
 curves.png: the located bifurcations continued from KEY2 = C to D), written whole or not at
 all (staged output). Every accepted orbit of the branch goes to ``DIR/store`` as it is found
-(:mod:`.store`); ``--resume`` continues a killed run from there without recomputing one."""
+(:mod:`.store`); ``--resume`` continues a killed run from there without recomputing one. On an
+engine the branch follows the reference's (:mod:`.engine_branch`), each finite-difference
+monodromy's runs on ``--workers`` processes (:class:`.engine_runs.ProcessRuns`)."""
 
 from __future__ import annotations
 
@@ -43,6 +46,17 @@ def _checked_key(sc, flag: str, key: str, value: float) -> None:
         raise UserError(f"{flag} = {key!r}: {exc}") from None
 
 
+def _workers(value: int | None) -> int:
+    """--workers: at least 1; default the usable CPUs, at most 9 (one monodromy's runs)."""
+    import os
+
+    if value is None:
+        return max(1, min(9, len(os.sched_getaffinity(0))))
+    if value < 1:
+        raise UserError(f"--workers = {value}: must be >= 1")
+    return int(value)
+
+
 def continuation_cli(args) -> int:
     import xarray as xr
 
@@ -50,6 +64,7 @@ def continuation_cli(args) -> int:
     from pendulab.progress import bar
     from pendulab.scenario import load_scenario, parse_overrides
 
+    from .engine_branch import DEFAULT_SPACING
     from .output import branch_dataset, write_bifurcations
     from .plot import branch_plot
     from .rig import continue_rig, scenario_value
@@ -72,6 +87,7 @@ def continuation_cli(args) -> int:
         _checked_key(sc, "--second-param", key2, start2)
         _checked_key(sc, "--second-param", key2, stop2)
         sc = sc.replace(**{key2: start2})  # the branch, and each curve's start, at C
+    workers = _workers(getattr(args, "workers", None))
     if args.backend != "reference":
         from ..system import system_for
 
@@ -97,12 +113,21 @@ def continuation_cli(args) -> int:
     outdir = Path(args.output)
     request = {"scenario_hash": sc.hash, "backend": args.backend, "param": args.param,
                "range": [start, stop], "period": args.period}
+    if args.backend != "reference":
+        request["engine_spacing"] = DEFAULT_SPACING
     store = BranchStore(outdir / STORE, request, resume=bool(getattr(args, "resume", False)))
+    runner = None
+    if args.backend != "reference" and workers > 1:
+        from .engine_runs import ProcessRuns
+
+        runner = ProcessRuns(sc, args.backend, args.param, workers=workers)
     try:
         run = continue_rig(sc, args.param, start, stop, period=args.period, on_point=on_point,
-                           backend=args.backend, store=store)
+                           backend=args.backend, store=store, runner=runner)
     finally:
         progress.close()
+        if runner is not None:
+            runner.close()
     b = run.branch
     curves = None
     if key2 is not None:

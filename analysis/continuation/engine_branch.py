@@ -50,10 +50,11 @@ def _changes(reference: Branch, zero_tol: float) -> np.ndarray:
 
 def tracked_indices(reference: Branch, spacing: float = DEFAULT_SPACING, *,
                     zero_tol: float = 1e-9, margin: int = 1) -> list[int]:
-    """The reference orbits an engine is corrected at: the first and the last, one at least
-    every ``spacing`` of arclength in ``(y, p)``, and the ``margin + 1`` orbits on each side
-    of every change of a test function's sign or of stability (an engine's event lies near
-    the reference's, and two close events need their own bracket each)."""
+    """The reference orbits an engine is corrected at: the first and the last, at most
+    ``spacing`` of arclength in ``(y, p)`` apart (unless one reference step is longer), and
+    the ``margin + 1`` orbits on each side of every change of a test function's sign or of
+    stability (an engine's event lies near the reference's, and two close events need their
+    own bracket each)."""
     m = reference.p.size
     if m == 0:
         return []
@@ -61,9 +62,9 @@ def tracked_indices(reference: Branch, spacing: float = DEFAULT_SPACING, *,
     gaps = np.linalg.norm(np.diff(X, axis=0), axis=1)
     keep = {0, m - 1}
     run = 0.0
-    for i, gap in enumerate(gaps, start=1):
-        run += gap
-        if run >= spacing:
+    for i in range(1, m - 1):
+        run += gaps[i - 1]
+        if run + gaps[i] > spacing * (1.0 + 1e-9):  # the next orbit would lie too far
             keep.add(i)
             run = 0.0
     for i in _changes(reference, zero_tol):

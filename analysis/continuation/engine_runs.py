@@ -95,9 +95,16 @@ def _run_chunk(states: np.ndarray, params: list[float]) -> tuple[list[RunOutcome
     return out, time.process_time() - cpu
 
 
+def _context() -> multiprocessing.context.BaseContext:
+    # as the sweeps' local executor: a fresh interpreter per worker, no engine state inherited
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
 class ProcessRuns:
-    """The runs of a batch on ``workers`` processes (started on the first batch, spawned: no
-    engine state is inherited), each holding its own engine system of ``scenario``.
+    """The runs of a batch on ``workers`` processes (started on the first batch, by
+    forkserver where there is one: no engine state is inherited), each holding its own engine
+    system of ``scenario``.
 
     Call :meth:`close` (or use it as a context manager) to stop the workers."""
 
@@ -112,7 +119,7 @@ class ProcessRuns:
     def _executor(self) -> concurrent.futures.ProcessPoolExecutor:
         if self._pool is None:
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                self.workers, mp_context=multiprocessing.get_context("spawn"),
+                self.workers, mp_context=_context(),
                 initializer=_start_worker,
                 initargs=(self.scenario, self.backend, self.key, self.t0))
         return self._pool
