@@ -11,7 +11,9 @@ next to a change of a reference test function's sign or of its stability), each
 * predicted at the reference's orbit plus the engine's last offset from its reference orbit,
 * corrected by pseudo-arclength Newton on the hyperplane through the prediction normal to the
   reference's tangent (the range's end orbits at fixed ``p``), by the chord method with the
-  reference's exact derivatives there (state-only engine runs), then
+  reference's exact derivatives there (state-only engine runs; should that not converge, with
+  the engine's own finite-difference derivatives where it stopped, then with the engine's
+  last orbit's), then
 * evaluated once with derivatives (the finite-difference monodromy: 8 + 1 runs in one batch,
   :mod:`.engine_runs`) for its multipliers and tangent.
 
@@ -79,13 +81,20 @@ def _arclength(reference: Branch, i: int, j: int) -> float:
 
 def _correct(engine_map: PeriodMap, X_pred: np.ndarray, border: np.ndarray,
              chords: list, tol: float) -> NewtonResult:
-    """The first converged correction with each of ``chords`` (derivatives to iterate with)."""
+    """The first converged correction with each of ``chords`` in turn (derivatives to
+    iterate with); after a chord that did not converge, the engine's own derivatives at its
+    last iterate (its finite-difference monodromy) serve as the next chord."""
     res = None
     for chord in chords:
-        res = correct_on_branch(engine_map, X_pred, border, tol=tol, max_iter=10,
+        res = correct_on_branch(engine_map, X_pred, border, tol=tol, max_iter=5,
                                 max_step=1e3, chord=chord)
         if res.converged:
-            break
+            return res
+        if res.value is not None:  # the engine's derivatives where that chord stopped
+            res = correct_on_branch(engine_map, X_pred, border, tol=tol, max_iter=5,
+                                    max_step=1e3, chord=res.value)
+            if res.converged:
+                return res
     return res
 
 
@@ -116,6 +125,7 @@ def track_branch(engine_map: PeriodMap, reference: Branch, reference_map: Period
         X_pred = np.append(y_ref + offset, p_ref)
         # the range's ends at their own parameter; elsewhere normal to the reference branch
         border = e_p if i in (0, reference.p.size - 1) else t_ref
+        # the reference's exact derivatives here, else the engine's at its last orbit
         chords = [reference_map(y_ref, p_ref)] + ([points[-1].value] if points else [])
         res = _correct(engine_map, X_pred, border, chords, cfg.newton_tol)
         if not res.converged:
