@@ -13,10 +13,11 @@ workers'.
 
 ``--engines NAME,...`` runs those engines' branches in full. ``--project NAME,...`` measures
 only an engine's CPU cost of one one-period run (best of ``--repeat``) and projects its branch
-as that cost times the runs the first fully run engine's branch took (the same step control
-and locations: about as many runs).
+as that cost times the runs the first fully run engine's branch took, or ``--basis-runs N``
+(the same tracked orbits and events: about as many runs).
 
     python benchmarks/continuation_speed.py [--engines mujoco] [--project exudyn,pymunk]
+        [--basis-runs N] [--workers 2] [--spacing 0.1]
 """
 
 from __future__ import annotations
@@ -66,6 +67,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=2, help="best of N map evaluations")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                     help="processes for the runs of each finite-difference monodromy")
+    ap.add_argument("--basis-runs", type=int, default=None,
+                    help="project from this many runs (a full branch measured before)")
     ap.add_argument("--spacing", type=float, default=0.1,
                     help="arclength between tracked engine orbits")
     args = ap.parse_args()
@@ -77,7 +80,8 @@ def main() -> int:
     _report("reference", ref, time.process_time() - cpu)
     j = int(np.argmin(np.abs(ref.branch.p - 8.168)))
     seed_orbit = ref.branch.y[j]
-    basis = None  # (engine, runs, CPU s per run) of the first engine run in full
+    # (engine, runs) of the first engine run in full, or the runs given
+    basis = ("--basis-runs", args.basis_runs) if args.basis_runs else None
     for name in filter(None, args.engines.split(",")):
         engine_sc = sc.replace(**validation_overrides(name))
         cpu = time.process_time()
@@ -88,7 +92,7 @@ def main() -> int:
         _report(name, run, cpu)
         print(f"{'':10s} {run.n_rhs} one-period engine runs on {args.workers} workers, "
               f"{cpu / max(run.n_rhs, 1):.3f} s CPU per run (the reference branch included)")
-        basis = basis or (name, run.n_rhs)
+        basis = basis if args.basis_runs else basis or (name, run.n_rhs)
     for name in filter(None, args.project.split(",")):
         per = _per_run(sc.replace(**validation_overrides(name)), name, seed_orbit, args.repeat)
         text = f"{name:10s} {per:.3f} s CPU per one-period run"

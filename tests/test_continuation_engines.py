@@ -65,7 +65,7 @@ def test_continuation_cli_on_mujoco(tmp_path):
 
     out = tmp_path / "m"
     argv = ["--no-progress", "continuation", "fig09_bifurcation:quick", "--backend", "mujoco",
-            "--param", "excitation.omega", "--range", "8.2:8.201", "-o", str(out)]
+            "--param", "excitation.omega", "--range", "8.2:8.201", "--workers", "1", "-o", str(out)]
     assert main(argv) == 0
     ds = xr.load_dataset(out / "branch.nc", engine="h5netcdf")
     p = ds["param"].values

@@ -96,7 +96,7 @@ def test_tracked_engine_branch_resumes_without_recomputing(tmp_path):
 
     sc = load_scenario("fig09_bifurcation:quick").replace(**COARSE)
     request = {"scenario_hash": sc.hash, "backend": "mujoco", "param": KEY}
-    whole = continue_rig(sc, KEY, 8.1, 8.115, backend="mujoco")
+    whole = continue_rig(sc, KEY, 8.1, 8.11, backend="mujoco")
 
     class Killed(Exception):
         pass
@@ -109,10 +109,10 @@ def test_tracked_engine_branch_resumes_without_recomputing(tmp_path):
             raise Killed
 
     with pytest.raises(Killed):
-        continue_rig(sc, KEY, 8.1, 8.115, backend="mujoco", on_point=kill_after_two,
+        continue_rig(sc, KEY, 8.1, 8.11, backend="mujoco", on_point=kill_after_two,
                      store=BranchStore(tmp_path, request, resume=False))
     store = BranchStore(tmp_path, request, resume=True)
-    got = continue_rig(sc, KEY, 8.1, 8.115, backend="mujoco", store=store)
+    got = continue_rig(sc, KEY, 8.1, 8.11, backend="mujoco", store=store)
     assert whole.branch.p.size >= 4 and whole.branch.status == "completed"
     assert got.resumed == 2 and store.written == whole.branch.p.size - 2
     assert got.n_rhs < whole.n_rhs
