@@ -6,7 +6,9 @@ branch switching at a period doubling.
 The core works on one interface, a period map ``P(y, p) -> MapValue(state, monodromy,
 parameter_derivative)`` (:mod:`.period_map`); :func:`continue_orbits` adapts any ODE to it,
 :class:`.rig_map.RigPeriodMap` the rig on the reference (exact monodromy) and
-:class:`.engine_map.EnginePeriodMap` the rig on any engine (finite-difference monodromy).
+:class:`.engine_map.EnginePeriodMap` the rig on any engine (finite-difference monodromy, its
+independent runs in batches through :mod:`.engine_runs`, e.g. on worker processes), and
+:func:`.engine_branch.track_branch` continues an engine's branch along the reference's.
 :func:`continue_bifurcation_curve` continues a located point in a second parameter.
 """
 
