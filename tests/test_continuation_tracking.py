@@ -120,3 +120,22 @@ def test_tracked_engine_branch_resumes_without_recomputing(tmp_path):
         np.testing.assert_array_equal(getattr(got.branch, name), getattr(whole.branch, name))
     assert [(x.kind, x.p) for x in got.branch.bifurcations] == \
         [(x.kind, x.p) for x in whole.branch.bifurcations]
+
+
+@pytest.mark.slow
+def test_mujoco_branch_at_accurate_options_puts_the_loss_of_stability_next_to_the_reference():
+    # the README's MuJoCo number: the whole-branch benchmark (benchmarks/continuation_speed.py
+    # --engines mujoco) locates it at 8.203526 rad/s; this is the same tracked branch over
+    # 8.2 ... 8.206 only
+    pytest.importorskip("mujoco")
+    from pendulab.analysis.continuation.rig import continue_rig
+    from pendulab.scenario import load_scenario
+    from pendulab.validation.settings import validation_overrides
+
+    sc = load_scenario("fig09_bifurcation").replace(**validation_overrides("mujoco"))
+    run = continue_rig(sc, KEY, 8.2, 8.206, backend="mujoco")
+    ns = [x for x in run.branch.bifurcations if x.kind == "neimark_sacker"]
+    assert run.branch.status == "completed" and len(ns) == 1 and ns[0].located
+    assert abs(ns[0].p - 8.203526) < 2e-5  # reference 8.203371
+    assert abs(abs(ns[0].multipliers[0]) - 1.0) < 1e-5
+    assert run.n_rhs < 300
