@@ -254,7 +254,8 @@ def test_continuation_cli_writes_the_branch_and_its_neimark_sacker_point(tmp_pat
 
 
 @pytest.mark.parametrize(("flag", "value"), [("--range", "8.2"), ("--backend", "nope"),
-                                             ("--param", "excitation.nope")])
+                                             ("--param", "excitation.nope"),
+                                             ("--workers", "0")])
 def test_continuation_cli_user_errors_exit_2(tmp_path, flag, value):
     from pendulab.cli import main
 
