@@ -2,9 +2,10 @@
 
 Runs ``pendulab run SCENARIO`` in this process with ``NUMBA_CACHE_DIR`` pointed at an empty
 temporary folder (set before numba is imported) and records numba's ``numba:compile`` events:
-per compiled function its inclusive time (s, its callees' compiles included) and its own time
-(inclusive minus the compiles nested in it), sorted by own time. The sum of the own times is
-what the run spends compiling.
+per compiled function its inclusive CPU time (s, its callees' compiles included) and its own
+CPU time (inclusive minus the compiles nested in it), sorted by own time. The sum of the own
+times is what the run spends compiling. CPU time of this process (numba compiles in the
+calling thread), so a shared machine's waiting for a core is not counted.
 
     python benchmarks/compile_profile.py [--scenario fig09_bifurcation:quick] [--top 30]
 """
@@ -36,12 +37,12 @@ def main(argv: list[str] | None = None) -> int:
 
         class Timer(event.Listener):
             def on_start(self, ev):
-                stack.append([ev.data["dispatcher"].py_func.__qualname__, time.perf_counter(),
+                stack.append([ev.data["dispatcher"].py_func.__qualname__, time.process_time(),
                               0.0, ev.data["dispatcher"].py_func.__module__])
 
             def on_end(self, ev):
                 name, start, nested, module = stack.pop()
-                total = time.perf_counter() - start
+                total = time.process_time() - start
                 if stack:
                     stack[-1][2] += total
                 rows.append((f"{module}.{name}", total, total - nested))
