@@ -84,7 +84,7 @@ def _qr_loop(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, ma
         t_eval[0] = t0 + (i + 1) * dt
         Y[last] = 0.0
         # the smooth-law, bilateral-cable events: the analysis path (rig_equations)
-        out = _KERN(K.rhs_tangent, K.events_smooth, K.jump_bilateral, K.N_EVENTS, dirs, t, Y,
+        out = _KERN(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS, dirs, t, Y,
                     0, p, t_eval, rtol, atol, method, first, np.inf, max_steps, False, 1)
         status = out[3]
         n_rhs += out[11]

@@ -53,7 +53,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import literally, njit, types
+from numba.extending import overload
 
 from pendulab.models import parameters as P
 from pendulab.models.friction.coulomb_viscous import tanh_coefficients
@@ -107,6 +108,11 @@ LINK_SLACK = 32
 N_EVENTS = 7
 EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2, EV_LINK = range(7)
 DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1, -1], dtype=np.int64)
+# connection codes for the compiled variants (connection_qdd): p[CONNECTION]'s values, and any
+CONN_SPRING = P.CONNECTION_CODES["spring"]
+CONN_CABLE = P.CONNECTION_CODES["cable"]
+CONN_NONE = P.CONNECTION_CODES["none"]
+CONN_ANY = -1
 # status codes returned through jump (as negative numbers)
 STATUS_L1_LOWER = 1
 STATUS_L1_UPPER = 2
@@ -141,32 +147,105 @@ def _eom(conn, y, X0d, X0dd, Fem, f1, f2, p, M):
 
 
 @njit(cache=True, error_model="numpy")
-def _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
-    """q'' into qdd (4,) from the scalar generated equations and a scalar symmetric solve:
-    the allocation-free hot path of the right-hand side (same numbers as _eom + solve)."""
-    l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
-    l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
-    m1, m2, l20, k, c, g = p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
-    s, Ln, nd, cs = p[P.S], p[P.LN], p[P.ND], p[P.CS]
+def _qdd_spring(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """q'' into qdd (4,) of the spring link from the scalar generated equations and a scalar
+    symmetric solve: the allocation-free hot path of the right-hand side (same numbers as
+    _eom + solve). NaN where the mass matrix is singular (:func:`regular`)."""
     if not regular(y, p):
         qdd[:] = np.nan
         return
+    e = eom_spring_scalars(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0d, X0dd, Fem,
+                           f1, f2, M, p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G],
+                           p[P.S], p[P.LN], d1, d2, p[P.ND], p[P.CS])
+    x0, x1, x2, x3 = solve_sym4(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8],
+                                e[9], e[10], e[11], e[12], e[13])
+    qdd[0], qdd[1], qdd[2], qdd[3] = x0, x1, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _qdd_cable(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """:func:`_qdd_spring` of the cable connection (the rigid m1-m2 link: l2'' = 0)."""
+    if not regular(y, p):
+        qdd[:] = np.nan
+        return
+    e = eom_cable_scalars(y[0], y[2], y[3], y[4], y[6], y[7], X0d, X0dd, Fem, f1, f2, M,
+                          p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S],
+                          p[P.LN], d1, d2, p[P.ND], p[P.CS])
+    x0, x2, x3 = solve_sym3(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8])
+    qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, x3
+
+
+@njit(cache=True, error_model="numpy")
+def _qdd_none(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """:func:`_qdd_spring` without m2 (connection "none": l2'' = phi2'' = 0)."""
+    if not regular(y, p):
+        qdd[:] = np.nan
+        return
+    e = eom_none_scalars(y[0], y[2], y[4], y[6], X0d, X0dd, Fem, f1, f2, M, p[P.M1],
+                         p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], d1, d2,
+                         p[P.ND], p[P.CS])
+    x0, x2 = solve_sym2(e[0], e[1], e[2], e[3], e[4])
+    qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _qdd_any(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """The q'' function of ``p``'s connection (the general functions' choice, at run time);
+    the connection variants (:func:`reference_functions`) are handed theirs."""
+    conn = int(p[P.CONNECTION])
     if conn == 0:
-        e = eom_spring_scalars(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
-                               M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-        x0, x1, x2, x3 = solve_sym4(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8],
-                                    e[9], e[10], e[11], e[12], e[13])
-        qdd[0], qdd[1], qdd[2], qdd[3] = x0, x1, x2, x3
+        _qdd_spring(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd)
     elif conn == 1:
-        e = eom_cable_scalars(l1, phi1, phi2, l1d, p1d, p2d, X0d, X0dd, Fem, f1, f2,
-                              M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-        x0, x2, x3 = solve_sym3(e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8])
-        qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, x3
+        _qdd_cable(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd)
     else:
-        e = eom_none_scalars(l1, phi1, l1d, p1d, X0d, X0dd, Fem, f1, f2,
-                             M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-        x0, x2 = solve_sym2(e[0], e[1], e[2], e[3], e[4])
-        qdd[0], qdd[1], qdd[2], qdd[3] = x0, 0.0, x2, 0.0
+        _qdd_none(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd)
+
+
+def connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    """Compiled code only: q'' into qdd (4,) by the equations of ``conn``, a connection
+    code known when numba compiles the caller (a literal: ``CONN_SPRING``, ``CONN_CABLE``,
+    ``CONN_NONE``, or ``CONN_ANY`` for ``p``'s connection chosen at run time). numba
+    types the call for that code alone, so the other connections' equations are not
+    compiled into it (branch pruning works on None arguments only)."""
+    raise NotImplementedError("connection_qdd runs in compiled code only")
+
+
+def connection_energy(conn, y, X0, X0d, p, mode, M):
+    """Compiled code only: the energy function of ``conn`` (as :func:`connection_qdd`)."""
+    raise NotImplementedError("connection_energy runs in compiled code only")
+
+
+def _connection_function(conn, table: dict):
+    """The function ``table`` holds for the literal connection code ``conn`` (None while
+    numba has not yet made ``conn`` a literal: it retries with one, ``literally`` in the
+    callers)."""
+    if not isinstance(conn, types.IntegerLiteral):
+        return None
+    return table[conn.literal_value]
+
+
+@overload(connection_qdd, prefer_literal=True)
+def _ol_connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+    f = _connection_function(conn, {CONN_SPRING: _qdd_spring, CONN_CABLE: _qdd_cable,
+                                    CONN_NONE: _qdd_none, CONN_ANY: _qdd_any})
+    if f is None:
+        return None
+
+    def impl(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
+        f(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd)
+    return impl
+
+
+@overload(connection_energy, prefer_literal=True)
+def _ol_connection_energy(conn, y, X0, X0d, p, mode, M):
+    f = _connection_function(conn, {CONN_SPRING: _energy_spring, CONN_CABLE: _energy_cable,
+                                    CONN_NONE: _energy_none, CONN_ANY: _energy_any})
+    if f is None:
+        return None
+
+    def impl(conn, y, X0, X0d, p, mode, M):
+        return f(y, X0, X0d, p, mode, M)
+    return impl
 
 
 @njit(cache=True, error_model="numpy")
@@ -268,16 +347,20 @@ def analysis_rhs(p: np.ndarray):
 def reference_functions(p: np.ndarray) -> tuple:
     """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: the general
     functions where ``p`` selects the exact stick-slip law or the m1-m2 rope
-    (``rig.link = "unilateral"``), else their smooth-law variants
-    (:func:`rhs_smooth`, or :func:`analysis_rhs` where ``p[ANALYSIS_PATH]`` is set: the same
-    numbers, and numba never compiles the stick-slip law for them). Chosen in Python, before
-    the integrator is called: the integrator takes its functions as values, so a run compiles
+    (``rig.link = "unilateral"``), else the smooth-law variants of ``p``'s connection
+    (:func:`rhs_spring`, :func:`rhs_cable`, :func:`rhs_none` and their events and
+    diagnostics; on the analysis path, ``p[ANALYSIS_PATH]`` set, :func:`analysis_rhs` and
+    :func:`events_analysis`): the same numbers, and numba compiles neither the stick-slip
+    law nor another connection's equations for them. Chosen in Python, before the
+    integrator is called: the integrator takes its functions as values, so a run compiles
     only the ones it is handed."""
     if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
         return rhs, events, jump, diagnostics
-    f = analysis_rhs(p) if p[P.ANALYSIS_PATH] == 1.0 else rhs_smooth
+    f, events_f, diagnostics_f = _CONNECTION_VARIANTS[int(p[P.CONNECTION])]
+    if p[P.ANALYSIS_PATH] == 1.0:
+        f, events_f = analysis_rhs(p), events_analysis
     jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
-    return f, events_smooth, jump_f, diagnostics_smooth
+    return f, events_f, jump_f, diagnostics_f
 
 
 @njit(cache=True, error_model="numpy")
@@ -312,13 +395,15 @@ def rhs_analysis(t, y, p, mode, dydt):
 
 
 @njit(cache=True, error_model="numpy")
-def _smooth_taut(t, y, p, qdd):
-    """q'' of the taut rig with a smooth friction law into qdd (4,); returns (X0'', F_em)."""
-    conn = int(p[P.CONNECTION])
+def _smooth_taut(t, y, p, qdd, conn):
+    """q'' of the taut rig with a smooth friction law into qdd (4,) by the equations of
+    ``conn`` (a compile-time connection code, :func:`connection_qdd`); returns (X0'',
+    F_em)."""
+    literally(conn)  # before typing: numba compiles this function per connection code
     X0, X0d, X0dd = excitation(t, p)
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
+    connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     return X0dd, Fem
 
 
@@ -380,23 +465,24 @@ def accelerations(t, y, p, mode):
 
     In SLACK mode the cable carries nothing: T0 = T_R = 0 and m1, m2 move as if M = 0.
     """
-    return _accelerations(t, y, p, mode, 1)
+    return _accelerations(t, y, p, mode, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
-def _accelerations(t, y, p, mode, exact):
+def _accelerations(t, y, p, mode, exact, conn):
     """:func:`accelerations`; ``exact`` None: the smooth friction laws only (the exact
-    stick-slip law's branch is pruned when numba compiles it, see :func:`rhs_smooth`)."""
+    stick-slip law's branch is pruned when numba compiles it, see :func:`rhs_spring`);
+    ``conn``: the compile-time connection code (:func:`connection_qdd`)."""
+    literally(conn)
     if exact is not None:  # the m1-m2 rope runs on the general functions only
         if mode & LINK_SLACK:
             return _link_slack_accelerations(t, y, p, mode)
-    conn = int(p[P.CONNECTION])
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
         Fem, _ = solenoid(t, yM, p)
-        _qdd_fast(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
+        connection_qdd(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
         return qdd, 0.0, 0.0, Fem, 0.0, 0.0
     if exact is not None:
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
@@ -404,7 +490,7 @@ def _accelerations(t, y, p, mode, exact):
             return out[0], out[1], out[2], out[3], out[4], out[5]
     Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
     f1, f2, _, _ = friction_coefficients(y, X0d, p)
-    _qdd_fast(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
+    connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     M, g = p[P.M], p[P.G]
     T0 = M * (g + X0dd + qdd[0]) - Fem
     T0n = T0 if p[P.ND] == 1.0 else M * g - Fem
@@ -416,31 +502,45 @@ def _accelerations(t, y, p, mode, exact):
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
-    _rhs(t, y, p, mode, dydt, 1)
+    _rhs(t, y, p, mode, dydt, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
-def rhs_smooth(t, y, p, mode, dydt):
-    """:func:`rhs` of a run with a smooth friction law off the analysis path: the exact
-    stick-slip law and the analysis path are left out when numba compiles it (a branch on an
-    argument ``is None`` is pruned before typing), so a run that does not use them does not
-    compile them. :func:`reference_functions` picks it."""
-    _rhs(t, y, p, mode, dydt, None)
+def rhs_spring(t, y, p, mode, dydt):
+    """:func:`rhs` of a spring-linked run with a smooth friction law off the analysis path:
+    the exact stick-slip law and the analysis path are left out when numba compiles it (a
+    branch on an argument ``is None`` is pruned before typing), and so are the other
+    connections' equations (only :func:`_qdd_spring` is handed in), so a run compiles none
+    of them. :func:`reference_functions` picks it."""
+    _rhs(t, y, p, mode, dydt, None, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs(t, y, p, mode, dydt, exact):
+def rhs_cable(t, y, p, mode, dydt):
+    """:func:`rhs_spring` of the cable connection (the rigid m1-m2 rod)."""
+    _rhs(t, y, p, mode, dydt, None, CONN_CABLE)
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_none(t, y, p, mode, dydt):
+    """:func:`rhs_spring` without m2 (connection "none")."""
+    _rhs(t, y, p, mode, dydt, None, CONN_NONE)
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs(t, y, p, mode, dydt, exact, conn):
+    literally(conn)
     if exact is not None:
         if p[P.ANALYSIS_PATH] == 1.0:
             rhs_analysis(t, y, p, mode, dydt)
             return
     if mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact, conn)
         for i in range(4):
             dydt[4 + i] = qdd[i]
     else:
         # the hot path of every analysis: no tensions, no temporary arrays of its own
-        X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8])
+        X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8], conn)
     for i in range(4):
         dydt[i] = y[4 + i]
     n = y.size
@@ -474,17 +574,40 @@ def section_value(y, p):
 
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
-    _events(t, y, p, mode, g, 1)
+    _events(t, y, p, mode, g, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
-def events_smooth(t, y, p, mode, g):
-    """:func:`events` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
-    _events(t, y, p, mode, g, None)
+def events_spring(t, y, p, mode, g):
+    """:func:`events` without the exact stick-slip law's switches and the other connections
+    (as :func:`rhs_spring`)."""
+    _events(t, y, p, mode, g, None, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _events(t, y, p, mode, g, exact):
+def events_cable(t, y, p, mode, g):
+    """:func:`events_spring` of the cable connection."""
+    _events(t, y, p, mode, g, None, CONN_CABLE)
+
+
+@njit(cache=True, error_model="numpy")
+def events_none(t, y, p, mode, g):
+    """:func:`events_spring` without m2."""
+    _events(t, y, p, mode, g, None, CONN_NONE)
+
+
+@njit(cache=True, error_model="numpy")
+def events_analysis(t, y, p, mode, g):
+    """:func:`events` on the analysis path (``p[ANALYSIS_PATH] = 1``: smooth friction,
+    bilateral cable, no rope), any connection: it has no tension solve to compile (the
+    bilateral cable's tension event is not recorded there)."""
+    _events(t, y, p, mode, g, None, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _events(t, y, p, mode, g, exact, conn):
+    """:func:`events`; ``exact`` and ``conn`` as :func:`_accelerations`; ``conn`` None:
+    :func:`events_analysis`, no tension solve compiled."""
     X0 = slider_position(t, p)
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
@@ -499,14 +622,16 @@ def _events(t, y, p, mode, g, exact):
                 _ss_events(t, y, p, mode, g)
         elif mode & LINK_SLACK:
             if exact is not None:
-                g[2] = _accelerations(t, y, p, mode, exact)[1]  # T0 with m2 free
+                g[2] = _accelerations(t, y, p, mode, exact, CONN_ANY)[1]  # T0, m2 free
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
             g[2] = 1.0
+        elif conn is None:
+            g[2] = 1.0  # events_analysis, which is handed the analysis path only
         else:
             qdd = np.empty(4)
-            X0dd, Fem = _smooth_taut(t, y, p, qdd)
+            X0dd, Fem = _smooth_taut(t, y, p, qdd, conn)
             g[2] = p[P.M] * (p[P.G] + X0dd + qdd[0]) - Fem  # T0, as in accelerations
     if p[P.FRICTION] != P.FRICTION_STICK_SLIP or mode & SLACK:
         g[4] = 1.0
@@ -537,7 +662,7 @@ def jump(t, y, p, mode, k):
 
 @njit(cache=True, error_model="numpy")
 def jump_smooth(t, y, p, mode, k):
-    """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_smooth`)."""
+    """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_spring`)."""
     return _jump(t, y, p, mode, k, None, 1)
 
 
@@ -580,7 +705,7 @@ def _jump(t, y, p, mode, k, exact, unilateral):
             y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0
             y[5] = 0.0
             taut = mode & ~LINK_SLACK
-            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, exact)
+            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, exact, CONN_ANY)
             if link_tension(t, y, p, taut, qdd) < 0.0:
                 return mode  # the rope would have to push: m2 leaves again at once
             return taut
@@ -796,7 +921,7 @@ def rhs_tangent(t, Y, p, mode, dYdt):
                 dYdt[q] = Y[4 + q]
                 dYdt[4 + q] = qdd[j]
     else:
-        rhs_smooth(t, Y[:8], p, mode, dYdt[:8])  # tangents need a smooth law
+        _rhs(t, Y[:8], p, mode, dYdt[:8], None, CONN_ANY)  # tangents need a smooth law
         jacobian(t, Y[:8], p, J)
     tr = 0.0
     for i in range(8):
@@ -812,55 +937,101 @@ def rhs_tangent(t, Y, p, mode, dYdt):
 @njit(cache=True, error_model="numpy")
 def energy(t, y, p, mode):
     """Mechanical energy T + U (J) of the rig (M's own terms from yM while slack)."""
-    conn = int(p[P.CONNECTION])
+    return _energy(t, y, p, mode, CONN_ANY)
+
+
+@njit(cache=True, error_model="numpy")
+def _energy(t, y, p, mode, conn):
+    """:func:`energy` with the energy function of ``conn``, a compile-time connection code
+    (:func:`connection_energy`)."""
+    literally(conn)
     X0, X0d, X0dd = excitation(t, p)
-    l1, l2, phi1, phi2 = y[0], y[1], y[2], y[3]
-    l1d, l2d, p1d, p2d = y[4], y[5], y[6], y[7]
-    m1, m2, l20, k, c, g = p[P.M1], p[P.M2], p[P.L20], p[P.K], p[P.C], p[P.G]
-    s, Ln, d1, d2, nd, cs = p[P.S], p[P.LN], p[P.D1], p[P.D2], p[P.ND], p[P.CS]
     M = 0.0 if mode & SLACK else p[P.M]
-    if mode & LINK_SLACK:  # m2 free at the distance l20 + l2: no link energy
-        E = energy_spring(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0, X0d,
-                          M, m1, m2, l20, 0.0, 0.0, g, s, Ln, d1, d2, nd, cs)
-    elif conn == 0:
-        E = energy_spring(l1, l2, phi1, phi2, l1d, l2d, p1d, p2d, X0, X0d,
-                          M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-    elif conn == 1:
-        E = energy_cable(l1, phi1, phi2, l1d, p1d, p2d, X0, X0d,
-                         M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
-    else:
-        E = energy_none(l1, phi1, l1d, p1d, X0, X0d,
-                        M, m1, m2, l20, k, c, g, s, Ln, d1, d2, nd, cs)
+    E = connection_energy(conn, y, X0, X0d, p, mode, M)
     if mode & SLACK:
         iy = int(p[P.IDX_YM])
-        E += 0.5 * p[P.M] * y[iy + 1] ** 2 - p[P.M] * g * y[iy]
+        E += 0.5 * p[P.M] * y[iy + 1] ** 2 - p[P.M] * p[P.G] * y[iy]
     return E
+
+
+@njit(cache=True, error_model="numpy")
+def _energy_spring(y, X0, X0d, p, mode, M):
+    """T + U (J) of m1, m2 and M (mass M (kg): 0 while the cable is slack) of the spring
+    link (the general generated energy; the rope's slack m2 as k = c = 0)."""
+    k, c = (0.0, 0.0) if mode & LINK_SLACK else (p[P.K], p[P.C])
+    return energy_spring(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], X0, X0d, M,
+                         p[P.M1], p[P.M2], p[P.L20], k, c, p[P.G], p[P.S], p[P.LN],
+                         p[P.D1], p[P.D2], p[P.ND], p[P.CS])
+
+
+@njit(cache=True, error_model="numpy")
+def _energy_cable(y, X0, X0d, p, mode, M):
+    """:func:`_energy_spring` of the cable connection's taut rod."""
+    return energy_cable(y[0], y[2], y[3], y[4], y[6], y[7], X0, X0d, M, p[P.M1], p[P.M2],
+                        p[P.L20], p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], p[P.D1],
+                        p[P.D2], p[P.ND], p[P.CS])
+
+
+@njit(cache=True, error_model="numpy")
+def _energy_none(y, X0, X0d, p, mode, M):
+    """:func:`_energy_spring` without m2."""
+    return energy_none(y[0], y[2], y[4], y[6], X0, X0d, M, p[P.M1], p[P.M2], p[P.L20],
+                       p[P.K], p[P.C], p[P.G], p[P.S], p[P.LN], p[P.D1], p[P.D2], p[P.ND],
+                       p[P.CS])
+
+
+@njit(cache=True, error_model="numpy")
+def _energy_any(y, X0, X0d, p, mode, M):
+    """The energy function of ``p``'s connection, chosen at run time; the m1-m2 rope while
+    slack: m2 free at the distance l20 + l2, no link energy."""
+    if mode & LINK_SLACK:
+        return _energy_spring(y, X0, X0d, p, mode, M)
+    conn = int(p[P.CONNECTION])
+    if conn == 0:
+        return _energy_spring(y, X0, X0d, p, mode, M)
+    if conn == 1:
+        return _energy_cable(y, X0, X0d, p, mode, M)
+    return _energy_none(y, X0, X0d, p, mode, M)
 
 
 @njit(cache=True, error_model="numpy")
 def diagnostics(ts, ys, modes, p, out):
     """Per output sample: [X0, X0', X0'', T0, T_R, F_em, energy, l1'', l2'', phi1'', phi2'',
     yM, yM', power_friction, power_damping, power_em] into out[n, 16]."""
-    _diagnostics(ts, ys, modes, p, out, 1)
+    _diagnostics(ts, ys, modes, p, out, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
-def diagnostics_smooth(ts, ys, modes, p, out):
-    """:func:`diagnostics` of a smooth friction law (as :func:`rhs_smooth`)."""
-    _diagnostics(ts, ys, modes, p, out, None)
+def diagnostics_spring(ts, ys, modes, p, out):
+    """:func:`diagnostics` of a smooth friction law and the spring link (as
+    :func:`rhs_spring`)."""
+    _diagnostics(ts, ys, modes, p, out, None, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _diagnostics(ts, ys, modes, p, out, exact):
+def diagnostics_cable(ts, ys, modes, p, out):
+    """:func:`diagnostics_spring` of the cable connection."""
+    _diagnostics(ts, ys, modes, p, out, None, CONN_CABLE)
+
+
+@njit(cache=True, error_model="numpy")
+def diagnostics_none(ts, ys, modes, p, out):
+    """:func:`diagnostics_spring` without m2."""
+    _diagnostics(ts, ys, modes, p, out, None, CONN_NONE)
+
+
+@njit(cache=True, error_model="numpy")
+def _diagnostics(ts, ys, modes, p, out, exact, conn):
+    literally(conn)
     for i in range(ts.size):
         t = ts[i]
         y = ys[i]
         mode = modes[i]
         X0, X0d, X0dd = excitation(t, p)
-        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact, conn)
         out[i, 0], out[i, 1], out[i, 2] = X0, X0d, X0dd
         out[i, 3], out[i, 4], out[i, 5] = T0, T_R, Fem
-        out[i, 6] = energy(t, y, p, mode)
+        out[i, 6] = _energy(t, y, p, mode, conn)
         for j in range(4):
             out[i, 7 + j] = qdd[j]
         if mode & SLACK:
@@ -1001,3 +1172,11 @@ def link_tensions(ts, ys, modes, p, out):
             out[i] = link_tension(ts[i], y, p, modes[i], qdd)
         else:
             out[i] = 0.0
+
+
+_CONNECTION_VARIANTS = {
+    P.CONNECTION_CODES["spring"]: (rhs_spring, events_spring, diagnostics_spring),
+    P.CONNECTION_CODES["cable"]: (rhs_cable, events_cable, diagnostics_cable),
+    P.CONNECTION_CODES["none"]: (rhs_none, events_none, diagnostics_none),
+}
+"""The smooth-law (rhs, events, diagnostics) of each connection code (``p[CONNECTION]``)."""

@@ -1,9 +1,12 @@
-"""The smooth-law kernel variants compute what the general functions compute, bit for bit.
+"""The kernel variants compute what the general functions compute, bit for bit.
 
-``kernel.reference_functions`` hands a run without the exact stick-slip law the ``*_smooth`` /
-``jump_bilateral`` variants, whose stick-slip, analysis-path and re-tension branches numba
-prunes at compile time (``benchmarks/compile_profile.py`` shows what is then not compiled);
-the branches they keep are the general functions' own code, so the numbers must not move.
+``kernel.reference_functions`` hands a run without the exact stick-slip law its connection's
+smooth-law variants (``rhs_spring`` / ``rhs_cable`` / ``rhs_none``, their events and
+diagnostics, ``jump_bilateral`` / ``jump_smooth``; ``events_analysis`` on the analysis path),
+whose stick-slip, analysis-path and re-tension branches numba prunes at compile time and which
+are handed only their connection's equations (``benchmarks/compile_profile.py`` shows what is
+then not compiled); the branches they keep are the general functions' own code, so the
+numbers must not move.
 """
 
 from __future__ import annotations
@@ -17,23 +20,36 @@ from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
 
+VARIANTS = {"spring": (K.rhs_spring, K.events_spring, K.diagnostics_spring),
+            "cable": (K.rhs_cable, K.events_cable, K.diagnostics_cable),
+            "none": (K.rhs_none, K.events_none, K.diagnostics_none)}
 
-@pytest.mark.parametrize("cable", ["bilateral", "unilateral"])
-def test_smooth_variants_are_bit_identical_to_the_general_functions(cable):
-    sc = load_scenario("fig09_bifurcation", {"rig.cable": cable})
-    p = pack(sc).p
-    rhs, events, jump, diagnostics = K.reference_functions(p)
-    assert (rhs, events, diagnostics) == (K.rhs_smooth, K.events_smooth, K.diagnostics_smooth)
-    assert jump is (K.jump_bilateral if cable == "bilateral" else K.jump_smooth)
-    rng = np.random.default_rng(5)
+
+def _random_states(sc, rng, n, scale):
     y0 = np.zeros(pack(sc).n_state)
     y0[:8] = sc.initial_state()
+    ys = np.tile(y0, (n, 1))
+    ys[:, :8] += scale * rng.standard_normal((n, 8))
+    return ys
+
+
+@pytest.mark.parametrize("connection", ["spring", "cable", "none"])
+@pytest.mark.parametrize("cable", ["bilateral", "unilateral"])
+def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, cable):
+    over = {"rig.cable": cable, "rig.connection": connection}
+    if connection == "cable":
+        over["rig.link"] = "bilateral"  # the rope runs on the general functions
+    sc = load_scenario("fig09_bifurcation", over)
+    p = pack(sc).p
+    rhs, events, jump, diagnostics = K.reference_functions(p)
+    assert (rhs, events, diagnostics) == VARIANTS[connection]
+    assert jump is (K.jump_bilateral if cable == "bilateral" else K.jump_smooth)
+    rng = np.random.default_rng(5)
     modes = (0, K.SLACK) if cable == "unilateral" else (0,)
-    for _ in range(200):
-        y = y0.copy()
-        y[:8] += 0.3 * rng.standard_normal(8)
+    for y0 in _random_states(sc, rng, 200, 0.3):
         t = float(rng.uniform(0.0, 100.0))
         for mode in modes:
+            y = y0.copy()
             ref, got = np.empty(y.size), np.empty(y.size)
             K.rhs(t, y, p, mode, ref)
             rhs(t, y, p, mode, got)
@@ -46,21 +62,40 @@ def test_smooth_variants_are_bit_identical_to_the_general_functions(cable):
                 assert jump(t, y_got, p, mode, k) == K.jump(t, y_ref, p, mode, k)
                 np.testing.assert_array_equal(y_got, y_ref)
     ts = rng.uniform(0.0, 100.0, 20)
-    ys = np.tile(y0, (20, 1))
-    ys[:, :8] += 0.1 * rng.standard_normal((20, 8))
-    ms = np.zeros(20, dtype=np.int64)
-    ref, got = np.zeros((20, 16)), np.zeros((20, 16))
-    K.diagnostics(ts, ys, ms, p, ref)
-    diagnostics(ts, ys, ms, p, got)
-    np.testing.assert_array_equal(got, ref)
+    ys = _random_states(sc, rng, 20, 0.1)
+    for mode in modes:
+        ms = np.full(20, mode, dtype=np.int64)
+        ref, got = np.zeros((20, 16)), np.zeros((20, 16))
+        K.diagnostics(ts, ys, ms, p, ref)
+        diagnostics(ts, ys, ms, p, got)
+        np.testing.assert_array_equal(got, ref)
 
 
-def test_the_stick_slip_law_and_the_analysis_path_get_their_functions():
-    p = pack(load_scenario("fig09_bifurcation", {"friction.model": "stick_slip"})).p
-    assert K.reference_functions(p) == (K.rhs, K.events, K.jump, K.diagnostics)
-    p = pack(load_scenario("fig09_bifurcation")).p
+@pytest.mark.parametrize("connection", ["spring", "cable", "none"])
+def test_analysis_path_events_are_bit_identical_to_the_general_events(connection):
+    sc = load_scenario("fig09_bifurcation", {"rig.connection": connection,
+                                             "rig.link": "bilateral"})
+    p = pack(sc).p
     p[P.ANALYSIS_PATH] = 1.0
-    assert K.reference_functions(p)[0] is K.analysis_rhs(p)
+    rhs, events, jump, diagnostics = K.reference_functions(p)
+    assert (rhs, events, jump) == (K.analysis_rhs(p), K.events_analysis, K.jump_bilateral)
+    assert diagnostics is VARIANTS[connection][2]
+    rng = np.random.default_rng(11)
+    ref, got = np.empty(K.N_EVENTS), np.empty(K.N_EVENTS)
+    for y in _random_states(sc, rng, 100, 0.3):
+        t = float(rng.uniform(0.0, 100.0))
+        K.events(t, y, p, 0, ref)
+        events(t, y, p, 0, got)
+        np.testing.assert_array_equal(got, ref)
+
+
+def test_the_stick_slip_law_and_the_rope_get_the_general_functions():
+    general = (K.rhs, K.events, K.jump, K.diagnostics)
+    p = pack(load_scenario("fig09_bifurcation", {"friction.model": "stick_slip"})).p
+    assert K.reference_functions(p) == general
+    p = pack(load_scenario("fig09_bifurcation", {"rig.connection": "cable",
+                                                  "rig.link": "unilateral"})).p
+    assert K.reference_functions(p) == general
 
 
 @njit(cache=True, error_model="numpy")
