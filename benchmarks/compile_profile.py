@@ -8,12 +8,18 @@ times is what the run spends compiling. CPU time of this process (numba compiles
 calling thread), so a shared machine's waiting for a core is not counted.
 
     python benchmarks/compile_profile.py [--scenario fig09_bifurcation:quick] [--top 30]
+    python benchmarks/compile_profile.py --cli "continuation fig09_bifurcation:quick
+        --param excitation.omega --range 8.0:8.01"
+
+``--cli`` profiles any other entry point: the command line after ``pendulab`` (its output
+folder, ``-o``, is added).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 import tempfile
 import time
@@ -23,6 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="fig09_bifurcation:quick")
     ap.add_argument("--top", type=int, default=30, help="functions listed (default 30)")
+    ap.add_argument("--cli", default=None, metavar="ARGS",
+                    help="profile `pendulab ARGS -o DIR` instead of `pendulab run SCENARIO`")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="pendulab-compile-") as tmp:
         # numba reads its cache folder when it is first imported: set it before
@@ -47,9 +55,10 @@ def main(argv: list[str] | None = None) -> int:
                     stack[-1][2] += total
                 rows.append((f"{module}.{name}", total, total - nested))
 
+        command = shlex.split(args.cli) if args.cli else ["run", args.scenario]
         cpu0 = time.process_time()
         with event.install_listener("numba:compile", Timer()):
-            cli.main(["run", args.scenario, "-o", os.path.join(tmp, "run")])
+            cli.main(command + ["-o", os.path.join(tmp, "run")])
         cpu = time.process_time() - cpu0
     own: dict[str, list[float]] = {}
     for name, total, self_s in rows:
@@ -59,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         entry[2] += 1
     ranked = sorted(own.items(), key=lambda kv: -kv[1][0])
     compile_s = sum(v[0] for v in own.values())
-    print(f"`pendulab run {args.scenario}`, empty numba cache: {len(rows)} compilations of "
+    print(f"`pendulab {shlex.join(command)}`, empty numba cache: {len(rows)} compilations of "
           f"{len(own)} functions, {compile_s:.1f} s compiling (process CPU {cpu:.1f} s)")
     print(f"{'own s':>7} {'incl s':>7} {'n':>3}  function")
     for name, (self_s, total, n) in ranked[:args.top]:
