@@ -39,13 +39,18 @@ rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the 
 ``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
 
 Compiled only what a run uses: :func:`rhs`, :func:`events`, :func:`jump` and
-:func:`diagnostics` hold every path; their ``*_smooth`` / ``jump_bilateral`` variants share
-their bodies with the branches on the exact stick-slip law, the analysis path and the cable's
-re-tension behind an argument that is None for them, which numba prunes before typing, so
-those paths are never compiled for a run that does not need them (a third of a fresh clone's
-first ``pendulab run``, ``benchmarks/compile_profile.py``). :func:`reference_functions` picks
-them in Python for a parameter vector; the tangent equations' spring Jacobian takes its column
-sums from the generated ``jac_spring_columns`` (scalars: no derivative arrays per call).
+:func:`diagnostics` hold every path; their per-connection variants (:func:`rhs_spring`,
+:func:`rhs_cable`, :func:`rhs_none`, the same for events and diagnostics; ``jump_smooth`` /
+``jump_bilateral``) share their bodies with the branches on the exact stick-slip law, the
+analysis path, the m1-m2 rope and the cable's re-tension behind an argument that is None for
+them, which numba prunes before typing, and are handed their connection's equations as a
+connection code that numba sees as a constant (``literally``; :func:`connection_qdd` and
+:func:`connection_energy` pick the connection's functions when the caller is compiled), so
+neither those paths nor another connection's equations are compiled for a run that does not
+need them (``benchmarks/compile_profile.py``). :func:`events_analysis` is the analysis path's
+events, without a tension solve. :func:`reference_functions` picks them in Python for a
+parameter vector; the tangent equations' spring Jacobian takes its column sums from the
+generated ``jac_spring_columns`` (scalars: no derivative arrays per call).
 """
 
 from __future__ import annotations
