@@ -51,7 +51,7 @@ def rig_equations(scenario, section=None, *, analysis: bool = False, tangents: i
     ``section``: a Poincare hyperplane (``normal``, ``offset``, ``direction``), event 3.
     ``analysis``: the kernel's analysis path where it exists (:func:`analysis_path`); the
     exact stick-slip model is refused there (it needs the reference backend's event loop).
-    ``tangents``: k tangent vectors (``kernel.rhs_tangent``). ``rhs``: a compiled right-hand
+    ``tangents``: k tangent vectors (``kernel.tangent_rhs``). ``rhs``: a compiled right-hand
     side of the kernel's signature in place of ``kernel.rhs`` (the paper's model variants).
     """
     from pendulab.models.parameters import pack
@@ -81,7 +81,7 @@ def rig_equations(scenario, section=None, *, analysis: bool = False, tangents: i
     # smooth-law variants keep a run that does not use the stick-slip law from compiling it.
     f, events, jump, _ = K.reference_functions(p)
     if tangents:
-        f = K.rhs_tangent
+        f = K.tangent_rhs(p)
     elif rhs is not None:
         f = rhs
     return RigEquations(f, events, jump, p, directions, packed.n_state)

@@ -899,6 +899,25 @@ def tangent_size(k: int) -> int:
     return 8 + 8 * k + 1
 
 
+def tangent_rhs(p: np.ndarray):
+    """The compiled tangent equations for the parameter vector ``p``: :func:`rhs_tangent_spring`
+    for the spring link on the analysis path (the continuation's monodromy runs), else the
+    general :func:`rhs_tangent` (the same numbers either way). Chosen in Python, as
+    :func:`reference_functions`."""
+    if p[P.ANALYSIS_PATH] == 1.0 and p[P.CONNECTION] == CONN_SPRING:
+        return rhs_tangent_spring
+    return rhs_tangent
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_tangent_spring(t, Y, p, mode, dYdt):
+    """:func:`rhs_tangent` of the spring link on the analysis path, compiled alone: without
+    the other connections' Jacobians and the general path, which the general function
+    compiles (most of a first continuation's compile time, ``benchmarks/compile_profile.py
+    --cli``)."""
+    _tangent_spring(t, Y, p, dYdt)
+
+
 @njit(cache=True, error_model="numpy")
 def rhs_tangent(t, Y, p, mode, dYdt):
     """The state (8), ``k`` tangent vectors (8 x k, row-major: ``Phi' = J Phi``) and one last

@@ -36,6 +36,7 @@ def compile_kernels() -> float:
     trajectory_from_raw(sc, integrate_rig(sc, t), 0.0)
     integrate_rig(sc, t, analysis=True)
     integrate_rig(sc, t, tangents=8)
+    integrate_rig(sc, t, tangents=8, analysis=True)  # the continuation's spring-link variant
     ss = load_scenario(SCENARIO, {"friction.model": "stick_slip"})
     trajectory_from_raw(ss, integrate_stick_slip(ss, t, np.asarray(
         integrate_rig(sc, t[:1]).y_final[:8])), 0.0)

@@ -135,3 +135,22 @@ def test_tangent_equations_without_the_jacobian_array_are_bit_identical(k):
         K.rhs_tangent(t, Y, p, 0, got)
         _tangent_with_jacobian_array(t, Y, p, ref)
         np.testing.assert_array_equal(got, ref)
+
+
+def test_spring_tangent_variant_is_bit_identical_to_the_general_tangent_equations():
+    sc = load_scenario("fig09_bifurcation")
+    p = pack(sc).p
+    assert K.tangent_rhs(p) is K.rhs_tangent  # off the analysis path: the general function
+    p[P.ANALYSIS_PATH] = 1.0
+    assert K.tangent_rhs(p) is K.rhs_tangent_spring
+    rng = np.random.default_rng(13)
+    k = 8
+    for _ in range(100):
+        Y = np.zeros(K.tangent_size(k))
+        Y[:8] = np.array(sc.initial_state(), dtype=float) + 0.3 * rng.standard_normal(8)
+        Y[8:8 + 8 * k] = rng.standard_normal(8 * k)
+        t = float(rng.uniform(0.0, 100.0))
+        got, ref = np.empty(Y.size), np.empty(Y.size)
+        K.rhs_tangent_spring(t, Y, p, 0, got)
+        K.rhs_tangent(t, Y, p, 0, ref)
+        np.testing.assert_array_equal(got, ref)
