@@ -39,18 +39,19 @@ rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the 
 ``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
 
 Compiled only what a run uses: :func:`rhs`, :func:`events`, :func:`jump` and
-:func:`diagnostics` hold every path; their per-connection variants (:func:`rhs_spring`,
-:func:`rhs_cable`, :func:`rhs_none`, the same for events and diagnostics; ``jump_smooth`` /
-``jump_bilateral``) share their bodies with the branches on the exact stick-slip law, the
-analysis path, the m1-m2 rope and the cable's re-tension behind an argument that is None for
-them, which numba prunes before typing, and are handed their connection's equations as a
-connection code that numba sees as a constant (``literally``; :func:`connection_qdd` and
-:func:`connection_energy` pick the connection's functions when the caller is compiled), so
-neither those paths nor another connection's equations are compiled for a run that does not
-need them (``benchmarks/compile_profile.py``). :func:`events_analysis` is the analysis path's
-events, without a tension solve. :func:`reference_functions` picks them in Python for a
-parameter vector; the tangent equations' spring Jacobian takes its column sums from the
-generated ``jac_spring_columns`` (scalars: no derivative arrays per call).
+:func:`diagnostics` hold every path; the spring link's variants (:func:`rhs_spring`,
+:func:`events_spring`, :func:`diagnostics_spring`; ``jump_smooth`` / ``jump_bilateral``) share
+their bodies with the branches on the exact stick-slip law, the analysis path, the m1-m2 rope
+and the cable's re-tension behind an argument that is None for them, which numba prunes before
+typing, and are handed their connection's equations as a connection code that numba sees as a
+constant (``literally``; :func:`connection_qdd` and :func:`connection_energy` pick the
+connection's functions when the caller is compiled), so neither those paths nor the other
+connections' equations are compiled for a spring-linked run (``benchmarks/compile_profile.py``).
+:func:`events_analysis` is the analysis path's events, without a tension solve;
+:func:`rhs_tangent_spring` the spring link's tangent equations alone
+(:func:`tangent_rhs`). :func:`reference_functions` picks them in Python for a parameter vector;
+the tangent equations' spring Jacobian takes its column sums from the generated
+``jac_spring_columns`` (scalars: no derivative arrays per call).
 """
 
 from __future__ import annotations
@@ -113,10 +114,8 @@ LINK_SLACK = 32
 N_EVENTS = 7
 EV_L1_LOWER, EV_L1_UPPER, EV_CABLE, EV_SECTION, EV_PULLEY1, EV_PULLEY2, EV_LINK = range(7)
 DIRECTIONS = np.array([-1, -1, -1, 0, -1, -1, -1], dtype=np.int64)
-# connection codes for the compiled variants (connection_qdd): p[CONNECTION]'s values, and any
+# connection codes for the compiled variants (connection_qdd): the spring link, or p's own
 CONN_SPRING = P.CONNECTION_CODES["spring"]
-CONN_CABLE = P.CONNECTION_CODES["cable"]
-CONN_NONE = P.CONNECTION_CODES["none"]
 CONN_ANY = -1
 # status codes returned through jump (as negative numbers)
 STATUS_L1_LOWER = 1
@@ -208,10 +207,10 @@ def _qdd_any(y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
 
 def connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
     """Compiled code only: q'' into qdd (4,) by the equations of ``conn``, a connection
-    code known when numba compiles the caller (a literal: ``CONN_SPRING``, ``CONN_CABLE``,
-    ``CONN_NONE``, or ``CONN_ANY`` for ``p``'s connection chosen at run time). numba
-    types the call for that code alone, so the other connections' equations are not
-    compiled into it (branch pruning works on None arguments only)."""
+    code known when numba compiles the caller (a literal: ``CONN_SPRING``, or ``CONN_ANY``
+    for ``p``'s connection chosen at run time). numba types the call for that code alone, so
+    the other connections' equations are not compiled into the spring link's variants
+    (branch pruning works on None arguments only)."""
     raise NotImplementedError("connection_qdd runs in compiled code only")
 
 
@@ -231,8 +230,7 @@ def _connection_function(conn, table: dict):
 
 @overload(connection_qdd, prefer_literal=True)
 def _ol_connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
-    f = _connection_function(conn, {CONN_SPRING: _qdd_spring, CONN_CABLE: _qdd_cable,
-                                    CONN_NONE: _qdd_none, CONN_ANY: _qdd_any})
+    f = _connection_function(conn, {CONN_SPRING: _qdd_spring, CONN_ANY: _qdd_any})
     if f is None:
         return None
 
@@ -243,8 +241,7 @@ def _ol_connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, M, d1, d2, qdd):
 
 @overload(connection_energy, prefer_literal=True)
 def _ol_connection_energy(conn, y, X0, X0d, p, mode, M):
-    f = _connection_function(conn, {CONN_SPRING: _energy_spring, CONN_CABLE: _energy_cable,
-                                    CONN_NONE: _energy_none, CONN_ANY: _energy_any})
+    f = _connection_function(conn, {CONN_SPRING: _energy_spring, CONN_ANY: _energy_any})
     if f is None:
         return None
 
@@ -350,22 +347,25 @@ def analysis_rhs(p: np.ndarray):
 
 
 def reference_functions(p: np.ndarray) -> tuple:
-    """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: the general
-    functions where ``p`` selects the exact stick-slip law or the m1-m2 rope
-    (``rig.link = "unilateral"``), else the smooth-law variants of ``p``'s connection
-    (:func:`rhs_spring`, :func:`rhs_cable`, :func:`rhs_none` and their events and
-    diagnostics; on the analysis path, ``p[ANALYSIS_PATH]`` set, :func:`analysis_rhs` and
-    :func:`events_analysis`): the same numbers, and numba compiles neither the stick-slip
-    law nor another connection's equations for them. Chosen in Python, before the
-    integrator is called: the integrator takes its functions as values, so a run compiles
-    only the ones it is handed."""
+    """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: for the
+    spring link with a smooth friction law its variants (:func:`rhs_spring`,
+    :func:`events_spring`, :func:`diagnostics_spring`; on the analysis path, ``p[ANALYSIS_PATH]``
+    set, :func:`analysis_rhs` and :func:`events_analysis`, any connection): the same numbers,
+    and numba compiles neither the stick-slip law nor the other connections' equations for
+    them. The cable and no-m2 connections, the exact stick-slip law and the m1-m2 rope get the
+    general functions, which the install's warm-up compiles anyway (a variant per connection
+    would add its compile time to every fresh cache). Chosen in Python, before the integrator
+    is called: the integrator takes its functions as values, so a run compiles only the ones
+    it is handed."""
+    jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
     if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
         return rhs, events, jump, diagnostics
-    f, events_f, diagnostics_f = _CONNECTION_VARIANTS[int(p[P.CONNECTION])]
     if p[P.ANALYSIS_PATH] == 1.0:
-        f, events_f = analysis_rhs(p), events_analysis
-    jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
-    return f, events_f, jump_f, diagnostics_f
+        diagnostics_f = diagnostics_spring if p[P.CONNECTION] == CONN_SPRING else diagnostics
+        return analysis_rhs(p), events_analysis, jump_f, diagnostics_f
+    if p[P.CONNECTION] != CONN_SPRING:
+        return rhs, events, jump, diagnostics
+    return rhs_spring, events_spring, jump_f, diagnostics_spring
 
 
 @njit(cache=True, error_model="numpy")
@@ -521,18 +521,6 @@ def rhs_spring(t, y, p, mode, dydt):
 
 
 @njit(cache=True, error_model="numpy")
-def rhs_cable(t, y, p, mode, dydt):
-    """:func:`rhs_spring` of the cable connection (the rigid m1-m2 rod)."""
-    _rhs(t, y, p, mode, dydt, None, CONN_CABLE)
-
-
-@njit(cache=True, error_model="numpy")
-def rhs_none(t, y, p, mode, dydt):
-    """:func:`rhs_spring` without m2 (connection "none")."""
-    _rhs(t, y, p, mode, dydt, None, CONN_NONE)
-
-
-@njit(cache=True, error_model="numpy")
 def _rhs(t, y, p, mode, dydt, exact, conn):
     literally(conn)
     if exact is not None:
@@ -587,18 +575,6 @@ def events_spring(t, y, p, mode, g):
     """:func:`events` without the exact stick-slip law's switches and the other connections
     (as :func:`rhs_spring`)."""
     _events(t, y, p, mode, g, None, CONN_SPRING)
-
-
-@njit(cache=True, error_model="numpy")
-def events_cable(t, y, p, mode, g):
-    """:func:`events_spring` of the cable connection."""
-    _events(t, y, p, mode, g, None, CONN_CABLE)
-
-
-@njit(cache=True, error_model="numpy")
-def events_none(t, y, p, mode, g):
-    """:func:`events_spring` without m2."""
-    _events(t, y, p, mode, g, None, CONN_NONE)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1033,18 +1009,6 @@ def diagnostics_spring(ts, ys, modes, p, out):
 
 
 @njit(cache=True, error_model="numpy")
-def diagnostics_cable(ts, ys, modes, p, out):
-    """:func:`diagnostics_spring` of the cable connection."""
-    _diagnostics(ts, ys, modes, p, out, None, CONN_CABLE)
-
-
-@njit(cache=True, error_model="numpy")
-def diagnostics_none(ts, ys, modes, p, out):
-    """:func:`diagnostics_spring` without m2."""
-    _diagnostics(ts, ys, modes, p, out, None, CONN_NONE)
-
-
-@njit(cache=True, error_model="numpy")
 def _diagnostics(ts, ys, modes, p, out, exact, conn):
     literally(conn)
     for i in range(ts.size):
@@ -1196,11 +1160,3 @@ def link_tensions(ts, ys, modes, p, out):
             out[i] = link_tension(ts[i], y, p, modes[i], qdd)
         else:
             out[i] = 0.0
-
-
-_CONNECTION_VARIANTS = {
-    P.CONNECTION_CODES["spring"]: (rhs_spring, events_spring, diagnostics_spring),
-    P.CONNECTION_CODES["cable"]: (rhs_cable, events_cable, diagnostics_cable),
-    P.CONNECTION_CODES["none"]: (rhs_none, events_none, diagnostics_none),
-}
-"""The smooth-law (rhs, events, diagnostics) of each connection code (``p[CONNECTION]``)."""

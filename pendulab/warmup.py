@@ -3,10 +3,10 @@
 The install (``make install``) runs it, so the first ``pendulab run`` and the tests load the
 kernels from the cache (about 1 s) instead of compiling them. It compiles what the reference
 runs, the analyses and the tests use, each through a run of a fraction of a second: the
-integrator kernel with the rig's right-hand side, events and jumps (each connection's variant,
-the analysis path, bilateral and unilateral cable), the diagnostics, the general functions of
-the stick-slip law and the m1-m2 rope, the tangent equations and the Lyapunov QR loop. Nothing
-it computes is kept.
+integrator kernel with the rig's right-hand side, events and jumps (the spring link's variant,
+the analysis path, bilateral and unilateral cable), the diagnostics, the general functions
+(the stick-slip law, the m1-m2 rope, the other connections), the tangent equations (general
+and the spring link's) and the Lyapunov QR loop. Nothing it computes is kept.
 """
 
 from __future__ import annotations
@@ -41,11 +41,9 @@ def compile_kernels() -> float:
     trajectory_from_raw(ss, integrate_stick_slip(ss, t, np.asarray(
         integrate_rig(sc, t[:1]).y_final[:8])), 0.0)
     # each run compiles only the kernel variants it uses (kernel.reference_functions): the
-    # unilateral cable's jumps and each connection's equations are their own
+    # unilateral cable's jumps are their own; the other connections run on the general
+    # functions (the stick-slip run above)
     integrate_rig(sc.replace(**{"rig.cable": "unilateral"}), t)
-    for connection in ("cable", "none"):
-        other = sc.replace(**{"rig.connection": connection, "rig.link": "bilateral"})
-        trajectory_from_raw(other, integrate_rig(other, t), 0.0)
     rig_spectrum(sc, t_total=0.02, dt=0.01, transient=0.0, n_exponents=2, n_blocks=1)
     return time.perf_counter() - start
 

@@ -1,10 +1,10 @@
 """The kernel variants compute what the general functions compute, bit for bit.
 
-``kernel.reference_functions`` hands a run without the exact stick-slip law its connection's
-smooth-law variants (``rhs_spring`` / ``rhs_cable`` / ``rhs_none``, their events and
-diagnostics, ``jump_bilateral`` / ``jump_smooth``; ``events_analysis`` on the analysis path),
+``kernel.reference_functions`` hands a spring-linked run without the exact stick-slip law the
+smooth-law variants (``rhs_spring``, ``events_spring``, ``diagnostics_spring``,
+``jump_bilateral`` / ``jump_smooth``; ``events_analysis`` on the analysis path, any connection),
 whose stick-slip, analysis-path and re-tension branches numba prunes at compile time and which
-are handed only their connection's equations (``benchmarks/compile_profile.py`` shows what is
+are handed only the spring link's equations (``benchmarks/compile_profile.py`` shows what is
 then not compiled); the branches they keep are the general functions' own code, so the
 numbers must not move.
 """
@@ -20,9 +20,9 @@ from pendulab.models import kernel as K
 from pendulab.models import parameters as P
 from pendulab.models.parameters import pack
 
+GENERAL = (K.rhs, K.events, K.diagnostics)
 VARIANTS = {"spring": (K.rhs_spring, K.events_spring, K.diagnostics_spring),
-            "cable": (K.rhs_cable, K.events_cable, K.diagnostics_cable),
-            "none": (K.rhs_none, K.events_none, K.diagnostics_none)}
+            "cable": GENERAL, "none": GENERAL}
 
 
 def _random_states(sc, rng, n, scale):
@@ -43,7 +43,10 @@ def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, 
     p = pack(sc).p
     rhs, events, jump, diagnostics = K.reference_functions(p)
     assert (rhs, events, diagnostics) == VARIANTS[connection]
-    assert jump is (K.jump_bilateral if cable == "bilateral" else K.jump_smooth)
+    if connection == "spring":
+        assert jump is (K.jump_bilateral if cable == "bilateral" else K.jump_smooth)
+    else:
+        assert jump is K.jump
     rng = np.random.default_rng(5)
     modes = (0, K.SLACK) if cable == "unilateral" else (0,)
     for y0 in _random_states(sc, rng, 200, 0.3):
