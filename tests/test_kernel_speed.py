@@ -168,7 +168,7 @@ def test_analysis_events_write_what_the_smooth_events_write(section):
         t = float(rng.uniform(0.0, 1000.0))
         g_fast, g_ref = np.full(K.N_EVENTS, np.nan), np.full(K.N_EVENTS, np.nan)
         K.events_analysis(t, y, p, 0, g_fast)
-        K.events_smooth(t, y, p, 0, g_ref)
+        K.events_spring(t, y, p, 0, g_ref)
         up = K.EV_L1_UPPER
         others = [k for k in range(K.N_EVENTS) if k != up]
         np.testing.assert_array_equal(g_fast[others], g_ref[others])
