@@ -179,3 +179,23 @@ def test_quiet_fast_and_writable(capfd, tmp_path, monkeypatch):
     np.testing.assert_array_equal(back.x2.values, exu.x2.values)
     assert exu.attrs["wall_time"] < 10.0
     assert exu.attrs["backend"] == "exudyn" and exu.attrs["engine_version"].startswith("exudyn")
+
+
+def test_a_finished_run_frees_its_system(monkeypatch):
+    # the system and its Python user functions form a cycle through C++ that the collector
+    # cannot break: before the reset every run's step sensors stayed in memory (an orbit
+    # chain of 300-period runs grew a worker by ~0.7 GB per omega until the OOM killer)
+    import pendulab.backends.exudyn.backend as xb
+
+    built = []
+    run_rig = xb.run_rig
+
+    def spy(*args, **kwargs):
+        raw, rig = run_rig(*args, **kwargs)
+        built.append(rig)
+        return raw, rig
+
+    monkeypatch.setattr(xb, "run_rig", spy)
+    sc = pendulab.load_scenario("engine_agreement:quick")
+    pendulab.simulate(sc.replace(**{"simulation.t_end": 0.05}), backend="exudyn")
+    assert len(built) == 1 and built[0].SC.NumberOfSystems() == 0

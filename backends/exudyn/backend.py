@@ -307,5 +307,9 @@ class ExudynBackend(EngineBackend):
 
     def _run(self, scenario: Scenario, opts: dict[str, Any], times: np.ndarray,
              y0: np.ndarray, progress: Progress) -> EngineRun:
-        raw, _ = run_rig(scenario, y0, times, opts, progress)
+        raw, rig = run_rig(scenario, y0, times, opts, progress)
+        # the system holds Python user functions whose closures hold the system: a cycle
+        # through C++ that Python's collector cannot see, so without the reset every run's
+        # step sensors (about 2.5 MB per simulated second) stay in memory for good
+        rig.SC.Reset()
         return resample(scenario, raw, times, opts)
