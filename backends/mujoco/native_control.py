@@ -20,7 +20,8 @@ import ctypes
 import functools
 
 from numba import carray, cfunc, types
-from numba.extending import intrinsic
+
+from pendulab.backends.raw_memory import address_of, doubles_at, ints_at, words_at
 
 from .data_layout import data_layout
 from .stage_forces import N_GEO, N_IDX, N_OUT, U_GEO, U_IDX, U_NQ, U_NV, U_OUT, U_P, U_SIZE
@@ -31,50 +32,6 @@ __all__ = ["control_callback"]
 _F64 = 8  # bytes per double / pointer word
 
 
-@intrinsic
-def _address(typingctx, ptr):
-    """The integer value of a ``void*``."""
-    sig = types.uintp(types.voidptr)
-
-    def codegen(context, builder, signature, args):
-        return builder.ptrtoint(args[0], context.get_value_type(types.uintp))
-
-    return sig, codegen
-
-
-@intrinsic
-def _doubles(typingctx, address):
-    """``(double*) address``."""
-    sig = types.CPointer(types.float64)(types.uintp)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
-
-
-@intrinsic
-def _ints(typingctx, address):
-    """``(int*) address``: to read an int field."""
-    sig = types.CPointer(types.intc)(types.uintp)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
-
-
-@intrinsic
-def _words(typingctx, address):
-    """``(uintptr_t*) address``: to read a pointer field."""
-    sig = types.CPointer(types.uintp)(types.uintp)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
-
-
 def _compile(offsets: tuple[int, int, int, int, int, int, int]):
     o_time, o_qpos, o_qvel, o_qacc, o_qfrc, o_user, o_nuser = offsets
 
@@ -82,25 +39,25 @@ def _compile(offsets: tuple[int, int, int, int, int, int, int]):
     def control(model, data):
         # a model without pendulab's block (compiling a spec runs a forward pass; another
         # library's model) gets no force
-        n_user = _ints(_address(model) + o_nuser)[0]
+        n_user = ints_at(address_of(model) + o_nuser)[0]
         if n_user < U_P:
             return
-        base = _address(data)
-        ud = _words(base + o_user)[0]
-        head = carray(_doubles(ud), (U_P,))
+        base = address_of(data)
+        ud = words_at(base + o_user)[0]
+        head = carray(doubles_at(ud), (U_P,))
         if int(head[U_SIZE]) != n_user:
             return
         n_p = n_user - U_P
         nq, nv = int(head[U_NQ]), int(head[U_NV])
-        _stage_forces(_doubles(base + o_time)[0],
-                      carray(_doubles(_words(base + o_qpos)[0]), (nq,)),
-                      carray(_doubles(_words(base + o_qvel)[0]), (nv,)),
-                      carray(_doubles(_words(base + o_qacc)[0]), (nv,)),
-                      carray(_doubles(_words(base + o_qfrc)[0]), (nv,)),
-                      carray(_doubles(ud + _F64 * U_IDX), (N_IDX,)),
-                      carray(_doubles(ud + _F64 * U_GEO), (N_GEO,)),
-                      carray(_doubles(ud + _F64 * U_P), (n_p,)),
-                      carray(_doubles(ud + _F64 * U_OUT), (N_OUT,)))
+        _stage_forces(doubles_at(base + o_time)[0],
+                      carray(doubles_at(words_at(base + o_qpos)[0]), (nq,)),
+                      carray(doubles_at(words_at(base + o_qvel)[0]), (nv,)),
+                      carray(doubles_at(words_at(base + o_qacc)[0]), (nv,)),
+                      carray(doubles_at(words_at(base + o_qfrc)[0]), (nv,)),
+                      carray(doubles_at(ud + _F64 * U_IDX), (N_IDX,)),
+                      carray(doubles_at(ud + _F64 * U_GEO), (N_GEO,)),
+                      carray(doubles_at(ud + _F64 * U_P), (n_p,)),
+                      carray(doubles_at(ud + _F64 * U_OUT), (N_OUT,)))
 
     return control
 

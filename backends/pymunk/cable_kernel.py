@@ -22,6 +22,7 @@ import math
 import numpy as np
 from numba import carray, cfunc, njit, types
 
+from pendulab.backends.raw_memory import doubles_at, words_at
 from pendulab.models import kernel as K
 
 from .chipmunk_raw import (
@@ -30,9 +31,7 @@ from .chipmunk_raw import (
     BODY_VELOCITY,
     BODY_WORDS,
     SPACE_USER_DATA,
-    doubles_at,
     space_step,
-    words_at,
 )
 
 STOP_NONE = 0

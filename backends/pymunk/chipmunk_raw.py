@@ -78,35 +78,6 @@ def verify_layout(space: object, bodies: list[object]) -> None:
 # --- compiled access ---------------------------------------------------------------------------
 
 @intrinsic
-def doubles_at(typingctx, addr):
-    """``(double *) addr`` for an integer address (compiled code only)."""
-    if not isinstance(addr, types.Integer):
-        return None
-    sig = types.CPointer(types.float64)(addr)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
-
-
-@intrinsic
-def words_at(typingctx, addr):
-    """``(int64_t *) addr`` for an integer address or a ``void *`` (compiled code only)."""
-    if not isinstance(addr, (types.Integer, types.RawPointer)):
-        return None
-    sig = types.CPointer(types.int64)(addr)
-
-    def codegen(context, builder, signature, args):
-        target = context.get_value_type(signature.return_type)
-        if isinstance(signature.args[0], types.Integer):
-            return builder.inttoptr(args[0], target)
-        return builder.bitcast(args[0], target)
-
-    return sig, codegen
-
-
-@intrinsic
 def space_step(typingctx, fn_addr, space_addr, dt):
     """Call ``cpSpaceStep`` at address ``fn_addr`` on the space at ``space_addr`` with step
     ``dt`` (s) (compiled code only; the address is an argument, so the compiled loop caches)."""
