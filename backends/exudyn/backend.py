@@ -310,6 +310,6 @@ class ExudynBackend(EngineBackend):
         raw, rig = run_rig(scenario, y0, times, opts, progress)
         # the system holds Python user functions whose closures hold the system: a cycle
         # through C++ that Python's collector cannot see, so without the reset every run's
-        # step sensors (about 2.5 MB per simulated second) stay in memory for good
+        # step sensors (about 3 MB per simulated second) stay in memory for good
         rig.SC.Reset()
         return resample(scenario, raw, times, opts)
