@@ -15,7 +15,7 @@ an environment where that tree is installed (e.g. a clone of the old commit with
 same machine load.
 
     python benchmarks/cold_start.py [--scenario fig09_bifurcation:quick] [--repeat 3]
-        [--against /tmp/old/.venv/bin/python] [--no-imports]
+        [--against OLD_TREE/.venv/bin/python] [--no-imports]
 """
 
 from __future__ import annotations
