@@ -126,7 +126,10 @@ def orbit_diagram_figure(ds, *, param: str, title: str = ""):
         handles.append(ax.plot(x[gap], np.full(gap.sum(), top), "x", color="C1", ms=4,
                                label="gap (l1 bound reached)")[0])
     ax.set_ylabel(r"$l_1(t_0 + nT)$ [m]")
-    ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.9)
+    # beside the panel: "best" searched the million plotted points for a free corner (about
+    # 0.9 s of a 250-omega diagram) and a chaotic band leaves none
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              framealpha=0.9, borderaxespad=0.0)
     ax.set_title(title or "orbit diagram (stroboscopic)")
     if has_lyap:
         lam = np.asarray(ds["lyapunov"].values, float)[:, 0]

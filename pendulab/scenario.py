@@ -15,6 +15,7 @@ variant); ``name:variant`` selects one (``conservative:quick``), which also adds
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -651,10 +652,16 @@ def _coerce(key: str, value: Any, tp: Any) -> Any:
     raise TypeError(f"unsupported field type {tp!r} for {key}")  # a bug, not a user error
 
 
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    # resolving the string annotations was half of a Scenario.replace (one per sweep point)
+    return typing.get_type_hints(cls)
+
+
 def _build_dc(cls: type, data: Any, prefix: str) -> Any:
     if not isinstance(data, Mapping):
         raise _err(prefix, data, "expected a table")
-    hints = typing.get_type_hints(cls)
+    hints = _type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
@@ -746,7 +753,7 @@ def _check_key(key: str, value: Any) -> None:
                     raise _err(key, value, f"unknown engine {_quote(parts[depth + 1])} "
                                            f"(registered: {', '.join(backend_names())})")
             return
-        tp = typing.get_type_hints(cls)[part]
+        tp = _type_hints(cls)[part]
         if depth < len(parts) - 1 and not dataclasses.is_dataclass(tp):
             raise _err(key, value, f"'{'.'.join(parts[:depth + 1])}' is not a table")
         cls = tp
