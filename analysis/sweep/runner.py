@@ -1,9 +1,9 @@
 """The driver of a sweep: :func:`run_sweep`.
 
 **One task per point; the parent chains them and is the only writer.** Every executor gets one
-task per point; when a point finishes, the parent writes it and submits the next point of the
-same chain with that point's ``final_state``. The alternative (one task per chain whose worker
-writes its points itself) was rejected because
+task per point; when a point finishes, the parent submits the next point of the same chain
+with that point's ``final_state`` and then writes the finished one. The alternative (one task
+per chain whose worker writes its points itself) was rejected because
 
 * a point is on disk exactly when the parent has written it, so after a ``SIGKILL`` of the
   parent nothing else writes to the store and nothing races the resumed run (local workers
@@ -116,13 +116,17 @@ def _drive(
             if isinstance(outcome, BaseException):
                 failures.append((point, outcome))
                 continue
+            # A failed point ends its own chain only (its successors need its final state); the
+            # other chains run to their end, so one bad point does not waste a night's sweep.
+            # The successor is submitted before this point is written: the durable write (two
+            # fsyncs, a few ms) would otherwise idle the chain's worker at every point. The
+            # store still gets a chain's points in order (this loop writes them one by one),
+            # and a successor that finishes is only written after this write returned.
+            if pos + 1 < len(chains[cid]):
+                submit(cid, pos + 1, result.final_state)
             store.write_point(StoredPoint(point.index, cid, pos, dict(point.params), result))
             computed.append(point.index)
             bar.update(1)
-            # A failed point ends its own chain only (its successors need its final state); the
-            # other chains run to their end, so one bad point does not waste a night's sweep.
-            if pos + 1 < len(chains[cid]):
-                submit(cid, pos + 1, result.final_state)
     if failures:
         point, exc = failures[0]
         if isinstance(exc, LostTask):
