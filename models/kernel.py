@@ -315,7 +315,10 @@ def _rhs_analysis_spring(t, y, p, dydt):
                   b0, b1, b2, b3)
 
 
-@njit(cache=True, error_model="numpy")
+# _nrt=False: numba's reference counting of dydt around the generated equations' call (an
+# atomic increment and decrement per call) was 10 % of this function; nothing here allocates,
+# and an allocation anywhere below would not compile without the runtime
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rhs_analysis_sine_tanh(t, y, p, mode, dydt):
     """:func:`rhs_analysis` of one scenario class compiled on its own: spring link, sine
     slider, coils off, tanh Coulomb + viscous friction, taut bilateral cable (the Fig. 8 / 9
@@ -608,7 +611,8 @@ def events_spring(t, y, p, mode, g):
     _events(t, y, p, mode, g, None, CONN_SPRING)
 
 
-@njit(cache=True, error_model="numpy")
+# _nrt=False as rhs_analysis_sine_tanh: its reference counts were 24 of 42 ns per step
+@njit(cache=True, error_model="numpy", _nrt=False)
 def events_analysis(t, y, p, mode, g):
     """:func:`events` on the analysis path (``p[ANALYSIS_PATH] = 1``: smooth friction,
     bilateral cable, no m1-m2 rope, so the mode stays 0 and only the l1 bounds and the
