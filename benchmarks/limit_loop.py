@@ -31,7 +31,8 @@ _C = tab.DOPRI5_C
 _E = tab.DOPRI5_E
 
 
-@njit(cache=True, error_model="numpy")
+# without numba's reference counting, as the kernel's analysis right-hand side
+@njit(cache=True, error_model="numpy", _nrt=False)
 def limit_rhs(t, y, p, out):
     """dy/dt of the taut spring-linked rig, sine slider, tanh friction, coils off."""
     f0, w, th = p[P.EXC_PRM], p[P.EXC_PRM + 1], p[P.EXC_PRM + 2]
