@@ -458,7 +458,11 @@ def _integrate_impl(
     n_accepted = 0
     n_rejected = 0
 
-    K = np.empty((n_ext, n))  # stage rows; K[0] is always f(t, y) of the current state
+    # stage rows; K[0] is always f(t, y) of the current state. At least 7 rows, so that the
+    # Dormand-Prince stages' rows exist as views made once: a view made at each call (K[s])
+    # counts a reference to K with two atomic instructions per stage
+    K = np.empty((max(n_ext, 7), n))
+    K1, K2, K3, K4, K5, K6 = K[1], K[2], K[3], K[4], K[5], K[6]
     y = y0.copy()
     y_new = np.empty(n)
     y_seg = np.empty(n)
@@ -538,14 +542,24 @@ def _integrate_impl(
                             if _D5_A[s, m] != 0.0:
                                 acc += _D5_A[s, m] * K[m, j]
                         work[j] = y[j] + acc * h
-                    rhs(t + _D5_C[s] * h, work, p, mode, K[s])
+                    t_s = t + _D5_C[s] * h
+                    if s == 1:
+                        rhs(t_s, work, p, mode, K1)
+                    elif s == 2:
+                        rhs(t_s, work, p, mode, K2)
+                    elif s == 3:
+                        rhs(t_s, work, p, mode, K3)
+                    elif s == 4:
+                        rhs(t_s, work, p, mode, K4)
+                    else:
+                        rhs(t_s, work, p, mode, K5)
                 for j in range(n):
                     acc = 0.0
                     for m in range(6):
                         if _D5_B[m] != 0.0:
                             acc += K[m, j] * _D5_B[m]
                     y_new[j] = y[j] + h * acc
-                rhs(t_new, y_new, p, mode, K[6])  # t_new, not t + h: they differ in the last bit
+                rhs(t_new, y_new, p, mode, K6)  # t_new, not t + h: they differ in the last bit
             else:
                 for s in range(1, n_stages):
                     _stage_state(K, A, s, y, h, work)
