@@ -68,8 +68,7 @@ def _system(sc, backend: str):
 
 
 def _common_attrs(sc, backend: str = "reference") -> dict[str, Any]:
-    from .rig_lyapunov import EXPONENT_CONVENTION
-    from .system import ENGINE_EXPONENT_CONVENTION
+    from .conventions import ENGINE_EXPONENT_CONVENTION, EXPONENT_CONVENTION
 
     return {"scenario": sc.full_name, "scenario_hash": sc.hash, "backend": backend,
             "exponent_convention": EXPONENT_CONVENTION if backend == "reference"

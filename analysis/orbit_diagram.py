@@ -15,7 +15,7 @@ break the chain. Fresh starts: every value from the scenario's initial state. Bo
 run as two chains, which keeps the two cores of the dev machine busy; ``n_chunks`` splits each
 direction further (each chunk begins fresh, see ``sweep.split_chain``).
 
-Exponent convention: :data:`.rig_lyapunov.EXPONENT_CONVENTION` (8-D state, no phase variable;
+Exponent convention: :data:`.conventions.EXPONENT_CONVENTION` (8-D state, no phase variable;
 on an engine the same exponents from finite-difference tangents of the period map, see
 :class:`.system.EngineSystem`).
 """

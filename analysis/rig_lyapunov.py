@@ -39,6 +39,7 @@ from pendulab.integrator import dopri
 from pendulab.integrator.rig import TANGENT_UNCONTROLLED, rig_equations, status_name
 from pendulab.models import kernel as K
 
+from .conventions import EXPONENT_CONVENTION
 from .kaplan_yorke import kaplan_yorke_dimension
 from .lyapunov import LyapunovResult, _build_result, _initial_basis
 
@@ -50,11 +51,6 @@ __all__ = [
     "checked_spectrum",
 ]
 
-EXPONENT_CONVENTION = (
-    "exponents of the 8-D state [l1, l2, phi1, phi2, l1', l2', phi1', phi2'] of the forced "
-    "system without a phase variable (no structural zero exponent), 1/s, sorted descending; "
-    "QR (Benettin/Shimada-Nagashima) on the variational equations"
-)
 
 _KERN = None
 """The compiled integrator kernel, loaded on the first spectrum (not at import: 0.5-0.75 s from

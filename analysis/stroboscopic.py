@@ -19,7 +19,6 @@ loop and is not offered here.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +29,7 @@ from pendulab.integrator.dopri import METHODS
 from pendulab.integrator.rig import integrate_rig, rig_equations
 from pendulab.models import kernel as K
 
+from .forcing import forcing_period
 from .poincare import Hyperplane
 
 __all__ = [
@@ -40,15 +40,6 @@ __all__ = [
     "poincare_section",
     "rig_equations",
 ]
-
-
-def forcing_period(scenario) -> float:
-    """Forcing period T = 2 pi / omega (s) of the scenario's excitation."""
-    omega = float(scenario.excitation.omega)
-    if omega <= 0.0:
-        raise ScenarioError(f"scenario key 'excitation.omega' = {omega}: needs omega > 0 for a "
-                         "stroboscopic map")
-    return 2.0 * math.pi / omega
 
 
 def _compiled_method(scenario, method: str | None) -> str:

@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pendulab.backend import initial_vector
 
+from .conventions import ENGINE_EXPONENT_CONVENTION
 from .poincare import Hyperplane, section_crossings
 
 __all__ = ["RigSystem", "ReferenceSystem", "EngineSystem", "FlowSamples", "system_for",
@@ -84,7 +85,7 @@ class FlowSamples:
 
 
 def _forcing_period(scenario) -> float:
-    from .stroboscopic import forcing_period
+    from .forcing import forcing_period
 
     return forcing_period(scenario)
 
@@ -444,12 +445,6 @@ class EngineSystem(RigSystem):
                                  convention=ENGINE_EXPONENT_CONVENTION)
 
 
-ENGINE_EXPONENT_CONVENTION = (
-    "exponents of the 8-D state [l1, l2, phi1, phi2, l1', l2', phi1', phi2'] of the forced "
-    "system without a phase variable (no structural zero exponent), 1/s, sorted descending; "
-    "QR (Benettin/Shimada-Nagashima) on the stroboscopic map, re-orthonormalised every forcing "
-    "period, forward-difference tangents"
-)
 
 
 def system_for(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,

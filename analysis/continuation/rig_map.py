@@ -19,7 +19,7 @@ from pendulab.errors import ScenarioError
 from pendulab.integrator import integrate_rig
 from pendulab.integrator.rig import RigRun, analysis_path
 
-from ..stroboscopic import forcing_period
+from ..forcing import forcing_period
 from .period_map import MapValue, PeriodMapError
 
 __all__ = ["RigPeriodMap"]
