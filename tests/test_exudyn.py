@@ -166,6 +166,33 @@ def test_diverging_run_gives_status_diverged():
     assert np.all(np.isfinite(exu.l1.values))
 
 
+def test_lower_bound_at_the_pulley_radius_as_the_reference():
+    # m1 hangs straight under O2 and the heavy M drags it into the pulley: the run stops at
+    # l1 = l1_min (0.035 m), where the reference ends, not at l1 = 0
+    sc = _scenario("engine_agreement:quick", **{"rig.M": 5.0, "initial.phi1": 0.0,
+                                                "initial.phi2": 0.0, "excitation.f0": 0.0})
+    exu, ref = _pair(sc)
+    assert exu.attrs["status"] == ref.attrs["status"] == "l1_lower_bound"
+    assert exu.time.values[-1] == ref.time.values[-1]
+    assert float(exu.l1.min()) > sc.rig.l1_min
+
+
+def test_a_divergence_past_a_bound_is_the_bound():
+    from pendulab.backends.exudyn.backend import bound_before_divergence
+
+    ok = np.ones(6, bool)
+    inside, finite, lower = ok.copy(), ok.copy(), ~ok
+    assert bound_before_divergence(inside, finite, lower) is None
+    finite[4:] = False  # Newton failed at step 4 ...
+    assert bound_before_divergence(inside, finite, lower) is None  # ... inside the bounds
+    inside[3:] = False  # M passed its pulley at step 3, then Newton failed
+    assert bound_before_divergence(inside, finite, lower) == "l1_upper_bound"
+    lower[3:] = True
+    assert bound_before_divergence(inside, finite, lower) == "l1_lower_bound"
+    finite[3] = False  # non-finite at the step that left the bounds: a divergence
+    assert bound_before_divergence(inside, finite, lower) is None
+
+
 def test_quiet_fast_and_writable(capfd, tmp_path, monkeypatch):
     from pendulab import progress
     from pendulab.trajectory import read_trajectory, write_trajectory

@@ -123,6 +123,23 @@ class RawRun:
     t_final: float = float("nan")
 
 
+def bound_before_divergence(inside: np.ndarray, finite: np.ndarray,
+                            lower: np.ndarray) -> str | None:
+    """The bound a diverged run's steps met before their first non-finite one, or None.
+
+    The bounds are checked at output times only (``run_rig``): M can pass its pulley between
+    two, and Newton then fails on the state past it, which is the bound's doing, not a
+    divergence of the model. ``inside``/``finite``/``lower`` per stored step: within both
+    bounds, all values finite, m1 at its pulley (l1 <= l1_min)."""
+    bad = ~(inside & finite)
+    if not bad.any():
+        return None
+    k = int(np.argmax(bad))
+    if not finite[k] or inside[k]:
+        return None
+    return "l1_lower_bound" if lower[k] else "l1_upper_bound"
+
+
 def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
             opts: dict[str, Any], progress: Any = None) -> tuple[RawRun, Any]:
     """Build and solve the rig from ``y0`` at t_out[0] to t_out[-1] (s); ``progress(t)``
@@ -135,6 +152,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     bM, b1, bS = rig.objects["M"], rig.objects["m1"], rig.objects["slider"]
     stop: list[str] = []
     next_out = [min(1, t_out.size - 1)]
+    l1_min = scenario.rig.l1_min
 
     def bounds(mbs_, t):
         # once per output interval, as the other engines: a Python call per step that only
@@ -148,7 +166,7 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
         p1 = mbs_.GetObjectOutputBody(b1, Position)
         pS = mbs_.GetObjectOutputBody(bS, Position)
         pM = mbs_.GetObjectOutputBody(bM, Position)
-        if math.hypot(p1[0] - pS[0], p1[1] - pS[1]) <= 0.0:
+        if math.hypot(p1[0] - pS[0], p1[1] - pS[1]) <= l1_min:
             stop.append("l1_lower_bound")
         elif pM[1] >= 0.0:
             stop.append("l1_upper_bound")
@@ -189,7 +207,10 @@ def run_rig(scenario: Scenario, y0: np.ndarray, t_out: np.ndarray,
     # samples at or past the bound belong to the stopped model no longer
     l1 = np.hypot(vals["m1_pos"][:, 0] - vals["slider_pos"][:, 0],
                   vals["m1_pos"][:, 1] - vals["slider_pos"][:, 1])
-    keep &= np.cumprod((l1 > 0.0) & (vals["M_pos"][:, 1] < 0.0)).astype(bool)
+    inside = (l1 > l1_min) & (vals["M_pos"][:, 1] < 0.0)
+    if status == "diverged":
+        status = bound_before_divergence(inside, finite, l1 <= l1_min) or status
+    keep &= np.cumprod(inside).astype(bool)
     raw = RawRun(t=t[keep], data={k: v[keep] for k, v in vals.items()}, status=status,
                  message=message, t_final=float(t[keep][-1]) if np.any(keep) else t0)
     return raw, rig
