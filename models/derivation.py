@@ -77,9 +77,10 @@ def pulley_factors(phi1, f1, f2, v1, v2, d1, d2):
     return P1, Q1, P2 * P1, P2 * Q1 + Q2
 
 
-def derive(connection: str):
-    """(coordinates, A, b, energy) for one connection, friction loop closed."""
-    P, q, qd, qdd, ex, inp = _symbols()
+def _lagrange_equations(connection: str):
+    """(coordinates, mechanical Lagrange equations e_i = d/dt dL/dq_i' - dL/dq_i + dR/dq_i'
+    (linear in q''), energy T + U) of one connection, without the pulley friction."""
+    P, q, qd, qdd, ex, _ = _symbols()
     names = CONNECTIONS[connection]
     M, m1, m2, l20, k, c, g, s, Ln = (P[n] for n in ("M", "m1", "m2", "l20", "k", "c", "g",
                                                        "s", "Ln"))
@@ -119,26 +120,78 @@ def derive(connection: str):
         ddt += sum(sp.diff(dL_dqd, ad) * add for ad, add in zip(gen_d, gen_dd))
         ddt += sp.diff(dL_dqd, X0) * X0d + sp.diff(dL_dqd, X0d) * X0dd
         eqs.append(ddt - sp.diff(Lag, qi) + sp.diff(R, qdi))
+    return names, eqs, T + U
 
-    # generalized force on l1: F_em minus the friction tension jump, loop closed exactly
+
+def _tidy(expr: sp.Expr, connection: str) -> sp.Expr:
+    """A mechanical right-hand side in few operations: expanded, sin^2 + cos^2 = 1 and the
+    products of the angles' sines and cosines folded into sin/cos(phi1 - phi2) (trigsimp),
+    the sums m1 + m2 and l20 + l2 that the kinetic energy carries as one symbol each (where
+    the connection has m2, l2), then collected on the masses. The raw b = -e(q'' = 0) repeats
+    every term once per mass and once per product of trigonometric factors: 3-7 times the
+    operations."""
+    P, q, _, _, _, _ = _symbols()
+    m1, m2, l20, l2 = P["m1"], P["m2"], P["l20"], q["l2"]
+    names = CONNECTIONS[connection]
+    grouped = {}
+    if connection != "none":
+        grouped[sp.Dummy("m12")] = (m1, m2)
+    if "l2" in names:
+        grouped[sp.Dummy("L2")] = (l20, l2)
+    e = sp.trigsimp(sp.expand(expr))
+    e = sp.expand(e.subs({u: total - other for total, (u, other) in grouped.items()}))
+    e = sp.factor_terms(sp.collect(e, [*grouped, m2, P["M"]]))
+    return e.subs({total: u + other for total, (u, other) in grouped.items()})
+
+
+def _difference_angle_products(expr: sp.Expr) -> sp.Expr:
+    """sin(phi1 - phi2) and cos(phi1 - phi2) as products of the angles' sines and cosines,
+    which the equations compute anyway: four multiplications instead of a libm sincos."""
+    _, q, _, _, _, _ = _symbols()
+    phi1, phi2 = q["phi1"], q["phi2"]
+    s1, c1, s2, c2 = sp.sin(phi1), sp.cos(phi1), sp.sin(phi2), sp.cos(phi2)
+    return expr.xreplace({sp.sin(phi1 - phi2): s1 * c2 - c1 * s2,
+                          sp.cos(phi1 - phi2): c1 * c2 + s1 * s2})
+
+
+def derive(connection: str, simplified: bool = True):
+    """(coordinates, A, b, energy) for one connection, friction loop closed.
+
+    ``simplified``: each mechanical b_i tidied (:func:`_tidy`) before the friction coupling
+    joins b_0 (expanded, the coupling's factors would multiply out: 280 -> 559 operations),
+    A's entries simplified, and the difference angle's sine and cosine as products. Off: A
+    and b straight from the Lagrange equations (the same functions; the test's yardstick).
+    """
+    P, q, qd, qdd, ex, inp = _symbols()
+    names, eqs, energy = _lagrange_equations(connection)
+    M, g = P["M"], P["g"]
+    gen_dd = [qdd[n] for n in names]
+
+    # generalized force on l1: F_em minus the friction tension jump T_R = (Pf - 1) T0 + Qf,
+    # the loop closed exactly (T0 carries l1'')
     F_em, f1, f2 = inp["F_em"], inp["f1"], inp["f2"]
-    v_o1 = P["cs"] * X0d + qd["l1"]
+    v_o1 = P["cs"] * ex["X0_dot"] + qd["l1"]
     v_o2 = qd["l1"]
-    _, _, Pf, Qf = pulley_factors(phi1, f1, f2, v_o1, v_o2, P["d1"], P["d2"])
-    T0n = M * g - F_em + P["nd"] * M * (X0dd + qdd["l1"])
-    T_R = (Pf - 1) * T0n + Qf
-    eqs[0] = eqs[0] - (F_em - T_R)
+    _, _, Pf, Qf = pulley_factors(q["phi1"], f1, f2, v_o1, v_o2, P["d1"], P["d2"])
+    jump = sp.factor(Pf - 1) if simplified else Pf - 1  # 4 (k1 + k2) / ((2 - k1)(2 - k2))
+    T0n = M * g - F_em + P["nd"] * M * (ex["X0_ddot"] + qdd["l1"])
+    coupling = F_em - (jump * T0n + Qf)
 
-    n = len(gen)
+    n = len(names)
     A = sp.zeros(n, n)
     b = sp.zeros(n, 1)
     zero = {a: 0 for a in gen_dd}
     for i, e in enumerate(eqs):
+        full = e - coupling if i == 0 else e
         # e is linear in the accelerations: A = d e / d q'', b = -e(q'' = 0)
         for j, a in enumerate(gen_dd):
-            A[i, j] = sp.simplify(sp.diff(e, a))
-        b[i] = -e.subs(zero)
-    energy = T + U
+            A[i, j] = sp.simplify(sp.diff(full, a)) if simplified else sp.diff(full, a)
+        if simplified:
+            b[i] = _tidy(-e.subs(zero), connection) + (coupling.subs(zero) if i == 0 else 0)
+        else:
+            b[i] = -full.subs(zero)
+    if simplified:
+        A, b = A.applyfunc(_difference_angle_products), b.applyfunc(_difference_angle_products)
     return names, A, b, energy
 
 
