@@ -173,24 +173,35 @@ def derive(connection: str, simplified: bool = True):
     v_o1 = P["cs"] * ex["X0_dot"] + qd["l1"]
     v_o2 = qd["l1"]
     _, _, Pf, Qf = pulley_factors(q["phi1"], f1, f2, v_o1, v_o2, P["d1"], P["d2"])
-    jump = sp.factor(Pf - 1) if simplified else Pf - 1  # 4 (k1 + k2) / ((2 - k1)(2 - k2))
     T0n = M * g - F_em + P["nd"] * M * (ex["X0_ddot"] + qdd["l1"])
-    coupling = F_em - (jump * T0n + Qf)
+    if simplified:
+        # Pf - 1 = 4 (k1 + k2) / D and Qf over the same D = (2 - k1)(2 - k2): one division,
+        # and no 1 + O(kappa) - 1 cancellation at small friction
+        jump_num, den = sp.fraction(sp.factor(Pf - 1))
+        q_num, q_den = sp.fraction(sp.together(Qf))
+        assert sp.expand(q_den - den) == 0
+        coupling = F_em - (jump_num * T0n + q_num) / sp.expand(den)
+    else:
+        coupling = F_em - ((Pf - 1) * T0n + Qf)
 
     n = len(names)
     A = sp.zeros(n, n)
     b = sp.zeros(n, 1)
     zero = {a: 0 for a in gen_dd}
     for i, e in enumerate(eqs):
-        full = e - coupling if i == 0 else e
         # e is linear in the accelerations: A = d e / d q'', b = -e(q'' = 0)
-        for j, a in enumerate(gen_dd):
-            A[i, j] = sp.simplify(sp.diff(full, a)) if simplified else sp.diff(full, a)
         if simplified:
-            b[i] = _tidy(-e.subs(zero), connection) + (coupling.subs(zero) if i == 0 else 0)
+            for j, a in enumerate(gen_dd):
+                A[i, j] = sp.simplify(sp.diff(e, a))
+            b[i] = _tidy(-e.subs(zero), connection)
         else:
+            full = e - coupling if i == 0 else e
+            for j, a in enumerate(gen_dd):
+                A[i, j] = sp.diff(full, a)
             b[i] = -full.subs(zero)
     if simplified:
+        A[0, 0] -= sp.diff(coupling, qdd["l1"])
+        b[0] += coupling.subs(zero)
         A, b = A.applyfunc(_difference_angle_products), b.applyfunc(_difference_angle_products)
     return names, A, b, energy
 
