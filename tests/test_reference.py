@@ -28,27 +28,40 @@ def tight_references():
     return out
 
 
+# where a run's steps fall around the friction law's switches (tanh width 1e-4 m/s) decides
+# its global error: between tolerances 0.1 % apart it varies 5-50x (for either method and
+# either code), so one run is one draw, and each side is the geometric mean of a few
+DRAWS = 1.0 + 1e-3 * np.arange(5)
+
+
+def _mean_error(name, ov, method, ref, tol):
+    errors, n_rhs = [], []
+    for f in DRAWS:
+        run = pendulab.simulate(pendulab.load_scenario(name, overrides={
+            **ov, "simulation.rtol": tol * f, "simulation.atol": tol * f,
+            "simulation.integrator": method}))
+        assert run.attrs["status"] == "completed"
+        errors.append(_max_scaled_error(run, ref, tol, tol))
+        n_rhs.append(run.attrs["n_rhs"])
+    return float(np.exp(np.mean(np.log(errors)))), float(np.mean(n_rhs))
+
+
 @pytest.mark.parametrize("name", ["fig08_friction", "fig09_bifurcation"])
 @pytest.mark.parametrize("tol", [1e-6, 1e-8])
 @pytest.mark.parametrize("method, scipy_method", [("dopri5", "scipy"), ("dop853", "scipy_dop853")])
 def test_compiled_agrees_with_scipy(tight_references, name, tol, method, scipy_method):
     """Same equations, same Runge-Kutta method: the compiled kernel's global error against a
-    tight reference is that of solve_ivp (within noise), and both stay within a bounded
-    multiple of the tolerance (the friction law amplifies local errors by ~1e3 over the run)."""
+    tight reference is that of solve_ivp (within noise: the geometric mean over ``DRAWS``),
+    and both stay within a bounded multiple of the tolerance (the friction law amplifies local
+    errors by ~1e3 over the run)."""
     ref = tight_references[name]
-    t_end = float(ref["time"].values[-1])
-    ov = {"simulation.t_end": t_end, "simulation.rtol": tol, "simulation.atol": tol}
-    a = pendulab.simulate(pendulab.load_scenario(name, overrides={
-        **ov, "simulation.integrator": method}))
-    b = pendulab.simulate(pendulab.load_scenario(name, overrides={
-        **ov, "simulation.integrator": scipy_method}))
-    assert a.attrs["status"] == b.attrs["status"] == "completed"
-    err_a = _max_scaled_error(a, ref, tol, tol)
-    err_b = _max_scaled_error(b, ref, tol, tol)
+    ov = {"simulation.t_end": float(ref["time"].values[-1])}
+    err_a, n_a = _mean_error(name, ov, method, ref, tol)
+    err_b, n_b = _mean_error(name, ov, scipy_method, ref, tol)
     assert err_a < 2e4 and err_b < 2e4
     assert err_a <= 3.0 * err_b + 200.0
     # DOP853 skips its 3 dense-output stages in steps without an interior output point
-    assert a.attrs["n_rhs"] == pytest.approx(b.attrs["n_rhs"], rel=0.15)
+    assert n_a == pytest.approx(n_b, rel=0.15)
 
 
 def test_compiled_is_deterministic():

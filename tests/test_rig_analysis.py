@@ -121,10 +121,13 @@ def test_stroboscopic_samples_land_on_the_periods_and_match_the_reference():
     T = 2 * math.pi / 8.3
     assert res.completed and res.n[0] == 11 and res.n[-1] == 30
     np.testing.assert_allclose(res.t, res.n * T, rtol=0, atol=1e-12)
-    # the reference path (LDL^T, tension watched) against the analysis path
+    # the reference path (LDL^T, tension watched) against the analysis path: their difference
+    # is a draw of the two runs' integration errors as the orbit amplifies them, max over the
+    # samples 1.8e-8 - 6.2e-7 over the tolerances 1e-11 (1 + j 1e-3), j < 12 (the equations of
+    # 3fc39d4), 3.4e-9 - 5.5e-7 (the simplified ones); at j = 0 5.8e-8 and 4.1e-7
     ref = integrate_rig(sc, np.arange(1, 31) * T, np.array(sc.initial_state()),
                         land_on_eval=True, t0=0.0, rtol=1e-11, atol=1e-11)
-    np.testing.assert_allclose(res.y, ref.y[10:, :8], atol=1e-7)
+    np.testing.assert_allclose(res.y, ref.y[10:, :8], atol=1e-6)
     np.testing.assert_array_equal(res.y_final, res.y[-1])
 
 
