@@ -16,10 +16,13 @@ from pendulab.analysis.poincare import Hyperplane, section_crossings
 from pendulab.analysis.system import EngineSystem, ReferenceSystem, system_for
 from pendulab.scenario import ScenarioError, load_scenario
 
-# Recorded on main at 9ce4905 (before analysis/system.py): orbit_point of fig09_bifurcation:quick
-# (300 periods, recorded from 200) at three omegas, fresh and continued along the omegas, and
-# the sections of fig10_poincare_quasiperiodic:quick (stroboscopic and phi1 = 0 upwards).
-RECORDED = np.load(Path(__file__).parent / "data" / "reference_orbits.npz")
+# Recorded by tests/record_reference_orbits.py (first on main at 9ce4905, before
+# analysis/system.py; again when the generated equations were simplified, whose last bits
+# 300 periods carry into every digit): orbit_point of fig09_bifurcation:quick (300 periods,
+# recorded from 200) at three omegas, fresh and continued along the omegas, and the sections
+# of fig10_poincare_quasiperiodic:quick (stroboscopic and phi1 = 0 upwards).
+RECORDED_FILE = Path(__file__).parent / "data" / "reference_orbits.npz"
+RECORDED = np.load(RECORDED_FILE)
 EXACT = {"rtol": 1e-12, "atol": 1e-12}
 
 
@@ -30,47 +33,61 @@ def _quiet():
     progress.set_enabled(False)
 
 
-def test_reference_orbit_diagram_equals_the_recorded_numbers():
+def orbit_numbers(omegas) -> dict[str, np.ndarray]:
+    """The recorded orbit-diagram numbers at ``omegas``, fresh and continued, by key."""
     # The recorded run at omega = 8.0 took m1 to l1 = 4.7 mm, inside the physical bound
     # (rig.pulley_radius + rig.m1_radius = 0.035 m: it now ends there, tests/test_l1_bound.py);
     # the point pulley these numbers were recorded with keeps them a bit-for-bit check.
     point_pulley = {"rig.pulley_radius": 0.0, "rig.m1_radius": 0.0}
     ctx = OrbitContext(scenario=load_scenario("fig09_bifurcation:quick", point_pulley))
+    out: dict[str, list] = {}
     previous = None
-    for i, omega in enumerate(RECORDED["omegas"]):
-        fresh = orbit_point({"excitation.omega": float(omega)}, None, ctx)
-        np.testing.assert_allclose(fresh.data["l1"], RECORDED["fresh_l1"][i], **EXACT)
-        np.testing.assert_allclose(fresh.data["state"][::10], RECORDED["fresh_state_every10"][i],
-                                   **EXACT)
-        np.testing.assert_allclose(fresh.final_state, RECORDED["fresh_final_state"][i], **EXACT)
-        assert fresh.attrs["period"] == RECORDED["fresh_period"][i]
-        cont = orbit_point({"excitation.omega": float(omega)}, previous, ctx)
-        np.testing.assert_allclose(cont.data["l1"], RECORDED["continued_l1"][i], **EXACT)
-        np.testing.assert_allclose(cont.data["state"][::10],
-                                   RECORDED["continued_state_every10"][i], **EXACT)
-        np.testing.assert_allclose(cont.final_state, RECORDED["continued_final_state"][i],
-                                   **EXACT)
-        assert cont.attrs["period"] == RECORDED["continued_period"][i]
-        previous = cont.final_state
+    for omega in omegas:
+        for kind, start in (("fresh", None), ("continued", previous)):
+            res = orbit_point({"excitation.omega": float(omega)}, start, ctx)
+            out.setdefault(f"{kind}_l1", []).append(res.data["l1"])
+            out.setdefault(f"{kind}_state_every10", []).append(res.data["state"][::10])
+            out.setdefault(f"{kind}_final_state", []).append(res.final_state)
+            out.setdefault(f"{kind}_period", []).append(res.attrs["period"])
+            if kind == "continued":
+                previous = res.final_state
+    return {"omegas": np.asarray(omegas, dtype=float)} | {k: np.array(v) for k, v in out.items()}
 
 
-def test_reference_sections_equal_the_recorded_numbers():
+def section_numbers() -> tuple[dict[str, np.ndarray], float, float]:
+    """The recorded section numbers of fig10 quick by key, the system's time after the phi1
+    section and the section's end time (s)."""
     sc = load_scenario("fig10_poincare_quasiperiodic:quick")
     system = system_for(sc)
     T = system.period
     t_rec, t_end = sc.sweep.record_from * T, sc.sweep.periods * T
     sec = system.section(Hyperplane.coordinate("phi1", 0.0, 1), t_end=t_end, t_record=t_rec,
                          dt_output=min(sc.simulation.dt_output, T / 50))
-    assert sec.t.size == RECORDED["phi1_n_points"]
-    np.testing.assert_allclose(sec.t[::3], RECORDED["phi1_t"], **EXACT)
-    np.testing.assert_allclose(sec.points[::3], RECORDED["phi1_points"], **EXACT)
-    np.testing.assert_allclose(sec.t_orbit[::200], RECORDED["orbit_t_every200"], **EXACT)
-    np.testing.assert_allclose(sec.y_orbit[::200], RECORDED["orbit_y_every200"], **EXACT)
-    assert system.time == pytest.approx(t_end)
+    time_after = system.time
+    out = {"phi1_n_points": np.array(sec.t.size), "phi1_t": sec.t[::3],
+           "phi1_points": sec.points[::3], "orbit_t_every200": sec.t_orbit[::200],
+           "orbit_y_every200": sec.y_orbit[::200]}
     system.reinit()
     strob = system.orbit(sc.sweep.periods, sc.sweep.record_from)
-    np.testing.assert_allclose(strob.t[::3], RECORDED["strob_t"], **EXACT)
-    np.testing.assert_allclose(strob.y[::3], RECORDED["strob_points"], **EXACT)
+    out |= {"strob_t": strob.t[::3], "strob_points": strob.y[::3]}
+    return out, time_after, t_end
+
+
+def test_reference_orbit_diagram_equals_the_recorded_numbers():
+    got = orbit_numbers(RECORDED["omegas"])
+    for key, value in got.items():
+        if key.endswith("_period"):
+            np.testing.assert_array_equal(value, RECORDED[key], err_msg=key)
+        else:
+            np.testing.assert_allclose(value, RECORDED[key], **EXACT, err_msg=key)
+
+
+def test_reference_sections_equal_the_recorded_numbers():
+    got, time_after, t_end = section_numbers()
+    assert got["phi1_n_points"] == RECORDED["phi1_n_points"]
+    for key, value in got.items():
+        np.testing.assert_allclose(value, RECORDED[key], **EXACT, err_msg=key)
+    assert time_after == pytest.approx(t_end)
 
 
 def test_state_time_reinit_and_set_parameter():
