@@ -31,6 +31,13 @@ the right-hand sides of the Jacobian's eight acceleration columns, as scalars (t
 equations call it on every stage: no arrays). Plus ``pulley_tensions`` (P, Q and the
 intermediate factors).
 
+The right-hand sides are simplified before the code is generated (:func:`derive`): b = -e(q''
+= 0) of the expanded Lagrange equations repeats every term once per mass and once per product
+of trigonometric factors (sin^2 phi x + cos^2 phi x, both m1 and m2 terms), 3-7 times the
+operations of its tidied form; the friction coupling joins b_0 afterwards, over one
+denominator, unexpanded (expanded it would double b_0). ``tests/test_equations_simplified.py``
+checks the generated functions against the unsimplified derivation (``simplified=False``).
+
 Run ``python -m pendulab.models.derivation`` to regenerate ``models/generated/equations.py``;
 ``tests/test_generated.py`` fails if the checked-in file differs from a fresh derivation.
 """
