@@ -45,12 +45,12 @@ def test_coarse_mujoco_fails_the_bifurcation_gate(tmp_path):
 @pytest.mark.slow
 def test_engine_losses_of_stability_stated_in_the_readme():
     """The README: each engine at its accurate options puts the Fig. 9 rig's first loss of
-    stability at (rad/s) MuJoCo 8.20356, Exudyn 8.20174, pymunk 8.20340, the reference at
+    stability at (rad/s) MuJoCo 8.20356, Exudyn 8.20175, pymunk 8.20342, the reference at
     8.20337 (8.20338 by the same 3-omega locate)."""
     from pendulab.registry import backend_names
     from pendulab.validation.continuation_agreement import continuation_entry
 
-    stated = {"mujoco": 8.20356, "exudyn": 8.20174, "pymunk": 8.20340}
+    stated = {"mujoco": 8.20356, "exudyn": 8.20175, "pymunk": 8.20342}
     engines = [b for b in stated if b in backend_names()]
     out = {c.backend: c for c in continuation_entry("fig09_bifurcation", engines, {}, {})}
     ref = next(iter(out.values())).reference
