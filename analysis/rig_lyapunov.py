@@ -56,15 +56,18 @@ EXPONENT_CONVENTION = (
     "QR (Benettin/Shimada-Nagashima) on the variational equations"
 )
 
-_KERN = None
-"""The compiled integrator kernel, loaded on the first spectrum (not at import: 0.5-0.75 s from
-numba's cache). Set before :func:`_qr_loop` is first compiled, which resolves it then."""
+_KERN5 = None
+"""The compiled integrator kernels (Dormand-Prince 5(4), DOP853: ``dopri.kernel``), loaded on
+the first spectrum (not at import: 0.5-0.75 s each from numba's cache). Set before
+:func:`_qr_loop` is first compiled, which resolves them then."""
+_KERN853 = None
 
 
 def _load_kernel() -> None:
-    global _KERN
-    if _KERN is None:
-        _KERN = dopri.kernel()
+    global _KERN5, _KERN853
+    if _KERN5 is None:
+        _KERN5 = dopri.kernel(dopri.DOPRI5)
+        _KERN853 = dopri.kernel(dopri.DOP853)
 
 
 @njit(cache=True, error_model="numpy")
@@ -84,8 +87,13 @@ def _qr_loop(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, ma
         t_eval[0] = t0 + (i + 1) * dt
         Y[last] = 0.0
         # the smooth-law, bilateral-cable events: the analysis path (rig_equations)
-        out = _KERN(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS, dirs, t, Y,
-                    0, p, t_eval, rtol, atol, method, first, np.inf, max_steps, False, 1)
+        if method == dopri.DOPRI5:
+            out = _KERN5(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS, dirs,
+                         t, Y, 0, p, t_eval, rtol, atol, first, np.inf, max_steps, False, 1)
+        else:
+            out = _KERN853(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS,
+                           dirs, t, Y, 0, p, t_eval, rtol, atol, first, np.inf, max_steps,
+                           False, 1)
         status = out[3]
         n_rhs += out[11]
         if status != 0:

@@ -108,10 +108,6 @@ _EPS = np.finfo(np.float64).eps
 _ROOT_TOL = 4 * _EPS  # scipy's handle_events: brentq(xtol=4 * EPS, rtol=4 * EPS)
 _ROOT_MAXITER = 100
 
-_ERROR_PLAIN = 0  # norm of h * K^T E (RK45)
-_ERROR_DOP853 = 1  # DOP853's blend of the 5th- and 3rd-order estimates
-_DENSE_POWERS = 0  # y_old + h * sum_i (K^T P)_i x^(i+1) (scipy's RkDenseOutput)
-_DENSE_DOP853 = 1  # scipy's Dop853DenseOutput, 7 coefficients
 
 _f8 = types.float64
 _i8 = types.int64
@@ -135,7 +131,6 @@ KERNEL_SIGNATURE = (
     _vec,  # t_eval
     _f8,  # rtol
     _vec,  # atol: length 1 (scalar) or n
-    _i8,  # method_code
     _f8,  # first_step (<= 0: automatic)
     _f8,  # max_step (<= 0 or inf: unbounded)
     _i8,  # max_steps (accepted steps)
@@ -154,45 +149,6 @@ def no_events(t: float, y: np.ndarray, p: np.ndarray, mode: int, g: np.ndarray) 
 def no_jump(t: float, y: np.ndarray, p: np.ndarray, mode: int, k: int) -> int:
     """Jump function that keeps the mode and the state."""
     return mode
-
-
-@njit(cache=True, error_model="numpy")
-def _tableau(method_code: int) -> tuple:
-    # Both branches must have identical numba types, hence the same array kinds everywhere.
-    if method_code == DOP853:
-        return (
-            tab.DOP853_N_STAGES,
-            tab.DOP853_ERROR_ORDER,
-            _ERROR_DOP853,
-            _DENSE_DOP853,
-            tab.DOP853_A,
-            tab.DOP853_B,
-            tab.DOP853_C,
-            tab.DOP853_E5,
-            tab.DOP853_E3,
-            tab.DOP853_D,
-        )
-    return (
-        tab.DOPRI5_N_STAGES,
-        tab.DOPRI5_ERROR_ORDER,
-        _ERROR_PLAIN,
-        _DENSE_POWERS,
-        tab.DOPRI5_A,
-        tab.DOPRI5_B,
-        tab.DOPRI5_C,
-        tab.DOPRI5_E,
-        tab.DOPRI5_E,  # unused by the plain estimate
-        tab.DOPRI5_P,
-    )
-
-
-@njit(cache=True, error_model="numpy")
-def _rms(x: np.ndarray) -> float:
-    # scipy: np.linalg.norm(x) / x.size ** 0.5
-    s = 0.0
-    for v in x:
-        s += v * v
-    return np.sqrt(s) / x.size**0.5
 
 
 @njit(cache=True, error_model="numpy")
@@ -224,19 +180,34 @@ def _select_initial_step(rhs, t0, y0, p, mode, f0, t_bound, max_step, order, rto
     interval_length = abs(t_bound - t0)
     if interval_length == 0.0:
         return 0.0
+    # scipy's norms (np.linalg.norm(x) / x.size ** 0.5) as loops, the same operations in the
+    # same order: array expressions compile a loop each, ~0.5 s of a fresh cache's compile
+    root_n = n**0.5
     scale = np.empty(n)
+    s0 = 0.0
+    s1 = 0.0
     for j in range(n):
         scale[j] = _atol_at(atol, j) + abs(y0[j]) * rtol
-    d0 = _rms(y0 / scale)
-    d1 = _rms(f0 / scale)
+        a = y0[j] / scale[j]
+        s0 += a * a
+        b = f0[j] / scale[j]
+        s1 += b * b
+    d0 = np.sqrt(s0) / root_n
+    d1 = np.sqrt(s1) / root_n
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, interval_length)
-    y1 = y0 + h0 * f0
+    y1 = np.empty(n)
+    for j in range(n):
+        y1[j] = y0[j] + h0 * f0[j]
     rhs(t0 + h0, y1, p, mode, work)
-    d2 = _rms((work - f0) / scale) / h0
+    s2 = 0.0
+    for j in range(n):
+        c = (work[j] - f0[j]) / scale[j]
+        s2 += c * c
+    d2 = np.sqrt(s2) / root_n / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -270,10 +241,12 @@ _D5_E = tab.DOPRI5_E
 
 
 @njit(cache=True, error_model="numpy")
-def _build_dense(rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t_old, h, y_old, y_new, work, F):
-    """Fill F with the step's interpolation coefficients; returns the RHS calls it made."""
+def _build_dense(rhs, p, mode, dop853, n_stages, A, C, Pd, K, t_old, h, y_old, y_new, work, F):
+    """Fill F with the step's interpolation coefficients; returns the RHS calls it made.
+    ``dop853`` None: Dormand-Prince 5(4)'s interpolant (DOP853's branch is pruned when numba
+    compiles it, :func:`kernel`), else DOP853's."""
     n = y_old.size
-    if dense_kind == _DENSE_POWERS:
+    if dop853 is None:
         # Q = K^T P, stored transposed: F[i] is the coefficient of x^(i+1).
         for i in range(Pd.shape[1]):
             for j in range(n):
@@ -307,11 +280,12 @@ def _build_dense(rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t_old, h, y_ol
 
 
 @njit(cache=True, error_model="numpy")
-def _interpolate(dense_kind, F, n_coef, t_old, h, y_old, t, out):
-    """Evaluate the dense output of the step [t_old, t_old + h] at t into out."""
+def _interpolate(dop853, F, n_coef, t_old, h, y_old, t, out):
+    """Evaluate the dense output of the step [t_old, t_old + h] at t into out (``dop853`` as
+    :func:`_build_dense`)."""
     n = y_old.size
     x = (t - t_old) / h
-    if dense_kind == _DENSE_POWERS:
+    if dop853 is None:
         for j in range(n):
             acc = 0.0
             pw = 1.0
@@ -347,14 +321,14 @@ def _crossing(g0: float, g1: float, direction: int) -> bool:
 
 
 @njit(cache=True, error_model="numpy")
-def _event_value(events, p, mode, k, dense_kind, F, n_coef, t_old, h, y_old, t, y_tmp, g_tmp):
-    _interpolate(dense_kind, F, n_coef, t_old, h, y_old, t, y_tmp)
+def _event_value(events, p, mode, k, dop853, F, n_coef, t_old, h, y_old, t, y_tmp, g_tmp):
+    _interpolate(dop853, F, n_coef, t_old, h, y_old, t, y_tmp)
     events(t, y_tmp, p, mode, g_tmp)
     return g_tmp[k]
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(events, p, mode, k, dense_kind, F, n_coef, t_old, h, y_old, ga, tb, gb, y_tmp, g_tmp):
+def _locate(events, p, mode, k, dop853, F, n_coef, t_old, h, y_old, ga, tb, gb, y_tmp, g_tmp):
     """Zero of event k in [t_old, tb] (scipy's brentq), on the pre-crossing side of the zero."""
     xpre = t_old
     xcur = tb
@@ -408,348 +382,373 @@ def _locate(events, p, mode, k, dense_kind, F, n_coef, t_old, h, y_old, ga, tb, 
         else:
             xcur += delta if sbis > 0 else -delta
         fcur = _event_value(
-            events, p, mode, k, dense_kind, F, n_coef, t_old, h, y_old, xcur, y_tmp, g_tmp
+            events, p, mode, k, dop853, F, n_coef, t_old, h, y_old, xcur, y_tmp, g_tmp
         )
     if fcur == 0.0 or np.signbit(fcur) == np.signbit(ga):
         return xcur
     return xblk
 
 
-def _integrate_impl(
-    rhs,
-    events,
-    jump,
-    n_events,
-    directions,
-    t0,
-    y0,
-    mode0,
-    p,
-    t_eval,
-    rtol,
-    atol,
-    method_code,
-    first_step,
-    max_step,
-    max_steps,
-    land_on_eval,
-    event_capacity,
-):
-    n = y0.size
-    n_eval = t_eval.size
-    n_stages, error_order, error_kind, dense_kind, A, B, C, E, E_aux, Pd = _tableau(method_code)
-    n_ext = A.shape[0]
-    n_coef = Pd.shape[1] if dense_kind == _DENSE_POWERS else Pd.shape[0] + 3
-    error_exponent = -1.0 / (error_order + 1)
-    root_n = n**0.5
-    atol_scalar = atol.size == 1
-    atol_0 = atol[0]
-    if not max_step > 0.0:
-        max_step = np.inf
+def _make_integrate(dop853):
+    """The integrator kernel's Python function for one method: ``dop853`` None for
+    Dormand-Prince 5(4), 1 for DOP853. numba sees ``dop853`` as a constant of the closure and
+    prunes the other method's branches before typing them (here, and in the helpers it is
+    handed to as an argument), so each kernel compiles one method's code (:func:`kernel`)."""
 
-    y_out = np.full((n_eval, n), np.nan)
-    mode_out = np.full(n_eval, -1, dtype=np.int64)
-    cap = max(event_capacity, 0)
-    ev_t = np.full(cap, np.nan)
-    ev_k = np.full(cap, -1, dtype=np.int64)
-    ev_y = np.full((cap, n), np.nan)
-    n_ev = 0
-    n_rhs = 0
-    n_accepted = 0
-    n_rejected = 0
-
-    K = np.empty((n_ext, n))  # stage rows; K[0] is always f(t, y) of the current state
-    y = y0.copy()
-    y_new = np.empty(n)
-    y_seg = np.empty(n)
-    work = np.empty(n)
-    F = np.empty((n_coef, n))
-    # 1.0, not garbage, in any slot an events function leaves unwritten: it then never fires
-    # (a smooth-path events function that wrote 4 of 6 slots made runs non-deterministic)
-    g_old = np.ones(n_events)
-    g_new = np.ones(n_events)
-    g_tmp = np.ones(n_events)
-    fired = np.zeros(n_events, dtype=np.bool_)
-    last_fire = np.zeros(n_events)
-
-    t = t0
-    mode = mode0
-    h_abs = 0.0
-    t_bound = t_eval[n_eval - 1] if n_eval > 0 else t0
-    i_out = 0
-    while i_out < n_eval and t_eval[i_out] <= t:
-        _copy(y_out[i_out], y)
-        mode_out[i_out] = mode
-        i_out += 1
-
-    status = COMPLETED
-    if not _all_finite(y):
-        status = DIVERGED
-    elif t < t_bound:
-        rhs(t, y, p, mode, K[0])
-        n_rhs += 1
-        if not _all_finite(K[0]):
-            status = DIVERGED
-        elif first_step > 0.0:
-            h_abs = first_step
+    def _integrate_impl(
+        rhs,
+        events,
+        jump,
+        n_events,
+        directions,
+        t0,
+        y0,
+        mode0,
+        p,
+        t_eval,
+        rtol,
+        atol,
+        first_step,
+        max_step,
+        max_steps,
+        land_on_eval,
+        event_capacity,
+    ):
+        n = y0.size
+        n_eval = t_eval.size
+        # the method's tableau: global arrays, frozen into the compiled code
+        if dop853 is None:
+            n_stages, error_order = tab.DOPRI5_N_STAGES, tab.DOPRI5_ERROR_ORDER
+            A, B, C, E, E_aux, Pd = _D5_A, _D5_B, _D5_C, _D5_E, _D5_E, tab.DOPRI5_P
+            n_coef = Pd.shape[1]
         else:
-            h_abs = _select_initial_step(
-                rhs, t, y, p, mode, K[0], t_bound, max_step, error_order, rtol, atol, work
-            )
-            n_rhs += 1
-        if n_events > 0:
-            events(t, y, p, mode, g_old)
+            n_stages, error_order = tab.DOP853_N_STAGES, tab.DOP853_ERROR_ORDER
+            A, B, C, E, E_aux, Pd = (tab.DOP853_A, tab.DOP853_B, tab.DOP853_C, tab.DOP853_E5,
+                                     tab.DOP853_E3, tab.DOP853_D)
+            n_coef = Pd.shape[0] + 3
+        n_ext = A.shape[0]
+        error_exponent = -1.0 / (error_order + 1)
+        root_n = n**0.5
+        atol_scalar = atol.size == 1
+        atol_0 = atol[0]
+        if not max_step > 0.0:
+            max_step = np.inf
 
-    while status == COMPLETED and t < t_bound:
-        if n_accepted >= max_steps:
-            status = MAX_STEPS
-            break
-        t_target = t_eval[i_out] if land_on_eval else t_bound
+        y_out = np.full((n_eval, n), np.nan)
+        mode_out = np.full(n_eval, -1, dtype=np.int64)
+        cap = max(event_capacity, 0)
+        ev_t = np.full(cap, np.nan)
+        ev_k = np.full(cap, -1, dtype=np.int64)
+        ev_y = np.full((cap, n), np.nan)
+        n_ev = 0
+        n_rhs = 0
+        n_accepted = 0
+        n_rejected = 0
 
-        # One step, scipy's RungeKutta._step_impl.
-        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
-        if h_abs > max_step:
-            h_abs = max_step
-        elif h_abs < min_step:
-            h_abs = min_step
-        step_rejected = False
-        saw_nonfinite = False
-        while True:
-            if h_abs < min_step:
-                status = DIVERGED if saw_nonfinite else STEP_TOO_SMALL
-                break
-            h_proposed = h_abs
-            t_new = t + h_abs
-            clipped = t_new > t_target
-            if clipped:
-                t_new = t_target
-            h = t_new - t
-            h_abs = abs(h)
+        K = np.empty((n_ext, n))  # stage rows; K[0] is always f(t, y) of the current state
+        y = y0.copy()
+        y_new = np.empty(n)
+        y_seg = np.empty(n)
+        work = np.empty(n)
+        F = np.empty((n_coef, n))
+        # 1.0, not garbage, in any slot an events function leaves unwritten: it then never fires
+        # (a smooth-path events function that wrote 4 of 6 slots made runs non-deterministic)
+        g_old = np.ones(n_events)
+        g_new = np.ones(n_events)
+        g_tmp = np.ones(n_events)
+        fired = np.zeros(n_events, dtype=np.bool_)
+        last_fire = np.zeros(n_events)
 
-            if method_code == DOPRI5:
-                # Dormand-Prince 5(4) on its constant tableau, the generic loop's operations in
-                # its order (the same bits); written out here, as the error norm and the copies
-                # below: a call, even one numba inlines, counts references to its array
-                # arguments with atomic instructions at every step
-                for s in range(1, 6):
-                    for j in range(n):
-                        acc = 0.0
-                        for m in range(s):
-                            if _D5_A[s, m] != 0.0:
-                                acc += _D5_A[s, m] * K[m, j]
-                        work[j] = y[j] + acc * h
-                    rhs(t + _D5_C[s] * h, work, p, mode, K[s])
-                for j in range(n):
-                    acc = 0.0
-                    for m in range(6):
-                        if _D5_B[m] != 0.0:
-                            acc += K[m, j] * _D5_B[m]
-                    y_new[j] = y[j] + h * acc
-                rhs(t_new, y_new, p, mode, K[6])  # t_new, not t + h: they differ in the last bit
-            else:
-                for s in range(1, n_stages):
-                    _stage_state(K, A, s, y, h, work)
-                    rhs(t + C[s] * h, work, p, mode, K[s])
-                for j in range(n):
-                    acc = 0.0
-                    for m in range(n_stages):
-                        if B[m] != 0.0:
-                            acc += K[m, j] * B[m]
-                    y_new[j] = y[j] + h * acc
-                rhs(t_new, y_new, p, mode, K[n_stages])
-            n_rhs += n_stages
-
-            finite = True
-            for j in range(n):
-                if not (np.isfinite(y_new[j]) and np.isfinite(K[n_stages, j])):
-                    finite = False
-            error_norm = np.inf
-            if finite:
-                if error_kind == _ERROR_PLAIN:  # Dormand-Prince 5(4), the only plain estimate
-                    s2 = 0.0
-                    for j in range(n):
-                        a_j = atol_0 if atol_scalar else atol[j]
-                        scale = a_j + max(abs(y[j]), abs(y_new[j])) * rtol
-                        e = 0.0
-                        for m in range(7):
-                            if _D5_E[m] != 0.0:
-                                e += K[m, j] * _D5_E[m]
-                        e = e * h / scale
-                        s2 += e * e
-                    error_norm = np.sqrt(s2) / root_n  # root_n once per run: no pow per step
-                else:
-                    e5_2 = 0.0
-                    e3_2 = 0.0
-                    for j in range(n):
-                        scale = _atol_at(atol, j) + max(abs(y[j]), abs(y_new[j])) * rtol
-                        e5 = 0.0
-                        e3 = 0.0
-                        for m in range(n_stages + 1):
-                            if E[m] != 0.0:
-                                e5 += K[m, j] * E[m]
-                            if E_aux[m] != 0.0:
-                                e3 += K[m, j] * E_aux[m]
-                        e5 /= scale
-                        e3 /= scale
-                        e5_2 += e5 * e5
-                        e3_2 += e3 * e3
-                    # scipy squares np.linalg.norm(...): the round trip through sqrt matters
-                    # for reproducing its step sizes to the last bit.
-                    e5_2 = np.sqrt(e5_2) ** 2
-                    e3_2 = np.sqrt(e3_2) ** 2
-                    if e5_2 == 0.0 and e3_2 == 0.0:
-                        error_norm = 0.0
-                    else:
-                        denom = e5_2 + 0.01 * e3_2
-                        error_norm = abs(h) * e5_2 / np.sqrt(denom * n)
-                finite = np.isfinite(error_norm)
-
-            if finite and error_norm < 1.0:
-                if error_norm == 0.0:
-                    factor = MAX_FACTOR
-                else:
-                    factor = min(MAX_FACTOR, SAFETY * error_norm**error_exponent)
-                if step_rejected:
-                    factor = min(1.0, factor)
-                h_abs *= factor
-                # Clipping to an output time says nothing about the error of a full step.
-                if clipped and not step_rejected:
-                    h_abs = max(h_abs, h_proposed)
-                break
-            if finite:
-                h_abs *= max(MIN_FACTOR, SAFETY * error_norm**error_exponent)
-            else:
-                # scipy's max(MIN_FACTOR, nan) is MIN_FACTOR: retry smaller, else DIVERGED.
-                saw_nonfinite = True
-                h_abs *= MIN_FACTOR
-            step_rejected = True
-            n_rejected += 1
-        if status != COMPLETED:
-            break
-        n_accepted += 1
-
-        # Events of the accepted step [t, t_new]: only the earliest is handled.
-        dense_ready = False
-        event_k = -1
-        t_seg = t_new
-        if n_events > 0:
-            events(t_new, y_new, p, mode, g_new)
-            for k in range(n_events):
-                if not _crossing(g_old[k], g_new[k], directions[k]):
-                    continue
-                if not dense_ready:
-                    n_rhs += _build_dense(
-                        rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t, h, y, y_new, work, F
-                    )
-                    dense_ready = True
-                t_root = _locate(
-                    events,
-                    p,
-                    mode,
-                    k,
-                    dense_kind,
-                    F,
-                    n_coef,
-                    t,
-                    h,
-                    y,
-                    g_old[k],
-                    t_new,
-                    g_new[k],
-                    work,
-                    g_tmp,
-                )
-                if fired[k] and t_root - last_fire[k] <= REFIRE_WINDOW * (abs(last_fire[k]) + h):
-                    continue
-                if event_k < 0 or t_root < t_seg:
-                    event_k = k
-                    t_seg = t_root
-        if event_k < 0 or t_seg == t_new:
-            for j in range(n):
-                y_seg[j] = y_new[j]
-        elif t_seg == t:
-            _copy(y_seg, y)
-        else:
-            _interpolate(dense_kind, F, n_coef, t, h, y, t_seg, y_seg)
-
-        while i_out < n_eval and t_eval[i_out] <= t_seg:
-            if t_eval[i_out] == t_seg:
-                _copy(y_out[i_out], y_seg)
-            else:
-                if not dense_ready:
-                    n_rhs += _build_dense(
-                        rhs, p, mode, dense_kind, n_stages, A, C, Pd, K, t, h, y, y_new, work, F
-                    )
-                    dense_ready = True
-                _interpolate(dense_kind, F, n_coef, t, h, y, t_eval[i_out], y_out[i_out])
+        t = t0
+        mode = mode0
+        h_abs = 0.0
+        t_bound = t_eval[n_eval - 1] if n_eval > 0 else t0
+        i_out = 0
+        while i_out < n_eval and t_eval[i_out] <= t:
+            _copy(y_out[i_out], y)
             mode_out[i_out] = mode
             i_out += 1
 
-        if event_k < 0:
-            t = t_new
-            for j in range(n):
-                y[j] = y_new[j]
-                K[0, j] = K[n_stages, j]
-            for k in range(n_events):
-                g_old[k] = g_new[k]
-            continue
-
-        if n_ev < cap:
-            ev_t[n_ev] = t_seg
-            ev_k[n_ev] = event_k
-            _copy(ev_y[n_ev], y_seg)
-        n_ev += 1
-        t = t_seg
-        _copy(y, y_seg)
-        fired[event_k] = True
-        last_fire[event_k] = t_seg
-        new_mode = jump(t, y, p, mode, event_k)
-        if new_mode < 0:
-            status = -new_mode
-            break
-        mode = new_mode
-        rhs(t, y, p, mode, K[0])
-        n_rhs += 1
-        if not (_all_finite(y) and _all_finite(K[0])):
+        status = COMPLETED
+        if not _all_finite(y):
             status = DIVERGED
-            break
-        events(t, y, p, mode, g_old)
+        elif t < t_bound:
+            rhs(t, y, p, mode, K[0])
+            n_rhs += 1
+            if not _all_finite(K[0]):
+                status = DIVERGED
+            elif first_step > 0.0:
+                h_abs = first_step
+            else:
+                h_abs = _select_initial_step(
+                    rhs, t, y, p, mode, K[0], t_bound, max_step, error_order, rtol, atol, work
+                )
+                n_rhs += 1
+            if n_events > 0:
+                events(t, y, p, mode, g_old)
 
-    return (
-        y_out,
-        mode_out,
-        i_out,
-        status,
-        t,
-        y,
-        mode,
-        ev_t,
-        ev_k,
-        ev_y,
-        n_ev,
-        n_rhs,
-        n_accepted,
-        n_rejected,
-    )
+        while status == COMPLETED and t < t_bound:
+            if n_accepted >= max_steps:
+                status = MAX_STEPS
+                break
+            t_target = t_eval[i_out] if land_on_eval else t_bound
+
+            # One step, scipy's RungeKutta._step_impl.
+            min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+            if h_abs > max_step:
+                h_abs = max_step
+            elif h_abs < min_step:
+                h_abs = min_step
+            step_rejected = False
+            saw_nonfinite = False
+            while True:
+                if h_abs < min_step:
+                    status = DIVERGED if saw_nonfinite else STEP_TOO_SMALL
+                    break
+                h_proposed = h_abs
+                t_new = t + h_abs
+                clipped = t_new > t_target
+                if clipped:
+                    t_new = t_target
+                h = t_new - t
+                h_abs = abs(h)
+
+                if dop853 is None:
+                    # Dormand-Prince 5(4) on its constant tableau, the generic loop's operations in
+                    # its order (the same bits); written out here, as the error norm and the copies
+                    # below: a call, even one numba inlines, counts references to its array
+                    # arguments with atomic instructions at every step
+                    for s in range(1, 6):
+                        for j in range(n):
+                            acc = 0.0
+                            for m in range(s):
+                                if _D5_A[s, m] != 0.0:
+                                    acc += _D5_A[s, m] * K[m, j]
+                            work[j] = y[j] + acc * h
+                        rhs(t + _D5_C[s] * h, work, p, mode, K[s])
+                    for j in range(n):
+                        acc = 0.0
+                        for m in range(6):
+                            if _D5_B[m] != 0.0:
+                                acc += K[m, j] * _D5_B[m]
+                        y_new[j] = y[j] + h * acc
+                    # t_new, not t + h: they differ in the last bit
+                    rhs(t_new, y_new, p, mode, K[6])
+                else:
+                    for s in range(1, n_stages):
+                        _stage_state(K, A, s, y, h, work)
+                        rhs(t + C[s] * h, work, p, mode, K[s])
+                    for j in range(n):
+                        acc = 0.0
+                        for m in range(n_stages):
+                            if B[m] != 0.0:
+                                acc += K[m, j] * B[m]
+                        y_new[j] = y[j] + h * acc
+                    rhs(t_new, y_new, p, mode, K[n_stages])
+                n_rhs += n_stages
+
+                finite = True
+                for j in range(n):
+                    if not (np.isfinite(y_new[j]) and np.isfinite(K[n_stages, j])):
+                        finite = False
+                error_norm = np.inf
+                if finite:
+                    if dop853 is None:  # Dormand-Prince 5(4)'s plain estimate
+                        s2 = 0.0
+                        for j in range(n):
+                            a_j = atol_0 if atol_scalar else atol[j]
+                            scale = a_j + max(abs(y[j]), abs(y_new[j])) * rtol
+                            e = 0.0
+                            for m in range(7):
+                                if _D5_E[m] != 0.0:
+                                    e += K[m, j] * _D5_E[m]
+                            e = e * h / scale
+                            s2 += e * e
+                        error_norm = np.sqrt(s2) / root_n  # root_n once per run: no pow per step
+                    else:
+                        e5_2 = 0.0
+                        e3_2 = 0.0
+                        for j in range(n):
+                            scale = _atol_at(atol, j) + max(abs(y[j]), abs(y_new[j])) * rtol
+                            e5 = 0.0
+                            e3 = 0.0
+                            for m in range(n_stages + 1):
+                                if E[m] != 0.0:
+                                    e5 += K[m, j] * E[m]
+                                if E_aux[m] != 0.0:
+                                    e3 += K[m, j] * E_aux[m]
+                            e5 /= scale
+                            e3 /= scale
+                            e5_2 += e5 * e5
+                            e3_2 += e3 * e3
+                        # scipy squares np.linalg.norm(...): the round trip through sqrt matters
+                        # for reproducing its step sizes to the last bit.
+                        e5_2 = np.sqrt(e5_2) ** 2
+                        e3_2 = np.sqrt(e3_2) ** 2
+                        if e5_2 == 0.0 and e3_2 == 0.0:
+                            error_norm = 0.0
+                        else:
+                            denom = e5_2 + 0.01 * e3_2
+                            error_norm = abs(h) * e5_2 / np.sqrt(denom * n)
+                    finite = np.isfinite(error_norm)
+
+                if finite and error_norm < 1.0:
+                    if error_norm == 0.0:
+                        factor = MAX_FACTOR
+                    else:
+                        factor = min(MAX_FACTOR, SAFETY * error_norm**error_exponent)
+                    if step_rejected:
+                        factor = min(1.0, factor)
+                    h_abs *= factor
+                    # Clipping to an output time says nothing about the error of a full step.
+                    if clipped and not step_rejected:
+                        h_abs = max(h_abs, h_proposed)
+                    break
+                if finite:
+                    h_abs *= max(MIN_FACTOR, SAFETY * error_norm**error_exponent)
+                else:
+                    # scipy's max(MIN_FACTOR, nan) is MIN_FACTOR: retry smaller, else DIVERGED.
+                    saw_nonfinite = True
+                    h_abs *= MIN_FACTOR
+                step_rejected = True
+                n_rejected += 1
+            if status != COMPLETED:
+                break
+            n_accepted += 1
+
+            # Events of the accepted step [t, t_new]: only the earliest is handled.
+            dense_ready = False
+            event_k = -1
+            t_seg = t_new
+            if n_events > 0:
+                events(t_new, y_new, p, mode, g_new)
+                for k in range(n_events):
+                    if not _crossing(g_old[k], g_new[k], directions[k]):
+                        continue
+                    if not dense_ready:
+                        n_rhs += _build_dense(
+                            rhs, p, mode, dop853, n_stages, A, C, Pd, K, t, h, y, y_new, work, F
+                        )
+                        dense_ready = True
+                    t_root = _locate(
+                        events,
+                        p,
+                        mode,
+                        k,
+                        dop853,
+                        F,
+                        n_coef,
+                        t,
+                        h,
+                        y,
+                        g_old[k],
+                        t_new,
+                        g_new[k],
+                        work,
+                        g_tmp,
+                    )
+                    window = REFIRE_WINDOW * (abs(last_fire[k]) + h)
+                    if fired[k] and t_root - last_fire[k] <= window:
+                        continue
+                    if event_k < 0 or t_root < t_seg:
+                        event_k = k
+                        t_seg = t_root
+            if event_k < 0 or t_seg == t_new:
+                for j in range(n):
+                    y_seg[j] = y_new[j]
+            elif t_seg == t:
+                _copy(y_seg, y)
+            else:
+                _interpolate(dop853, F, n_coef, t, h, y, t_seg, y_seg)
+
+            while i_out < n_eval and t_eval[i_out] <= t_seg:
+                if t_eval[i_out] == t_seg:
+                    _copy(y_out[i_out], y_seg)
+                else:
+                    if not dense_ready:
+                        n_rhs += _build_dense(
+                            rhs, p, mode, dop853, n_stages, A, C, Pd, K, t, h, y, y_new, work, F
+                        )
+                        dense_ready = True
+                    _interpolate(dop853, F, n_coef, t, h, y, t_eval[i_out], y_out[i_out])
+                mode_out[i_out] = mode
+                i_out += 1
+
+            if event_k < 0:
+                t = t_new
+                for j in range(n):
+                    y[j] = y_new[j]
+                    K[0, j] = K[n_stages, j]
+                for k in range(n_events):
+                    g_old[k] = g_new[k]
+                continue
+
+            if n_ev < cap:
+                ev_t[n_ev] = t_seg
+                ev_k[n_ev] = event_k
+                _copy(ev_y[n_ev], y_seg)
+            n_ev += 1
+            t = t_seg
+            _copy(y, y_seg)
+            fired[event_k] = True
+            last_fire[event_k] = t_seg
+            new_mode = jump(t, y, p, mode, event_k)
+            if new_mode < 0:
+                status = -new_mode
+                break
+            mode = new_mode
+            rhs(t, y, p, mode, K[0])
+            n_rhs += 1
+            if not (_all_finite(y) and _all_finite(K[0])):
+                status = DIVERGED
+                break
+            events(t, y, p, mode, g_old)
+
+        return (
+            y_out,
+            mode_out,
+            i_out,
+            status,
+            t,
+            y,
+            mode,
+            ev_t,
+            ev_k,
+            ev_y,
+            n_ev,
+            n_rhs,
+            n_accepted,
+            n_rejected,
+        )
+
+    return _integrate_impl
 
 
-_KERNEL: Any = None
+_integrate_impl = _make_integrate(None)
+"""The Dormand-Prince 5(4) kernel's Python function (what a first run compiles)."""
+_integrate_dop853_impl = _make_integrate(1)
+"""The DOP853 kernel's."""
+_KERNELS: dict[int, Any] = {}
 
 
-def kernel() -> Any:
-    """The compiled kernel (a numba dispatcher with ``KERNEL_SIGNATURE``), built on first use.
+def kernel(method_code: int = DOPRI5) -> Any:
+    """The compiled kernel of one method (a numba dispatcher with ``KERNEL_SIGNATURE``; a
+    ``METHODS`` code, default Dormand-Prince 5(4)), built on first use.
 
-    Called from Python by :func:`solve` (any system, and through it
-    :func:`pendulab.integrator.rig.integrate_rig`, the rig), and directly from other jitted code
-    (the Lyapunov QR loop).
+    One kernel per method, each holding that method's code only (:func:`_make_integrate`): a
+    run compiles (or loads) the one it uses, and a fresh clone's first run, Dormand-Prince
+    5(4), does not compile DOP853's stages, error estimate and interpolant (about a quarter of
+    the kernel's compile time). Called from Python by :func:`solve` (any system, and through it
+    :func:`pendulab.integrator.rig.integrate_rig`, the rig), and directly from other jitted
+    code (the Lyapunov QR loop).
     """
-    global _KERNEL
-    if _KERNEL is None:
+    if method_code not in _KERNELS:
         from .compile_notice import announce_compile
 
-        announce_compile(_integrate_impl)
-        _KERNEL = njit(KERNEL_SIGNATURE, cache=True, error_model="numpy")(_integrate_impl)
-    return _KERNEL
+        impl = _integrate_impl if method_code == DOPRI5 else _integrate_dop853_impl
+        announce_compile(impl)
+        _KERNELS[method_code] = njit(KERNEL_SIGNATURE, cache=True, error_model="numpy")(impl)
+    return _KERNELS[method_code]
 
 
 @dataclass(frozen=True)
@@ -849,7 +848,7 @@ def solve(
         raise ValueError("n_events > 0 needs an events function")
     pa = np.zeros(0) if p is None else np.array(p, dtype=np.float64).ravel()
     (y_out, modes, n_out, status, t_final, y_final, mode_final, ev_t, ev_k, ev_y, n_ev, n_rhs,
-     n_accepted, n_rejected) = kernel()(
+     n_accepted, n_rejected) = kernel(METHODS[method])(
         rhs,
         no_events if events is None else events,
         no_jump if jump is None else jump,
@@ -862,7 +861,6 @@ def solve(
         t_ev,
         rtol,
         atol_a,
-        METHODS[method],
         -1.0 if first_step is None else float(first_step),
         float(max_step),
         int(max_steps),

@@ -39,14 +39,16 @@ rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the 
 ``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
 
 Compiled only what a run uses: :func:`rhs`, :func:`events`, :func:`jump` and
-:func:`diagnostics` hold every path; the spring link's variants (:func:`rhs_spring`,
-:func:`events_spring`, :func:`diagnostics_spring`; ``jump_smooth`` / ``jump_bilateral``) share
-their bodies with the branches on the exact stick-slip law, the analysis path, the m1-m2 rope
-and the cable's re-tension behind an argument that is None for them, which numba prunes before
-typing, and are handed their connection's equations as a connection code that numba sees as a
-constant (``literally``; :func:`connection_qdd` and :func:`connection_energy` pick the
-connection's functions when the caller is compiled), so neither those paths nor the other
-connections' equations are compiled for a spring-linked run (``benchmarks/compile_profile.py``).
+:func:`diagnostics` hold every path; the plain variants (:func:`plain_class`: the spring link,
+a taut bilateral cable, no coils, no friction or the tanh law; :func:`rhs_spring`,
+:func:`events_spring`, :func:`diagnostics_spring`, ``jump_bilateral``) share their bodies with
+the branches on the slack cable, the solenoid, the LuGre and exact stick-slip laws, the
+analysis path, the m1-m2 rope and the cable's re-tension behind an argument that is None for
+them, which numba prunes before typing, and are handed their connection's equations as a
+connection code that numba sees as a constant (``literally``; :func:`connection_qdd` and
+:func:`connection_energy` pick the connection's functions when the caller is compiled), so
+neither those paths nor the other connections' equations are compiled for a plain run
+(``benchmarks/compile_profile.py``).
 :func:`events_analysis` is the analysis path's events, without a tension solve;
 :func:`rhs_tangent_spring` the spring link's tangent equations alone
 (:func:`tangent_rhs`). :func:`reference_functions` picks them in Python for a parameter vector;
@@ -139,6 +141,27 @@ def friction_coefficients(y, X0d, p):
         f1, f2 = lugre_coefficients(y, v1, v2, p)
         return f1, f2, 0.0, 0.0
     return 0.0, 0.0, 0.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _friction(y, X0d, p, general):
+    """:func:`friction_coefficients`; ``general`` None: the plain variants' laws only (none,
+    tanh; :func:`reference_functions`), so the LuGre law is not compiled into them."""
+    if general is None:
+        if p[P.FRICTION] == P.FRICTION_COULOMB_VISCOUS:
+            v1, v2 = cable_speeds(y, X0d, p)
+            return tanh_coefficients(v1, v2, p)
+        return 0.0, 0.0, 0.0, 0.0
+    return friction_coefficients(y, X0d, p)
+
+
+@njit(cache=True, error_model="numpy")
+def _coil_force(t, yM, p, general):
+    """:func:`rig_terms.solenoid`; ``general`` None: the plain variants' coils are off (the
+    solenoid's (0, 0), its table lookup not compiled into them)."""
+    if general is None:
+        return 0.0, 0.0
+    return solenoid(t, yM, p)
 
 
 @njit(cache=True, error_model="numpy")
@@ -354,26 +377,33 @@ def analysis_rhs(p: np.ndarray):
     return rhs_analysis
 
 
+def plain_class(p: np.ndarray) -> bool:
+    """True for the scenario class the plain variants cover: the spring link, a taut
+    bilateral cable, no coils, no friction or the tanh law (any excitation; every Fig. 8 - 11
+    reference run, the engine comparison's runs without coils)."""
+    return bool(p[P.CONNECTION] == CONN_SPRING and p[P.CABLE_UNILATERAL] == 0.0
+                and p[P.LINK_UNILATERAL] == 0.0 and p[P.COILS_ON] == 0.0
+                and p[P.FRICTION] in (P.FRICTION_NONE, P.FRICTION_COULOMB_VISCOUS))
+
+
 def reference_functions(p: np.ndarray) -> tuple:
     """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: for the
-    spring link with a smooth friction law its variants (:func:`rhs_spring`,
-    :func:`events_spring`, :func:`diagnostics_spring`; on the analysis path, ``p[ANALYSIS_PATH]``
-    set, :func:`analysis_rhs` and :func:`events_analysis`, any connection): the same numbers,
-    and numba compiles neither the stick-slip law nor the other connections' equations for
-    them. The cable and no-m2 connections, the exact stick-slip law and the m1-m2 rope get the
-    general functions, which the install's warm-up compiles anyway (a variant per connection
-    would add its compile time to every fresh cache). Chosen in Python, before the integrator
-    is called: the integrator takes its functions as values, so a run compiles only the ones
-    it is handed."""
-    jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
-    if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
-        return rhs, events, jump, diagnostics
-    if p[P.ANALYSIS_PATH] == 1.0:
-        diagnostics_f = diagnostics_spring if p[P.CONNECTION] == CONN_SPRING else diagnostics
-        return analysis_rhs(p), events_analysis, jump_f, diagnostics_f
-    if p[P.CONNECTION] != CONN_SPRING:
-        return rhs, events, jump, diagnostics
-    return rhs_spring, events_spring, jump_f, diagnostics_spring
+    plain class (:func:`plain_class`) its variants (:func:`rhs_spring`, :func:`events_spring`,
+    :func:`jump_bilateral`, :func:`diagnostics_spring`; on the analysis path,
+    ``p[ANALYSIS_PATH]`` set, :func:`analysis_rhs`, :func:`events_analysis` and
+    :func:`jump_bilateral` for any connection): the same numbers, and numba compiles neither
+    the other connections' equations nor the slack cable, the solenoid, the LuGre and
+    stick-slip laws or the m1-m2 rope for them. Every other run gets the general functions,
+    which the install's warm-up compiles anyway (a variant per class would add its compile
+    time to every fresh cache). Chosen in Python, before the integrator is called: the
+    integrator takes its functions as values, so a run compiles only the ones it is handed."""
+    plain = plain_class(p)
+    if p[P.ANALYSIS_PATH] == 1.0:  # smooth law, bilateral cable, no rope (integrator.rig)
+        diagnostics_f = diagnostics_spring if plain else diagnostics
+        return analysis_rhs(p), events_analysis, jump_bilateral, diagnostics_f
+    if plain:
+        return rhs_spring, events_spring, jump_bilateral, diagnostics_spring
+    return rhs, events, jump, diagnostics
 
 
 @njit(cache=True, error_model="numpy")
@@ -431,14 +461,14 @@ def rhs_analysis(t, y, p, mode, dydt):
 
 
 @njit(cache=True, error_model="numpy")
-def _smooth_taut(t, y, p, qdd, conn):
+def _smooth_taut(t, y, p, qdd, general, conn):
     """q'' of the taut rig with a smooth friction law into qdd (4,) by the equations of
     ``conn`` (a compile-time connection code, :func:`connection_qdd`); returns (X0'',
-    F_em)."""
+    F_em). ``general`` as :func:`_accelerations`."""
     literally(conn)  # before typing: numba compiles this function per connection code
     X0, X0d, X0dd = excitation(t, p)
-    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
-    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    Fem, _ = _coil_force(t, taut_yM(y, X0, p), p, general)
+    f1, f2, _, _ = _friction(y, X0d, p, general)
     connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     return X0dd, Fem
 
@@ -505,27 +535,29 @@ def accelerations(t, y, p, mode):
 
 
 @njit(cache=True, error_model="numpy")
-def _accelerations(t, y, p, mode, exact, conn):
-    """:func:`accelerations`; ``exact`` None: the smooth friction laws only (the exact
-    stick-slip law's branch is pruned when numba compiles it, see :func:`rhs_spring`);
-    ``conn``: the compile-time connection code (:func:`connection_qdd`)."""
+def _accelerations(t, y, p, mode, general, conn):
+    """:func:`accelerations`; ``general`` None: the plain variants (:func:`rhs_spring`): a
+    taut bilateral cable, no coils, no friction or the tanh law, no m1-m2 rope; their other
+    branches (the slack cable, the exact stick-slip law, the rope, the LuGre law, the
+    solenoid) are pruned when numba compiles it (a branch on an argument ``is None`` goes
+    before typing). ``conn``: the compile-time connection code (:func:`connection_qdd`)."""
     literally(conn)
-    if exact is not None:  # the m1-m2 rope runs on the general functions only
+    if general is not None:  # the m1-m2 rope runs on the general functions only
         if mode & LINK_SLACK:
             return _link_slack_accelerations(t, y, p, mode)
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
-    if mode & SLACK:
-        yM = y[int(p[P.IDX_YM])]
-        Fem, _ = solenoid(t, yM, p)
-        connection_qdd(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
-        return qdd, 0.0, 0.0, Fem, 0.0, 0.0
-    if exact is not None:
+    if general is not None:
+        if mode & SLACK:
+            yM = y[int(p[P.IDX_YM])]
+            Fem, _ = solenoid(t, yM, p)
+            connection_qdd(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
+            return qdd, 0.0, 0.0, Fem, 0.0, 0.0
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
             out = ss_state(t, y, p, mode)
             return out[0], out[1], out[2], out[3], out[4], out[5]
-    Fem, _ = solenoid(t, taut_yM(y, X0, p), p)
-    f1, f2, _, _ = friction_coefficients(y, X0d, p)
+    Fem, _ = _coil_force(t, taut_yM(y, X0, p), p, general)
+    f1, f2, _, _ = _friction(y, X0d, p, general)
     connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     M, g = p[P.M], p[P.G]
     T0 = M * (g + X0dd + qdd[0]) - Fem
@@ -543,33 +575,37 @@ def rhs(t, y, p, mode, dydt):
 
 @njit(cache=True, error_model="numpy")
 def rhs_spring(t, y, p, mode, dydt):
-    """:func:`rhs` of a spring-linked run with a smooth friction law off the analysis path:
-    the exact stick-slip law and the analysis path are left out when numba compiles it (a
-    branch on an argument ``is None`` is pruned before typing), and so are the other
-    connections' equations (only :func:`_qdd_spring` is handed in), so a run compiles none
-    of them. :func:`reference_functions` picks it."""
+    """:func:`rhs` of the plain class (:func:`plain_class`) off the analysis path: the slack
+    cable, the solenoid, the LuGre and exact stick-slip laws, the rope and the analysis path
+    are left out when numba compiles it (a branch on an argument ``is None`` is pruned before
+    typing), and so are the other connections' equations (only :func:`_qdd_spring` is handed
+    in), so a run compiles none of them. :func:`reference_functions` picks it."""
     _rhs(t, y, p, mode, dydt, None, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs(t, y, p, mode, dydt, exact, conn):
+def _rhs(t, y, p, mode, dydt, general, conn):
     literally(conn)
-    if exact is not None:
+    if general is None:  # the plain variants: taut, a smooth law, the hot path alone
+        _smooth_taut(t, y, p, dydt[4:8], general, conn)
+    else:
         if p[P.ANALYSIS_PATH] == 1.0:
             rhs_analysis(t, y, p, mode, dydt)
             return
-    if mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact, conn)
-        for i in range(4):
-            dydt[4 + i] = qdd[i]
-    else:
-        # the hot path of every analysis: no tensions, no temporary arrays of its own
-        X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8], conn)
+        if mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+            qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, general, conn)
+            for i in range(4):
+                dydt[4 + i] = qdd[i]
+        else:
+            # the hot path of every analysis: no tensions, no temporary arrays of its own
+            X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8], general, conn)
     for i in range(4):
         dydt[i] = y[4 + i]
     n = y.size
     for i in range(8, n):
         dydt[i] = 0.0
+    if general is None:
+        return
     if mode & SLACK:
         iy = int(p[P.IDX_YM])
         dydt[iy] = y[iy + 1]
@@ -603,8 +639,7 @@ def events(t, y, p, mode, g):
 
 @njit(cache=True, error_model="numpy")
 def events_spring(t, y, p, mode, g):
-    """:func:`events` without the exact stick-slip law's switches and the other connections
-    (as :func:`rhs_spring`)."""
+    """:func:`events` of the plain class (as :func:`rhs_spring`)."""
     _events(t, y, p, mode, g, None, CONN_SPRING)
 
 
@@ -644,9 +679,8 @@ def events_analysis(t, y, p, mode, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _events(t, y, p, mode, g, exact, conn):
-    """:func:`events`; ``exact`` and ``conn`` as :func:`_accelerations`; ``conn`` None:
-    no tension solve compiled (g[2] = 1)."""
+def _events(t, y, p, mode, g, general, conn):
+    """:func:`events`; ``general`` and ``conn`` as :func:`_accelerations`."""
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
@@ -656,26 +690,24 @@ def _events(t, y, p, mode, g, exact, conn):
     else:
         g[1] = upper_bound_gap(t, y, p)
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-            if exact is not None:
+            if general is not None:
                 _ss_events(t, y, p, mode, g)
         elif mode & LINK_SLACK:
-            if exact is not None:
-                g[2] = _accelerations(t, y, p, mode, exact, CONN_ANY)[1]  # T0, m2 free
+            if general is not None:
+                g[2] = _accelerations(t, y, p, mode, general, CONN_ANY)[1]  # T0, m2 free
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
             g[2] = 1.0
-        elif conn is None:
-            g[2] = 1.0  # events_analysis, which is handed the analysis path only
         else:
             qdd = np.empty(4)
-            X0dd, Fem = _smooth_taut(t, y, p, qdd, conn)
+            X0dd, Fem = _smooth_taut(t, y, p, qdd, general, conn)
             g[2] = p[P.M] * (p[P.G] + X0dd + qdd[0]) - Fem  # T0, as in accelerations
     if p[P.FRICTION] != P.FRICTION_STICK_SLIP or mode & SLACK:
         g[4] = 1.0
         g[5] = 1.0
     g[3] = section_value(y, p)
-    if exact is not None:
+    if general is not None:
         g[EV_LINK] = link_event_value(t, y, p, mode)
     else:
         g[EV_LINK] = 1.0  # the smooth variants never run the rope (reference_functions)
@@ -699,20 +731,14 @@ def jump(t, y, p, mode, k):
 
 
 @njit(cache=True, error_model="numpy")
-def jump_smooth(t, y, p, mode, k):
-    """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_spring`)."""
-    return _jump(t, y, p, mode, k, None, 1)
-
-
-@njit(cache=True, error_model="numpy")
 def jump_bilateral(t, y, p, mode, k):
-    """:func:`jump_smooth` of a bilateral cable: no slack / re-tension jumps (their solve is
-    never compiled for it)."""
+    """:func:`jump` of a bilateral cable and a smooth law (the plain variants and the analysis
+    path): no slack / re-tension jumps, no stick-slip switches (neither is compiled for it)."""
     return _jump(t, y, p, mode, k, None, None)
 
 
 @njit(cache=True, error_model="numpy")
-def _jump(t, y, p, mode, k, exact, unilateral):
+def _jump(t, y, p, mode, k, general, unilateral):
     if k == EV_L1_LOWER:
         return -STATUS_L1_LOWER
     if k == EV_L1_UPPER:
@@ -733,17 +759,17 @@ def _jump(t, y, p, mode, k, exact, unilateral):
         y[iy + 1] = -X0d - y[4]
         return mode | SLACK
     if (k == EV_PULLEY1 or k == EV_PULLEY2) and p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-        if exact is not None:
+        if general is not None:
             return _ss_jump(t, y, p, mode, k)
     if k == EV_LINK and p[P.LINK_UNILATERAL] == 1.0:
-        if exact is None:  # pruned: the smooth variants never run the rope
+        if general is None:  # pruned: the smooth variants never run the rope
             return mode
         if mode & LINK_SLACK:
             mode = _link_jerk(t, y, p, mode)
             y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0
             y[5] = 0.0
             taut = mode & ~LINK_SLACK
-            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, exact, CONN_ANY)
+            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, general, CONN_ANY)
             if link_tension(t, y, p, taut, qdd) < 0.0:
                 return mode  # the rope would have to push: m2 leaves again at once
             return taut
@@ -1060,20 +1086,19 @@ def diagnostics(ts, ys, modes, p, out):
 
 @njit(cache=True, error_model="numpy")
 def diagnostics_spring(ts, ys, modes, p, out):
-    """:func:`diagnostics` of a smooth friction law and the spring link (as
-    :func:`rhs_spring`)."""
+    """:func:`diagnostics` of the plain class (as :func:`rhs_spring`)."""
     _diagnostics(ts, ys, modes, p, out, None, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _diagnostics(ts, ys, modes, p, out, exact, conn):
+def _diagnostics(ts, ys, modes, p, out, general, conn):
     literally(conn)
     for i in range(ts.size):
         t = ts[i]
         y = ys[i]
         mode = modes[i]
         X0, X0d, X0dd = excitation(t, p)
-        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, exact, conn)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, general, conn)
         out[i, 0], out[i, 1], out[i, 2] = X0, X0d, X0dd
         out[i, 3], out[i, 4], out[i, 5] = T0, T_R, Fem
         out[i, 6] = _energy(t, y, p, mode, conn)

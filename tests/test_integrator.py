@@ -491,7 +491,7 @@ def test_kernel_cache_is_reused_by_a_new_process():
     # process recompile (~10 s) and add a file to the cache index.
     I.solve(linear, 0.0, [1.0], [1.0], [-1.0])  # this process compiled or loaded it already
     cache_dir = Path(I.__file__).parent / "__pycache__"
-    before = sorted(cache_dir.glob("dopri._integrate_impl-*.nbc"))
+    before = sorted(cache_dir.glob("dopri._make_integrate.locals._integrate_impl-*.nbc"))
     code = (
         "import sys; sys.path.insert(0, sys.argv[1]); import test_integrator as T; "
         "from pendulab.integrator import dopri as I; "
@@ -507,7 +507,7 @@ def test_kernel_cache_is_reused_by_a_new_process():
     )
     hits, misses = map(int, out.stdout.split()[-2:])
     assert (hits, misses) == (1, 0)
-    assert sorted(cache_dir.glob("dopri._integrate_impl-*.nbc")) == before
+    assert sorted(cache_dir.glob("dopri._make_integrate.locals._integrate_impl-*.nbc")) == before
 
 
 # --- the rig's door -------------------------------------------------------------------------

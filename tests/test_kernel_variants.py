@@ -1,9 +1,10 @@
 """The kernel variants compute what the general functions compute, bit for bit.
 
-``kernel.reference_functions`` hands a spring-linked run without the exact stick-slip law the
-smooth-law variants (``rhs_spring``, ``events_spring``, ``diagnostics_spring``,
-``jump_bilateral`` / ``jump_smooth``; ``events_analysis`` on the analysis path, any connection),
-whose stick-slip, analysis-path and re-tension branches numba prunes at compile time and which
+``kernel.reference_functions`` hands a run of the plain class (``kernel.plain_class``: the
+spring link, a taut bilateral cable, no coils, no friction or the tanh law) the plain variants
+(``rhs_spring``, ``events_spring``, ``diagnostics_spring``, ``jump_bilateral``;
+``events_analysis`` on the analysis path, any connection), whose slack-cable, solenoid, LuGre,
+stick-slip, analysis-path, rope and re-tension branches numba prunes at compile time and which
 are handed only the spring link's equations (``benchmarks/compile_profile.py`` shows what is
 then not compiled); the branches they keep are the general functions' own code, so the
 numbers must not move.
@@ -23,6 +24,7 @@ from pendulab.models.parameters import pack
 GENERAL = (K.rhs, K.events, K.diagnostics)
 VARIANTS = {"spring": (K.rhs_spring, K.events_spring, K.diagnostics_spring),
             "cable": GENERAL, "none": GENERAL}
+PLAIN = (K.rhs_spring, K.events_spring, K.jump_bilateral, K.diagnostics_spring)
 
 
 def _random_states(sc, rng, n, scale):
@@ -33,22 +35,11 @@ def _random_states(sc, rng, n, scale):
     return ys
 
 
-@pytest.mark.parametrize("connection", ["spring", "cable", "none"])
-@pytest.mark.parametrize("cable", ["bilateral", "unilateral"])
-def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, cable):
-    over = {"rig.cable": cable, "rig.connection": connection}
-    if connection == "cable":
-        over["rig.link"] = "bilateral"  # the rope runs on the general functions
-    sc = load_scenario("fig09_bifurcation", over)
-    p = pack(sc).p
-    rhs, events, jump, diagnostics = K.reference_functions(p)
-    assert (rhs, events, diagnostics) == VARIANTS[connection]
-    if connection == "spring":
-        assert jump is (K.jump_bilateral if cable == "bilateral" else K.jump_smooth)
-    else:
-        assert jump is K.jump
-    rng = np.random.default_rng(5)
-    modes = (0, K.SLACK) if cable == "unilateral" else (0,)
+def _assert_same_bits(sc, p, functions, modes, seed):
+    """The functions (rhs, events, jump, diagnostics) against the general ones at random
+    states near the scenario's start, in each of ``modes``, bit for bit."""
+    rhs, events, jump, diagnostics = functions
+    rng = np.random.default_rng(seed)
     for y0 in _random_states(sc, rng, 200, 0.3):
         t = float(rng.uniform(0.0, 100.0))
         for mode in modes:
@@ -72,6 +63,50 @@ def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, 
         K.diagnostics(ts, ys, ms, p, ref)
         diagnostics(ts, ys, ms, p, got)
         np.testing.assert_array_equal(got, ref)
+
+
+@pytest.mark.parametrize("connection", ["spring", "cable", "none"])
+@pytest.mark.parametrize("cable", ["bilateral", "unilateral"])
+def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, cable):
+    over = {"rig.cable": cable, "rig.connection": connection}
+    if connection == "cable":
+        over["rig.link"] = "bilateral"  # the rope runs on the general functions
+    sc = load_scenario("fig09_bifurcation", over)
+    p = pack(sc).p
+    functions = K.reference_functions(p)
+    if connection == "spring" and cable == "bilateral":
+        assert functions == PLAIN
+    else:  # the slack cable and the other connections: the general functions
+        assert functions == (K.rhs, K.events, K.jump, K.diagnostics)
+    _assert_same_bits(sc, p, functions, (0, K.SLACK) if cable == "unilateral" else (0,), 5)
+
+
+# bundled scenarios of the plain class: tanh (viscous pulleys) and no friction, sine, crank and
+# no slider
+PLAIN_SCENARIOS = ["fig09_bifurcation", "fig08_friction:viscous", "fig07_crank_kinematics",
+                   "engine_agreement:crank", "conservative"]
+
+
+@pytest.mark.parametrize("name", PLAIN_SCENARIOS)
+def test_plain_variants_are_bit_identical_on_the_scenarios_that_select_them(name):
+    sc = load_scenario(name)
+    p = pack(sc).p
+    assert K.plain_class(p) and K.reference_functions(p) == PLAIN
+    _assert_same_bits(sc, p, PLAIN, (0,), 17)
+
+
+@pytest.mark.parametrize("over", [{"coils.enabled": True}, {"friction.model": "lugre"},
+                                  {"rig.cable": "unilateral"},
+                                  {"friction.model": "stick_slip"}])
+def test_coils_lugre_and_the_slack_cable_get_the_general_functions(over):
+    """What the plain variants prune (the solenoid, the LuGre law, the slack cable) sends a
+    spring-linked run to the general functions."""
+    p = pack(load_scenario("fig09_bifurcation", over)).p
+    assert not K.plain_class(p)
+    assert K.reference_functions(p) == (K.rhs, K.events, K.jump, K.diagnostics)
+    if over != {"friction.model": "stick_slip"}:
+        p[P.ANALYSIS_PATH] = 1.0  # on the analysis path its diagnostics stay the general ones
+        assert K.reference_functions(p)[3] is K.diagnostics
 
 
 @pytest.mark.parametrize("connection", ["spring", "cable", "none"])
