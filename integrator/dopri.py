@@ -9,7 +9,7 @@ as many accepted/rejected steps and RHS evaluations as ``solve_ivp`` and agrees 
 to ~1e-12; step sizes agree to ~1e-8 relative only, because the error estimate is a sum with heavy
 cancellation that numpy's BLAS adds up in another order. DOP853 skips the 3 dense-output stages in
 steps whose only output is the step end. Tableaus are data (``tableaus.py``); there is one
-stepping kernel. Integration runs forward in time only.
+stepping loop, compiled once per method. Integration runs forward in time only.
 
 Dormand-Prince 5(4)'s stages and error norm run on its tableau frozen into the compiled code
 (the generic loop's operations in its order, so the same bits), written out in the step loop
@@ -37,12 +37,13 @@ a ``@njit(cache=True)`` function that receives other jitted functions as argumen
 the *dispatcher objects* themselves, so every new process misses the cache, recompiles and
 appends one more ``.nbc`` file to the index (it grows without bound). This kernel therefore
 declares its function arguments as first-class function types (``RHS_TYPE``, ``EVENTS_TYPE``,
-``JUMP_TYPE``) in an explicit signature: it is compiled once for *all* systems, the on-disk cache
-is reused by every later process (on the 2-core dev machine about 20 s to compile once, then
-0.5-1.6 s to load, depending on the machine's load), and a system's functions are called
-through a function pointer (in a micro-benchmark as fast as a direct, specialized call). The
-kernel is built lazily on the first call of ``kernel()``, so importing this module stays cheap.
-Passing a dispatcher costs
+``JUMP_TYPE``) in an explicit signature: it is compiled once for *all* systems (once per method:
+``kernel(method_code)``, each holding one method's code, :func:`_make_integrate`), the on-disk
+cache is reused by every later process (on the 2-core dev machine about 5 s to compile the
+Dormand-Prince kernel once, then 0.5-1.6 s to load, depending on the machine's load), and a
+system's functions are called through a function pointer (in a micro-benchmark as fast as a
+direct, specialized call). A kernel is built lazily on the first call of ``kernel()``, so
+importing this module stays cheap. Passing a dispatcher costs
 ~0.25 ms per call (numba resolves its address each time): fine for long integrations, worth
 batching for many very short ones. ``kernel()`` can also be called from other jitted code.
 Editing a system's functions never makes the kernel recompile: they are compiled and cached for

@@ -6,7 +6,7 @@ runs, the analyses and the tests use, each through a run of a fraction of a seco
 integrator kernels (Dormand-Prince 5(4) and DOP853, one each), the plain variants of the rig's
 right-hand side, events, jump and diagnostics (``kernel.plain_class``), the analysis path,
 the general functions (every other class: the stick-slip law, the slack cable, the coils,
-LuGre, the m1-m2 rope, the other connections), the tangent equations (general and the spring
+LuGre, the m1-m2 rope, the other connections) and the rigid link's tension, the tangent equations (general and the spring
 link's) and the Lyapunov QR loop. Nothing it computes is kept.
 ``tests/test_warmup.py`` checks that every bundled scenario's run gets functions compiled
 here.
@@ -49,6 +49,8 @@ def compile_kernels() -> float:
     ss = load_scenario(SCENARIO, {"friction.model": "stick_slip"})
     trajectory_from_raw(ss, integrate_stick_slip(ss, t, np.asarray(
         integrate_rig(sc, t[:1]).y_final[:8])), 0.0)
+    rod = load_scenario(SCENARIO, {"rig.connection": "cable"})
+    trajectory_from_raw(rod, integrate_rig(rod, t), 0.0)  # and the rigid link's tension
     rig_spectrum(sc, t_total=0.02, dt=0.01, transient=0.0, n_exponents=2, n_blocks=1)
     return time.perf_counter() - start
 
