@@ -6,8 +6,9 @@ runs, the analyses and the tests use, each through a run of a fraction of a seco
 integrator kernels (Dormand-Prince 5(4) and DOP853, one each), the plain variants of the rig's
 right-hand side, events, jump and diagnostics (``kernel.plain_class``), the analysis path,
 the general functions (every other class: the stick-slip law, the slack cable, the coils,
-LuGre, the m1-m2 rope, the other connections) and the rigid link's tension, the tangent equations (general and the spring
-link's) and the Lyapunov QR loop. Nothing it computes is kept.
+LuGre, the m1-m2 rope, the other connections) and the rigid link's tension, the tangent
+equations (general and the spring link's) and the Lyapunov QR loop. Nothing it computes is
+kept.
 ``tests/test_warmup.py`` checks that every bundled scenario's run gets functions compiled
 here.
 """
