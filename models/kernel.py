@@ -39,16 +39,18 @@ rates from the Jacobian's own solve. ``benchmarks/kernel_cost.py`` measures the 
 ``benchmarks/limit_loop.py`` the ceiling (a minimal DOPRI5 loop over the same equations).
 
 Compiled only what a run uses: :func:`rhs`, :func:`events`, :func:`jump` and
-:func:`diagnostics` hold every path; the plain variants (:func:`plain_class`: the spring link,
-a taut bilateral cable, no coils, no friction or the tanh law; :func:`rhs_spring`,
-:func:`events_spring`, :func:`diagnostics_spring`, ``jump_bilateral``) share their bodies with
-the branches on the slack cable, the solenoid, the LuGre and exact stick-slip laws, the
-analysis path, the m1-m2 rope and the cable's re-tension behind an argument that is None for
-them, which numba prunes before typing, and are handed their connection's equations as a
-connection code that numba sees as a constant (``literally``; :func:`connection_qdd` and
-:func:`connection_energy` pick the connection's functions when the caller is compiled), so
-neither those paths nor the other connections' equations are compiled for a plain run
-(``benchmarks/compile_profile.py``).
+:func:`diagnostics` hold every path; the spring link's variants (:func:`rhs_spring`,
+:func:`events_spring`, :func:`diagnostics_spring`; ``jump_smooth`` / ``jump_bilateral``) share
+their bodies with the branches on the exact stick-slip law, the analysis path, the m1-m2 rope
+and the cable's re-tension behind an argument that is None for them, which numba prunes before
+typing, and are handed their connection's equations as a connection code that numba sees as a
+constant (``literally``; :func:`connection_qdd` and :func:`connection_energy` pick the
+connection's functions when the caller is compiled), so neither those paths nor the other
+connections' equations are compiled for a spring-linked run (``benchmarks/compile_profile.py``).
+The plain variants (:func:`rhs_plain`, :func:`events_plain`, :func:`diagnostics_plain`, for
+:func:`plain_class`: a taut bilateral cable, no coils, no friction or the tanh law, what a
+fresh clone's first run uses) leave out the slack cable, the solenoid and the LuGre law as
+well, behind a second such argument.
 :func:`events_analysis` is the analysis path's events, without a tension solve;
 :func:`rhs_tangent_spring` the spring link's tangent equations alone
 (:func:`tangent_rhs`). :func:`reference_functions` picks them in Python for a parameter vector;
@@ -144,10 +146,10 @@ def friction_coefficients(y, X0d, p):
 
 
 @njit(cache=True, error_model="numpy")
-def _friction(y, X0d, p, general):
-    """:func:`friction_coefficients`; ``general`` None: the plain variants' laws only (none,
+def _friction(y, X0d, p, extras):
+    """:func:`friction_coefficients`; ``extras`` None: the plain variants' laws only (none,
     tanh; :func:`reference_functions`), so the LuGre law is not compiled into them."""
-    if general is None:
+    if extras is None:
         if p[P.FRICTION] == P.FRICTION_COULOMB_VISCOUS:
             v1, v2 = cable_speeds(y, X0d, p)
             return tanh_coefficients(v1, v2, p)
@@ -156,10 +158,10 @@ def _friction(y, X0d, p, general):
 
 
 @njit(cache=True, error_model="numpy")
-def _coil_force(t, yM, p, general):
-    """:func:`rig_terms.solenoid`; ``general`` None: the plain variants' coils are off (the
+def _coil_force(t, yM, p, extras):
+    """:func:`rig_terms.solenoid`; ``extras`` None: the plain variants' coils are off (the
     solenoid's (0, 0), its table lookup not compiled into them)."""
-    if general is None:
+    if extras is None:
         return 0.0, 0.0
     return solenoid(t, yM, p)
 
@@ -378,9 +380,10 @@ def analysis_rhs(p: np.ndarray):
 
 
 def plain_class(p: np.ndarray) -> bool:
-    """True for the scenario class the plain variants cover: the spring link, a taut
-    bilateral cable, no coils, no friction or the tanh law (any excitation; every Fig. 8 - 11
-    reference run, the engine comparison's runs without coils)."""
+    """True for the scenario class of the plain variants (:func:`rhs_plain`): the spring
+    link, a taut bilateral cable, no coils, no friction or the tanh law (any excitation: every
+    Fig. 8 - 11 reference run but the slack-cable, LuGre and stick-slip ones, the engine
+    comparison's runs without coils)."""
     return bool(p[P.CONNECTION] == CONN_SPRING and p[P.CABLE_UNILATERAL] == 0.0
                 and p[P.LINK_UNILATERAL] == 0.0 and p[P.COILS_ON] == 0.0
                 and p[P.FRICTION] in (P.FRICTION_NONE, P.FRICTION_COULOMB_VISCOUS))
@@ -388,22 +391,33 @@ def plain_class(p: np.ndarray) -> bool:
 
 def reference_functions(p: np.ndarray) -> tuple:
     """(rhs, events, jump, diagnostics) compiled for the parameter vector ``p``: for the
-    plain class (:func:`plain_class`) its variants (:func:`rhs_spring`, :func:`events_spring`,
-    :func:`jump_bilateral`, :func:`diagnostics_spring`; on the analysis path,
-    ``p[ANALYSIS_PATH]`` set, :func:`analysis_rhs`, :func:`events_analysis` and
-    :func:`jump_bilateral` for any connection): the same numbers, and numba compiles neither
-    the other connections' equations nor the slack cable, the solenoid, the LuGre and
-    stick-slip laws or the m1-m2 rope for them. Every other run gets the general functions,
-    which the install's warm-up compiles anyway (a variant per class would add its compile
-    time to every fresh cache). Chosen in Python, before the integrator is called: the
-    integrator takes its functions as values, so a run compiles only the ones it is handed."""
+    plain class (:func:`plain_class`) its variants (:func:`rhs_plain`, :func:`events_plain`,
+    :func:`jump_bilateral`, :func:`diagnostics_plain`), for the other spring-linked runs with a
+    smooth friction law the spring variants (:func:`rhs_spring`, :func:`events_spring`,
+    :func:`jump_bilateral` / :func:`jump_smooth`, :func:`diagnostics_spring`); on the analysis
+    path (``p[ANALYSIS_PATH]`` set) :func:`analysis_rhs` and :func:`events_analysis` for any
+    connection. The same numbers, and numba compiles neither the stick-slip law nor the other
+    connections' equations for them (nor, for the plain variants, the slack cable, the
+    solenoid and the LuGre law). The cable and no-m2 connections, the exact stick-slip law and
+    the m1-m2 rope get the general functions, which the install's warm-up compiles anyway (a
+    variant per connection would add its compile time to every fresh cache). Chosen in
+    Python, before the integrator is called: the integrator takes its functions as values, so
+    a run compiles only the ones it is handed."""
+    jump_f = jump_bilateral if p[P.CABLE_UNILATERAL] == 0.0 else jump_smooth
+    if p[P.FRICTION] == P.FRICTION_STICK_SLIP or p[P.LINK_UNILATERAL] == 1.0:
+        return rhs, events, jump, diagnostics
     plain = plain_class(p)
-    if p[P.ANALYSIS_PATH] == 1.0:  # smooth law, bilateral cable, no rope (integrator.rig)
-        diagnostics_f = diagnostics_spring if plain else diagnostics
-        return analysis_rhs(p), events_analysis, jump_bilateral, diagnostics_f
+    if p[P.ANALYSIS_PATH] == 1.0:
+        if plain:
+            diagnostics_f = diagnostics_plain
+        else:
+            diagnostics_f = diagnostics_spring if p[P.CONNECTION] == CONN_SPRING else diagnostics
+        return analysis_rhs(p), events_analysis, jump_f, diagnostics_f
+    if p[P.CONNECTION] != CONN_SPRING:
+        return rhs, events, jump, diagnostics
     if plain:
-        return rhs_spring, events_spring, jump_bilateral, diagnostics_spring
-    return rhs, events, jump, diagnostics
+        return rhs_plain, events_plain, jump_bilateral, diagnostics_plain
+    return rhs_spring, events_spring, jump_f, diagnostics_spring
 
 
 @njit(cache=True, error_model="numpy")
@@ -461,14 +475,14 @@ def rhs_analysis(t, y, p, mode, dydt):
 
 
 @njit(cache=True, error_model="numpy")
-def _smooth_taut(t, y, p, qdd, general, conn):
+def _smooth_taut(t, y, p, qdd, extras, conn):
     """q'' of the taut rig with a smooth friction law into qdd (4,) by the equations of
     ``conn`` (a compile-time connection code, :func:`connection_qdd`); returns (X0'',
-    F_em). ``general`` as :func:`_accelerations`."""
+    F_em). ``extras`` as :func:`_accelerations`."""
     literally(conn)  # before typing: numba compiles this function per connection code
     X0, X0d, X0dd = excitation(t, p)
-    Fem, _ = _coil_force(t, taut_yM(y, X0, p), p, general)
-    f1, f2, _, _ = _friction(y, X0d, p, general)
+    Fem, _ = _coil_force(t, taut_yM(y, X0, p), p, extras)
+    f1, f2, _, _ = _friction(y, X0d, p, extras)
     connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     return X0dd, Fem
 
@@ -531,33 +545,36 @@ def accelerations(t, y, p, mode):
 
     In SLACK mode the cable carries nothing: T0 = T_R = 0 and m1, m2 move as if M = 0.
     """
-    return _accelerations(t, y, p, mode, 1, CONN_ANY)
+    return _accelerations(t, y, p, mode, 1, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
-def _accelerations(t, y, p, mode, general, conn):
-    """:func:`accelerations`; ``general`` None: the plain variants (:func:`rhs_spring`): a
-    taut bilateral cable, no coils, no friction or the tanh law, no m1-m2 rope; their other
-    branches (the slack cable, the exact stick-slip law, the rope, the LuGre law, the
-    solenoid) are pruned when numba compiles it (a branch on an argument ``is None`` goes
-    before typing). ``conn``: the compile-time connection code (:func:`connection_qdd`)."""
+def _accelerations(t, y, p, mode, general, extras, conn):
+    """:func:`accelerations`; ``general`` None: the smooth friction laws only, no m1-m2 rope
+    (the spring-link variants, :func:`rhs_spring`); ``extras`` None as well: the plain
+    variants (:func:`plain_class`: a taut bilateral cable, no coils, no friction or the tanh
+    law). The branches they never take (the exact stick-slip law, the rope; the slack cable,
+    the solenoid, the LuGre law) are pruned when numba compiles it (a branch on an argument
+    ``is None`` goes before typing). ``conn``: the compile-time connection code
+    (:func:`connection_qdd`)."""
     literally(conn)
     if general is not None:  # the m1-m2 rope runs on the general functions only
         if mode & LINK_SLACK:
             return _link_slack_accelerations(t, y, p, mode)
     X0, X0d, X0dd = excitation(t, p)
     qdd = np.zeros(4)
-    if general is not None:
+    if extras is not None:
         if mode & SLACK:
             yM = y[int(p[P.IDX_YM])]
             Fem, _ = solenoid(t, yM, p)
             connection_qdd(conn, y, X0d, X0dd, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, qdd)
             return qdd, 0.0, 0.0, Fem, 0.0, 0.0
+    if general is not None:
         if p[P.FRICTION] == P.FRICTION_STICK_SLIP:
             out = ss_state(t, y, p, mode)
             return out[0], out[1], out[2], out[3], out[4], out[5]
-    Fem, _ = _coil_force(t, taut_yM(y, X0, p), p, general)
-    f1, f2, _, _ = _friction(y, X0d, p, general)
+    Fem, _ = _coil_force(t, taut_yM(y, X0, p), p, extras)
+    f1, f2, _, _ = _friction(y, X0d, p, extras)
     connection_qdd(conn, y, X0d, X0dd, Fem, f1, f2, p, p[P.M], p[P.D1], p[P.D2], qdd)
     M, g = p[P.M], p[P.G]
     T0 = M * (g + X0dd + qdd[0]) - Fem
@@ -570,41 +587,49 @@ def _accelerations(t, y, p, mode, general, conn):
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, mode, dydt):
     """dy/dt of the rig in ``mode`` (the state layout of the module docstring)."""
-    _rhs(t, y, p, mode, dydt, 1, CONN_ANY)
+    _rhs(t, y, p, mode, dydt, 1, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
 def rhs_spring(t, y, p, mode, dydt):
-    """:func:`rhs` of the plain class (:func:`plain_class`) off the analysis path: the slack
-    cable, the solenoid, the LuGre and exact stick-slip laws, the rope and the analysis path
-    are left out when numba compiles it (a branch on an argument ``is None`` is pruned before
-    typing), and so are the other connections' equations (only :func:`_qdd_spring` is handed
-    in), so a run compiles none of them. :func:`reference_functions` picks it."""
-    _rhs(t, y, p, mode, dydt, None, CONN_SPRING)
+    """:func:`rhs` of a spring-linked run with a smooth friction law off the analysis path:
+    the exact stick-slip law and the analysis path are left out when numba compiles it (a
+    branch on an argument ``is None`` is pruned before typing), and so are the other
+    connections' equations (only :func:`_qdd_spring` is handed in), so a run compiles none
+    of them. :func:`reference_functions` picks it."""
+    _rhs(t, y, p, mode, dydt, None, 1, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs(t, y, p, mode, dydt, general, conn):
+def rhs_plain(t, y, p, mode, dydt):
+    """:func:`rhs_spring` of the plain class (:func:`plain_class`: a taut bilateral cable, no
+    coils, no friction or the tanh law): without the slack cable, the solenoid and the LuGre
+    law as well, the variant a fresh clone's first run compiles."""
+    _rhs(t, y, p, mode, dydt, None, None, CONN_SPRING)
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs(t, y, p, mode, dydt, general, extras, conn):
     literally(conn)
-    if general is None:  # the plain variants: taut, a smooth law, the hot path alone
-        _smooth_taut(t, y, p, dydt[4:8], general, conn)
-    else:
+    if general is not None:
         if p[P.ANALYSIS_PATH] == 1.0:
             rhs_analysis(t, y, p, mode, dydt)
             return
-        if mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
-            qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, general, conn)
-            for i in range(4):
-                dydt[4 + i] = qdd[i]
-        else:
-            # the hot path of every analysis: no tensions, no temporary arrays of its own
-            X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8], general, conn)
+    if extras is None:  # the plain variants: taut, a smooth law, the hot path alone
+        _smooth_taut(t, y, p, dydt[4:8], extras, conn)
+    elif mode & SLACK or mode & LINK_SLACK or p[P.FRICTION] == P.FRICTION_STICK_SLIP:
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, general, extras, conn)
+        for i in range(4):
+            dydt[4 + i] = qdd[i]
+    else:
+        # the hot path of every analysis: no tensions, no temporary arrays of its own
+        X0dd, Fem = _smooth_taut(t, y, p, dydt[4:8], extras, conn)
     for i in range(4):
         dydt[i] = y[4 + i]
     n = y.size
     for i in range(8, n):
         dydt[i] = 0.0
-    if general is None:
+    if extras is None:
         return
     if mode & SLACK:
         iy = int(p[P.IDX_YM])
@@ -634,13 +659,20 @@ def section_value(y, p):
 
 @njit(cache=True, error_model="numpy")
 def events(t, y, p, mode, g):
-    _events(t, y, p, mode, g, 1, CONN_ANY)
+    _events(t, y, p, mode, g, 1, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
 def events_spring(t, y, p, mode, g):
-    """:func:`events` of the plain class (as :func:`rhs_spring`)."""
-    _events(t, y, p, mode, g, None, CONN_SPRING)
+    """:func:`events` without the exact stick-slip law's switches and the other connections
+    (as :func:`rhs_spring`)."""
+    _events(t, y, p, mode, g, None, 1, CONN_SPRING)
+
+
+@njit(cache=True, error_model="numpy")
+def events_plain(t, y, p, mode, g):
+    """:func:`events` of the plain class (as :func:`rhs_plain`)."""
+    _events(t, y, p, mode, g, None, None, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
@@ -679,8 +711,8 @@ def events_analysis(t, y, p, mode, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _events(t, y, p, mode, g, general, conn):
-    """:func:`events`; ``general`` and ``conn`` as :func:`_accelerations`."""
+def _events(t, y, p, mode, g, general, extras, conn):
+    """:func:`events`; ``general``, ``extras`` and ``conn`` as :func:`_accelerations`."""
     g[0] = y[0] - p[P.L1_MIN]
     if mode & SLACK:
         yM = y[int(p[P.IDX_YM])]
@@ -694,14 +726,14 @@ def _events(t, y, p, mode, g, general, conn):
                 _ss_events(t, y, p, mode, g)
         elif mode & LINK_SLACK:
             if general is not None:
-                g[2] = _accelerations(t, y, p, mode, general, CONN_ANY)[1]  # T0, m2 free
+                g[2] = _accelerations(t, y, p, mode, general, extras, CONN_ANY)[1]  # T0
         elif p[P.ANALYSIS_PATH] == 1.0 and p[P.CABLE_UNILATERAL] == 0.0:
             # a bilateral cable's tension sign change is only recorded (jump keeps the motion);
             # the analyses do not record it, and its solve was most of the events' cost
             g[2] = 1.0
         else:
             qdd = np.empty(4)
-            X0dd, Fem = _smooth_taut(t, y, p, qdd, general, conn)
+            X0dd, Fem = _smooth_taut(t, y, p, qdd, extras, conn)
             g[2] = p[P.M] * (p[P.G] + X0dd + qdd[0]) - Fem  # T0, as in accelerations
     if p[P.FRICTION] != P.FRICTION_STICK_SLIP or mode & SLACK:
         g[4] = 1.0
@@ -731,9 +763,15 @@ def jump(t, y, p, mode, k):
 
 
 @njit(cache=True, error_model="numpy")
+def jump_smooth(t, y, p, mode, k):
+    """:func:`jump` without the exact stick-slip law's switches (as :func:`rhs_spring`)."""
+    return _jump(t, y, p, mode, k, None, 1)
+
+
+@njit(cache=True, error_model="numpy")
 def jump_bilateral(t, y, p, mode, k):
-    """:func:`jump` of a bilateral cable and a smooth law (the plain variants and the analysis
-    path): no slack / re-tension jumps, no stick-slip switches (neither is compiled for it)."""
+    """:func:`jump_smooth` of a bilateral cable: no slack / re-tension jumps (their solve is
+    never compiled for it)."""
     return _jump(t, y, p, mode, k, None, None)
 
 
@@ -769,7 +807,7 @@ def _jump(t, y, p, mode, k, general, unilateral):
             y[1] = 0.0  # the rope is straight again: the rigid link's l2 = l2' = 0
             y[5] = 0.0
             taut = mode & ~LINK_SLACK
-            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, general, CONN_ANY)
+            qdd, _, _, _, _, _ = _accelerations(t, y, p, taut, general, 1, CONN_ANY)
             if link_tension(t, y, p, taut, qdd) < 0.0:
                 return mode  # the rope would have to push: m2 leaves again at once
             return taut
@@ -1004,7 +1042,7 @@ def rhs_tangent(t, Y, p, mode, dYdt):
                 dYdt[q] = Y[4 + q]
                 dYdt[4 + q] = qdd[j]
     else:
-        _rhs(t, Y[:8], p, mode, dYdt[:8], None, CONN_ANY)  # tangents need a smooth law
+        _rhs(t, Y[:8], p, mode, dYdt[:8], None, 1, CONN_ANY)  # tangents need a smooth law
         jacobian(t, Y[:8], p, J)
     tr = 0.0
     for i in range(8):
@@ -1081,24 +1119,31 @@ def _energy_any(y, X0, X0d, p, mode, M):
 def diagnostics(ts, ys, modes, p, out):
     """Per output sample: [X0, X0', X0'', T0, T_R, F_em, energy, l1'', l2'', phi1'', phi2'',
     yM, yM', power_friction, power_damping, power_em] into out[n, 16]."""
-    _diagnostics(ts, ys, modes, p, out, 1, CONN_ANY)
+    _diagnostics(ts, ys, modes, p, out, 1, 1, CONN_ANY)
 
 
 @njit(cache=True, error_model="numpy")
 def diagnostics_spring(ts, ys, modes, p, out):
-    """:func:`diagnostics` of the plain class (as :func:`rhs_spring`)."""
-    _diagnostics(ts, ys, modes, p, out, None, CONN_SPRING)
+    """:func:`diagnostics` of a smooth friction law and the spring link (as
+    :func:`rhs_spring`)."""
+    _diagnostics(ts, ys, modes, p, out, None, 1, CONN_SPRING)
 
 
 @njit(cache=True, error_model="numpy")
-def _diagnostics(ts, ys, modes, p, out, general, conn):
+def diagnostics_plain(ts, ys, modes, p, out):
+    """:func:`diagnostics` of the plain class (as :func:`rhs_plain`)."""
+    _diagnostics(ts, ys, modes, p, out, None, None, CONN_SPRING)
+
+
+@njit(cache=True, error_model="numpy")
+def _diagnostics(ts, ys, modes, p, out, general, extras, conn):
     literally(conn)
     for i in range(ts.size):
         t = ts[i]
         y = ys[i]
         mode = modes[i]
         X0, X0d, X0dd = excitation(t, p)
-        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, general, conn)
+        qdd, T0, T_R, Fem, f1, f2 = _accelerations(t, y, p, mode, general, extras, conn)
         out[i, 0], out[i, 1], out[i, 2] = X0, X0d, X0dd
         out[i, 3], out[i, 4], out[i, 5] = T0, T_R, Fem
         out[i, 6] = _energy(t, y, p, mode, conn)

@@ -4,11 +4,11 @@ The install (``make install``) runs it, so the first ``pendulab run`` and the te
 kernels from the cache (about 1 s) instead of compiling them. It compiles what the reference
 runs, the analyses and the tests use, each through a run of a fraction of a second: the
 integrator kernels (Dormand-Prince 5(4) and DOP853, one each), the plain variants of the rig's
-right-hand side, events, jump and diagnostics (``kernel.plain_class``), the analysis path,
-the general functions (every other class: the stick-slip law, the slack cable, the coils,
-LuGre, the m1-m2 rope, the other connections) and the rigid link's tension, the tangent
-equations (general and the spring link's) and the Lyapunov QR loop. Nothing it computes is
-kept.
+right-hand side, events, jump and diagnostics (``kernel.plain_class``), the spring link's
+variants (its other smooth classes: the slack cable, the coils, LuGre), the analysis path, the
+general functions (the stick-slip law, the m1-m2 rope, the other connections) and the rigid
+link's tension, the tangent equations (general and the spring link's) and the Lyapunov QR
+loop. Nothing it computes is kept.
 ``tests/test_warmup.py`` checks that every bundled scenario's run gets functions compiled
 here.
 """
@@ -45,8 +45,11 @@ def compile_kernels() -> float:
     integrate_rig(sc, t, analysis=True)
     integrate_rig(sc, t, tangents=8)
     integrate_rig(sc, t, tangents=8, analysis=True)  # the continuation's spring-link variant
+    # the spring variants (the spring link's other smooth classes: here the slack cable)
+    slack = sc.replace(**{"rig.cable": "unilateral"})
+    trajectory_from_raw(slack, integrate_rig(slack, t), 0.0)
     # the general functions (each run compiles only the kernel variants it uses,
-    # kernel.reference_functions): every class but the plain one runs on them
+    # kernel.reference_functions): the stick-slip law, the rope, the other connections
     ss = load_scenario(SCENARIO, {"friction.model": "stick_slip"})
     trajectory_from_raw(ss, integrate_stick_slip(ss, t, np.asarray(
         integrate_rig(sc, t[:1]).y_final[:8])), 0.0)

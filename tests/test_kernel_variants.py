@@ -1,11 +1,13 @@
 """The kernel variants compute what the general functions compute, bit for bit.
 
-``kernel.reference_functions`` hands a run of the plain class (``kernel.plain_class``: the
-spring link, a taut bilateral cable, no coils, no friction or the tanh law) the plain variants
-(``rhs_spring``, ``events_spring``, ``diagnostics_spring``, ``jump_bilateral``;
-``events_analysis`` on the analysis path, any connection), whose slack-cable, solenoid, LuGre,
-stick-slip, analysis-path, rope and re-tension branches numba prunes at compile time and which
-are handed only the spring link's equations (``benchmarks/compile_profile.py`` shows what is
+``kernel.reference_functions`` hands a spring-linked run without the exact stick-slip law the
+smooth-law variants (``rhs_spring``, ``events_spring``, ``diagnostics_spring``,
+``jump_bilateral`` / ``jump_smooth``; ``events_analysis`` on the analysis path, any connection),
+whose stick-slip, analysis-path and re-tension branches numba prunes at compile time and which
+are handed only the spring link's equations, and a run of the plain class
+(``kernel.plain_class``: a taut bilateral cable, no coils, no friction or the tanh law) the
+plain variants (``rhs_plain``, ``events_plain``, ``diagnostics_plain``), which prune the slack
+cable, the solenoid and the LuGre law as well (``benchmarks/compile_profile.py`` shows what is
 then not compiled); the branches they keep are the general functions' own code, so the
 numbers must not move.
 """
@@ -24,7 +26,7 @@ from pendulab.models.parameters import pack
 GENERAL = (K.rhs, K.events, K.diagnostics)
 VARIANTS = {"spring": (K.rhs_spring, K.events_spring, K.diagnostics_spring),
             "cable": GENERAL, "none": GENERAL}
-PLAIN = (K.rhs_spring, K.events_spring, K.jump_bilateral, K.diagnostics_spring)
+PLAIN = (K.rhs_plain, K.events_plain, K.jump_bilateral, K.diagnostics_plain)
 
 
 def _random_states(sc, rng, n, scale):
@@ -76,7 +78,9 @@ def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, 
     functions = K.reference_functions(p)
     if connection == "spring" and cable == "bilateral":
         assert functions == PLAIN
-    else:  # the slack cable and the other connections: the general functions
+    elif connection == "spring":
+        assert functions == (*VARIANTS["spring"][:2], K.jump_smooth, VARIANTS["spring"][2])
+    else:
         assert functions == (K.rhs, K.events, K.jump, K.diagnostics)
     _assert_same_bits(sc, p, functions, (0, K.SLACK) if cable == "unilateral" else (0,), 5)
 
@@ -96,17 +100,21 @@ def test_plain_variants_are_bit_identical_on_the_scenarios_that_select_them(name
 
 
 @pytest.mark.parametrize("over", [{"coils.enabled": True}, {"friction.model": "lugre"},
-                                  {"rig.cable": "unilateral"},
-                                  {"friction.model": "stick_slip"}])
-def test_coils_lugre_and_the_slack_cable_get_the_general_functions(over):
+                                  {"rig.cable": "unilateral"}])
+def test_coils_lugre_and_the_slack_cable_get_the_spring_variants(over):
     """What the plain variants prune (the solenoid, the LuGre law, the slack cable) sends a
-    spring-linked run to the general functions."""
-    p = pack(load_scenario("fig09_bifurcation", over)).p
+    spring-linked run to the spring variants, which keep it: the general functions' bits."""
+    sc = load_scenario("fig09_bifurcation", over)
+    p = pack(sc).p
     assert not K.plain_class(p)
-    assert K.reference_functions(p) == (K.rhs, K.events, K.jump, K.diagnostics)
-    if over != {"friction.model": "stick_slip"}:
-        p[P.ANALYSIS_PATH] = 1.0  # on the analysis path its diagnostics stay the general ones
-        assert K.reference_functions(p)[3] is K.diagnostics
+    jump = K.jump_smooth if over == {"rig.cable": "unilateral"} else K.jump_bilateral
+    rhs, events, diagnostics = VARIANTS["spring"]
+    assert K.reference_functions(p) == (rhs, events, jump, diagnostics)
+    _assert_same_bits(sc, p, (rhs, events, jump, diagnostics),
+                      (0, K.SLACK) if p[P.CABLE_UNILATERAL] == 1.0 else (0,), 23)
+    if p[P.CABLE_UNILATERAL] == 0.0:  # on the analysis path: the spring diagnostics too
+        p[P.ANALYSIS_PATH] = 1.0
+        assert K.reference_functions(p)[3] is diagnostics
 
 
 @pytest.mark.parametrize("connection", ["spring", "cable", "none"])
@@ -117,7 +125,7 @@ def test_analysis_path_events_are_bit_identical_to_the_general_events(connection
     p[P.ANALYSIS_PATH] = 1.0
     rhs, events, jump, diagnostics = K.reference_functions(p)
     assert (rhs, events, jump) == (K.analysis_rhs(p), K.events_analysis, K.jump_bilateral)
-    assert diagnostics is VARIANTS[connection][2]
+    assert diagnostics is (K.diagnostics_plain if connection == "spring" else K.diagnostics)
     rng = np.random.default_rng(11)
     ref, got = np.empty(K.N_EVENTS), np.empty(K.N_EVENTS)
     for y in _random_states(sc, rng, 100, 0.3):
