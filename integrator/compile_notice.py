@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-RUN_COMPILE_SECONDS = 20
+RUN_COMPILE_SECONDS = 15
 """About how long (s, CPU) a cold compile of what one reference run needs takes (2-core machine,
 ``benchmarks/cold_start.py``)."""
 WARMUP_SECONDS = 70
