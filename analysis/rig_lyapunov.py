@@ -57,68 +57,83 @@ EXPONENT_CONVENTION = (
 )
 
 _KERN5 = None
-"""The compiled integrator kernels (Dormand-Prince 5(4), DOP853: ``dopri.kernel``), loaded on
-the first spectrum (not at import: 0.5-0.75 s each from numba's cache). Set before
-:func:`_qr_loop` is first compiled, which resolves them then."""
+"""The compiled integrator kernels (Dormand-Prince 5(4), DOP853: ``dopri.kernel``), each loaded
+on the first spectrum of its method (not at import: 0.5-0.75 s from numba's cache). Set before
+that method's QR loop (:data:`_QR_LOOPS`) is first compiled, which resolves it then."""
 _KERN853 = None
 
 
-def _load_kernel() -> None:
+def _load_kernel(method_code: int) -> None:
     global _KERN5, _KERN853
-    if _KERN5 is None:
-        _KERN5 = dopri.kernel(dopri.DOPRI5)
+    if method_code == dopri.DOPRI5:
+        if _KERN5 is None:
+            _KERN5 = dopri.kernel(dopri.DOPRI5)
+    elif _KERN853 is None:
         _KERN853 = dopri.kernel(dopri.DOP853)
 
 
-@njit(cache=True, error_model="numpy")
-def _qr_loop(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, method, max_steps):
-    """The compiled QR loop; returns (status, blocks done, logs, trace integrals, Y, t, n_rhs)."""
-    logs = np.zeros((n_steps, k))
-    traces = np.zeros(n_steps)
-    t_eval = np.empty(1)
-    t = t0
-    n_rhs = 0
-    first = 0.0
-    status = 0
-    n_total = n_transient + n_steps
-    done = 0
-    last = Y.size - 1
-    for i in range(n_total):
-        t_eval[0] = t0 + (i + 1) * dt
-        Y[last] = 0.0
-        # the smooth-law, bilateral-cable events: the analysis path (rig_equations)
-        if method == dopri.DOPRI5:
-            out = _KERN5(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS, dirs,
-                         t, Y, 0, p, t_eval, rtol, atol, first, np.inf, max_steps, False, 1)
-        else:
-            out = _KERN853(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS,
-                           dirs, t, Y, 0, p, t_eval, rtol, atol, first, np.inf, max_steps,
-                           False, 1)
-        status = out[3]
-        n_rhs += out[11]
-        if status != 0:
-            break
-        Y = out[5]
-        t = t_eval[0]
-        # The mean accepted step of this interval is a good first step for the next one and
-        # spares the kernel's initial-step search (one RHS call and often a too-small step).
-        first = dt / max(out[12], 1)
-        phi = np.empty((8, k))
-        for a in range(8):
-            for c in range(k):
-                phi[a, c] = Y[8 + a * k + c]
-        q, r = np.linalg.qr(phi)
-        for c in range(k):
-            d = r[c, c]
-            sgn = -1.0 if d < 0.0 else 1.0
+def _make_qr_loop(dop853):
+    """The QR loop calling the kernel of one method (``dop853`` None: Dormand-Prince 5(4), 1:
+    DOP853): a constant of the closure, so numba prunes the other kernel's call and a loop
+    compiles (and links) one kernel only, as :func:`pendulab.integrator.dopri._make_integrate`."""
+
+    def _qr_loop(Y, p, dirs, t0, dt, n_transient, n_steps, k, rtol, atol, max_steps):
+        """The compiled QR loop; returns (status, blocks done, logs, trace integrals, Y, t,
+        n_rhs)."""
+        logs = np.zeros((n_steps, k))
+        traces = np.zeros(n_steps)
+        t_eval = np.empty(1)
+        t = t0
+        n_rhs = 0
+        first = 0.0
+        status = 0
+        n_total = n_transient + n_steps
+        done = 0
+        last = Y.size - 1
+        for i in range(n_total):
+            t_eval[0] = t0 + (i + 1) * dt
+            Y[last] = 0.0
+            # the smooth-law, bilateral-cable events: the analysis path (rig_equations)
+            if dop853 is None:
+                out = _KERN5(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS,
+                             dirs, t, Y, 0, p, t_eval, rtol, atol, first, np.inf, max_steps,
+                             False, 1)
+            else:
+                out = _KERN853(K.rhs_tangent, K.events_analysis, K.jump_bilateral, K.N_EVENTS,
+                               dirs, t, Y, 0, p, t_eval, rtol, atol, first, np.inf, max_steps,
+                               False, 1)
+            status = out[3]
+            n_rhs += out[11]
+            if status != 0:
+                break
+            Y = out[5]
+            t = t_eval[0]
+            # The mean accepted step of this interval is a good first step for the next one and
+            # spares the kernel's initial-step search (one RHS call and often a too-small step).
+            first = dt / max(out[12], 1)
+            phi = np.empty((8, k))
             for a in range(8):
-                Y[8 + a * k + c] = q[a, c] * sgn
+                for c in range(k):
+                    phi[a, c] = Y[8 + a * k + c]
+            q, r = np.linalg.qr(phi)
+            for c in range(k):
+                d = r[c, c]
+                sgn = -1.0 if d < 0.0 else 1.0
+                for a in range(8):
+                    Y[8 + a * k + c] = q[a, c] * sgn
+                if i >= n_transient:
+                    logs[i - n_transient, c] = math.log(abs(d))
             if i >= n_transient:
-                logs[i - n_transient, c] = math.log(abs(d))
-        if i >= n_transient:
-            traces[i - n_transient] = Y[last]
-            done += 1
-    return status, done, logs, traces, Y, t, n_rhs
+                traces[i - n_transient] = Y[last]
+                done += 1
+        return status, done, logs, traces, Y, t, n_rhs
+
+    return _qr_loop
+
+
+_QR_LOOPS = {dopri.DOPRI5: njit(cache=True, error_model="numpy")(_make_qr_loop(None)),
+             dopri.DOP853: njit(cache=True, error_model="numpy")(_make_qr_loop(1))}
+"""The compiled QR loop per method code."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,12 +229,12 @@ def rig_spectrum(
         # the fully controlled run; the sum of all 8 exponents then matches mean tr J only to
         # ~2e-4, so the full spectrum keeps the tangents under control.
         atol_vec[8:8 + 8 * k] = TANGENT_UNCONTROLLED
-    _load_kernel()
+    method_code = dopri.METHODS[method]
+    _load_kernel(method_code)
     try:
-        status, done, logs, traces, Yf, t_end, n_rhs = _qr_loop(
+        status, done, logs, traces, Yf, t_end, n_rhs = _QR_LOOPS[method_code](
             Y, eq.p, eq.directions, float(t0), dt, n_tr, n_steps, k,
-            max(rtol, 100 * np.finfo(float).eps), atol_vec, dopri.METHODS[method],
-            scenario.simulation.max_steps)
+            max(rtol, 100 * np.finfo(float).eps), atol_vec, scenario.simulation.max_steps)
         status_text = status_name(int(status))
     except ZeroDivisionError:
         # Seen once in a 250-omega sweep (omega = 7.98): compiled code raises on x / 0.0 where
