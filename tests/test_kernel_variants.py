@@ -4,7 +4,10 @@
 smooth-law variants (``rhs_spring``, ``events_spring``, ``diagnostics_spring``,
 ``jump_bilateral`` / ``jump_smooth``; ``events_analysis`` on the analysis path, any connection),
 whose stick-slip, analysis-path and re-tension branches numba prunes at compile time and which
-are handed only the spring link's equations (``benchmarks/compile_profile.py`` shows what is
+are handed only the spring link's equations, and a run of the plain class
+(``kernel.plain_class``: a taut bilateral cable, no coils, no friction or the tanh law) the
+plain variants (``rhs_plain``, ``events_plain``, ``diagnostics_plain``), which prune the slack
+cable, the solenoid and the LuGre law as well (``benchmarks/compile_profile.py`` shows what is
 then not compiled); the branches they keep are the general functions' own code, so the
 numbers must not move.
 """
@@ -23,6 +26,7 @@ from pendulab.models.parameters import pack
 GENERAL = (K.rhs, K.events, K.diagnostics)
 VARIANTS = {"spring": (K.rhs_spring, K.events_spring, K.diagnostics_spring),
             "cable": GENERAL, "none": GENERAL}
+PLAIN = (K.rhs_plain, K.events_plain, K.jump_bilateral, K.diagnostics_plain)
 
 
 def _random_states(sc, rng, n, scale):
@@ -33,22 +37,11 @@ def _random_states(sc, rng, n, scale):
     return ys
 
 
-@pytest.mark.parametrize("connection", ["spring", "cable", "none"])
-@pytest.mark.parametrize("cable", ["bilateral", "unilateral"])
-def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, cable):
-    over = {"rig.cable": cable, "rig.connection": connection}
-    if connection == "cable":
-        over["rig.link"] = "bilateral"  # the rope runs on the general functions
-    sc = load_scenario("fig09_bifurcation", over)
-    p = pack(sc).p
-    rhs, events, jump, diagnostics = K.reference_functions(p)
-    assert (rhs, events, diagnostics) == VARIANTS[connection]
-    if connection == "spring":
-        assert jump is (K.jump_bilateral if cable == "bilateral" else K.jump_smooth)
-    else:
-        assert jump is K.jump
-    rng = np.random.default_rng(5)
-    modes = (0, K.SLACK) if cable == "unilateral" else (0,)
+def _assert_same_bits(sc, p, functions, modes, seed):
+    """The functions (rhs, events, jump, diagnostics) against the general ones at random
+    states near the scenario's start, in each of ``modes``, bit for bit."""
+    rhs, events, jump, diagnostics = functions
+    rng = np.random.default_rng(seed)
     for y0 in _random_states(sc, rng, 200, 0.3):
         t = float(rng.uniform(0.0, 100.0))
         for mode in modes:
@@ -75,6 +68,56 @@ def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, 
 
 
 @pytest.mark.parametrize("connection", ["spring", "cable", "none"])
+@pytest.mark.parametrize("cable", ["bilateral", "unilateral"])
+def test_smooth_variants_are_bit_identical_to_the_general_functions(connection, cable):
+    over = {"rig.cable": cable, "rig.connection": connection}
+    if connection == "cable":
+        over["rig.link"] = "bilateral"  # the rope runs on the general functions
+    sc = load_scenario("fig09_bifurcation", over)
+    p = pack(sc).p
+    functions = K.reference_functions(p)
+    if connection == "spring" and cable == "bilateral":
+        assert functions == PLAIN
+    elif connection == "spring":
+        assert functions == (*VARIANTS["spring"][:2], K.jump_smooth, VARIANTS["spring"][2])
+    else:
+        assert functions == (K.rhs, K.events, K.jump, K.diagnostics)
+    _assert_same_bits(sc, p, functions, (0, K.SLACK) if cable == "unilateral" else (0,), 5)
+
+
+# bundled scenarios of the plain class: tanh (viscous pulleys) and no friction, sine, crank and
+# no slider
+PLAIN_SCENARIOS = ["fig09_bifurcation", "fig08_friction:viscous", "fig07_crank_kinematics",
+                   "engine_agreement:crank", "conservative"]
+
+
+@pytest.mark.parametrize("name", PLAIN_SCENARIOS)
+def test_plain_variants_are_bit_identical_on_the_scenarios_that_select_them(name):
+    sc = load_scenario(name)
+    p = pack(sc).p
+    assert K.plain_class(p) and K.reference_functions(p) == PLAIN
+    _assert_same_bits(sc, p, PLAIN, (0,), 17)
+
+
+@pytest.mark.parametrize("over", [{"coils.enabled": True}, {"friction.model": "lugre"},
+                                  {"rig.cable": "unilateral"}])
+def test_coils_lugre_and_the_slack_cable_get_the_spring_variants(over):
+    """What the plain variants prune (the solenoid, the LuGre law, the slack cable) sends a
+    spring-linked run to the spring variants, which keep it: the general functions' bits."""
+    sc = load_scenario("fig09_bifurcation", over)
+    p = pack(sc).p
+    assert not K.plain_class(p)
+    jump = K.jump_smooth if over == {"rig.cable": "unilateral"} else K.jump_bilateral
+    rhs, events, diagnostics = VARIANTS["spring"]
+    assert K.reference_functions(p) == (rhs, events, jump, diagnostics)
+    _assert_same_bits(sc, p, (rhs, events, jump, diagnostics),
+                      (0, K.SLACK) if p[P.CABLE_UNILATERAL] == 1.0 else (0,), 23)
+    if p[P.CABLE_UNILATERAL] == 0.0:  # on the analysis path: the spring diagnostics too
+        p[P.ANALYSIS_PATH] = 1.0
+        assert K.reference_functions(p)[3] is diagnostics
+
+
+@pytest.mark.parametrize("connection", ["spring", "cable", "none"])
 def test_analysis_path_events_are_bit_identical_to_the_general_events(connection):
     sc = load_scenario("fig09_bifurcation", {"rig.connection": connection,
                                              "rig.link": "bilateral"})
@@ -82,7 +125,7 @@ def test_analysis_path_events_are_bit_identical_to_the_general_events(connection
     p[P.ANALYSIS_PATH] = 1.0
     rhs, events, jump, diagnostics = K.reference_functions(p)
     assert (rhs, events, jump) == (K.analysis_rhs(p), K.events_analysis, K.jump_bilateral)
-    assert diagnostics is VARIANTS[connection][2]
+    assert diagnostics is (K.diagnostics_plain if connection == "spring" else K.diagnostics)
     rng = np.random.default_rng(11)
     ref, got = np.empty(K.N_EVENTS), np.empty(K.N_EVENTS)
     for y in _random_states(sc, rng, 100, 0.3):
