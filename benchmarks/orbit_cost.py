@@ -60,6 +60,8 @@ def main() -> None:
         cpu[b] = c
         print(f"{b:10s} {wall:14.4f} {c:13.4f} {T / c:16.1f}")
     engines = [b for b in cpu if b != "reference"]
+    if not engines:  # the presets' cost is the engines'; the reference's per period is above
+        return
     print(f"\nper preset (CPU s = omegas x 2 passes x periods x CPU s/period; wall on "
           f"{a.cores} cores = all engines' CPU s / {a.cores})")
     for name, st in PRESETS.items():
