@@ -141,6 +141,20 @@ def test_engine_chains_start_where_the_reference_started_that_omega(truth):
     assert oc.verdicts.shape == (2, n) and 0.0 < oc.metrics()["orbit_distance_median"] < 0.1
 
 
+def test_an_engine_chain_restarts_from_the_reference_after_a_gap(truth):
+    # the "engine" (the reference, loose) has its top pulley lower (Ln 1.85 m): it ends on the
+    # upper bound at 8.65, the first omega of the down pass's first chain; the chain's next
+    # omega starts from the reference's state there, not from the gap's start state
+    eng_sc = truth.replace(**LOOSE, **{"rig.Ln": 1.85})
+    ref, (eng,), _ = run_comparison(truth, [("reference", eng_sc)], SMALL, workers=1)
+    down, top, next_down = PASSES.index("down"), SMALL.num - 1, SMALL.num - 2
+    assert eng.statuses[down][top] == "l1_upper_bound" and eng.periods[down, top] == -1
+    assert not np.array_equal(ref.start_states[down, top], ref.start_states[down, next_down])
+    np.testing.assert_array_equal(eng.start_states[down, next_down],
+                                  ref.start_states[down, next_down])
+    assert eng.statuses[down][next_down] == "completed"
+
+
 def _point_files(store_root) -> dict[str, tuple[int, int]]:
     return {str(p): (p.stat().st_ino, p.stat().st_mtime_ns)
             for p in Path(store_root).rglob("points/*.npz")}

@@ -15,7 +15,11 @@ the reference's state at its first omega (the state the reference's own pass sta
 omega from), so the engine begins on the reference's attractor and has only the offset
 between the two attractors to settle. An engine pass is one chain (``chunk = 0``) or chains of
 ``chunk`` omegas, which a cluster runs side by side; within a chain the engine continues on
-its own, so an engine that drifts to another branch shows as a disagreement.
+its own, so an engine that drifts to another branch shows as a disagreement. An engine point
+that ends on an l1 bound (a gap) hands on no state: the chain's next omega starts again from
+the reference's state there, as a chain's first one does (handing on the gap's own start
+state, as the reference's passes and ``pendulab sweep`` do, kept an engine on the bound for
+the rest of its pass: pymunk's `standard` run lost 44 omegas that way).
 
 **Distribution.** The reference's passes are one sweep; all engines' chains are one second
 sweep (a point's parameters name its engine), so ``dask://HOST:PORT`` spreads every (engine,
@@ -34,6 +38,7 @@ distance.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import json
 import math
@@ -70,7 +75,7 @@ __all__ = ["OrbitSettings", "CI", "FULL", "PASSES", "OrbitDiagram", "OrbitCompar
 
 OMEGA = "excitation.omega"
 ENGINE = "engine"  # point parameter: the backend the point runs on
-START = "start"  # point parameter: row of the start table for its chain's first point
+START = "start"  # point parameter: row of the start table for the point when it starts afresh
 PASS = "pass"  # point parameter: "up" or "down"
 PASSES = ("up", "down")
 REFERENCE = "reference"
@@ -80,11 +85,13 @@ REFERENCE = "reference"
 class ChainContext:
     """What every point of one sweep shares (picklable; a worker never reads the user's
     file): each backend's scenario with its validation overrides, the start states
-    (rows of 8-states, SI) that chains begin from, and the settings."""
+    (rows of 8-states, SI) that chains begin from, and the settings. ``restart_after_gap``:
+    the engines' sweep, whose points after a gap start afresh from the start table."""
 
     scenarios: tuple[tuple[str, Scenario], ...]
     starts: tuple[tuple[float, ...], ...]
     settings: OrbitSettings
+    restart_after_gap: bool = False
 
     def scenario_of(self, backend: str) -> Scenario:
         return dict(self.scenarios)[backend]
@@ -94,7 +101,8 @@ class ChainContext:
         """The sweep manifest's identity: scenario contents, backends, starts, settings."""
         starts = hashlib.sha256(np.asarray(self.starts, float).tobytes()).hexdigest()
         return "sha256:" + json.dumps([[b, sc.hash] for b, sc in self.scenarios]
-                                      + [starts, list(astuple(self.settings))])
+                                      + [starts, list(astuple(self.settings)),
+                                         self.restart_after_gap])
 
 
 def _sweep_scenario(sc: Scenario, settings: OrbitSettings) -> Scenario:
@@ -104,9 +112,10 @@ def _sweep_scenario(sc: Scenario, settings: OrbitSettings) -> Scenario:
 
 def orbit_chain_point(params: dict[str, Any], initial_state: np.ndarray | None,
                       ctx: ChainContext) -> PointResult:
-    """One omega of one backend's pass (a sweep point function): the first point of a chain
-    starts from ``ctx.starts[params["start"]]``, the others from the previous point's final
-    state (:func:`pendulab.analysis.orbit_diagram.orbit_point` does the rest)."""
+    """One omega of one backend's pass (a sweep point function): the first point of a chain,
+    and an engine's point after a gap, starts from ``ctx.starts[params["start"]]``, the others
+    from the previous point's final state (:func:`pendulab.analysis.orbit_diagram.orbit_point`
+    does the rest). An engine's gap hands on no state (see the module docstring)."""
     from pendulab.analysis.orbit_diagram import OrbitContext, orbit_point
 
     backend = str(params[ENGINE])
@@ -114,7 +123,10 @@ def orbit_chain_point(params: dict[str, Any], initial_state: np.ndarray | None,
         else initial_state
     octx = OrbitContext(_sweep_scenario(ctx.scenario_of(backend), ctx.settings),
                         backend=backend, max_period=ctx.settings.max_period)
-    return orbit_point({OMEGA: float(params[OMEGA])}, y0, octx)
+    res = orbit_point({OMEGA: float(params[OMEGA])}, y0, octx)
+    if ctx.restart_after_gap and res.attrs["gap"]:
+        res = dataclasses.replace(res, final_state=None)
+    return res
 
 
 def default_workers() -> int:
@@ -232,8 +244,10 @@ def _diagram(backend: str, scenario: Scenario, settings: OrbitSettings, chains, 
     for chain in chains:
         if chain[0].params[ENGINE] != backend:
             continue
-        state = starts[int(chain[0].params[START])]
+        state = None
         for pt in chain:
+            if state is None:  # the chain's first point, or an engine's point after a gap
+                state = starts[int(pt.params[START])]
             k = PASSES.index(str(pt.params[PASS]))
             i = int(np.argmin(np.abs(omegas - float(pt.params[OMEGA]))))
             r = stored[pt.index].result
@@ -246,22 +260,23 @@ def _diagram(backend: str, scenario: Scenario, settings: OrbitSettings, chains, 
                 points[k][i] = world_points(y, scenario)
                 l1[k][i] = y[:, 0].copy()
                 periods[k, i] = int(r.attrs["period"])
-            state = r.final_state if r.final_state is not None else state
+            state = r.final_state
     return OrbitDiagram(backend, omegas, points, l1, periods, statuses, start_states, cpu,
                         n_stored)
 
 
 def _groups(backend: str, settings: OrbitSettings, chunk: int,
             start_row: dict[tuple[int, int], int]) -> list[list[dict[str, Any]]]:
-    """The chains of one backend: each pass split into runs of ``chunk`` omegas; the chain's
-    first point names its start row (``start_row[(pass, position in pass)]``)."""
+    """The chains of one backend: each pass split into runs of ``chunk`` omegas; each point
+    names the row it starts from when it starts afresh, ``start_row[(pass, position in
+    pass)]``, or its chain's first row where that has no entry."""
     out = []
     for k, p in enumerate(PASSES):
         seq = _pass_omegas(settings.omegas, p)
         for j0 in range(0, seq.size, chunk):
-            row = start_row[(k, j0)]
-            out.append([{ENGINE: backend, PASS: p, START: row, OMEGA: float(om)}
-                        for om in seq[j0:j0 + chunk]])
+            out.append([{ENGINE: backend, PASS: p,
+                         START: start_row.get((k, j), start_row[(k, j0)]), OMEGA: float(om)}
+                        for j, om in enumerate(seq[j0:j0 + chunk], start=j0)])
     return out
 
 
@@ -288,17 +303,18 @@ def run_comparison(truth: Scenario, engines: Sequence[tuple[str, Scenario]],
     ref = _diagram(REFERENCE, truth, settings, chains, stored, settled, computed)
     if not engines:
         return ref, [], 0.0
-    # engine chains start where the reference's pass started that omega
+    # engine chains, and an engine's omega after a gap, start where the reference's pass
+    # started that omega
     chunk = settings.chunk_size
     rows: dict[tuple[int, int], int] = {}
     starts: list[np.ndarray] = []
     for k, p in enumerate(PASSES):
-        for j0 in range(0, n, chunk):
-            i = j0 if p == "up" else n - 1 - j0
-            rows[(k, j0)] = len(starts)
+        for j in range(n):
+            i = j if p == "up" else n - 1 - j
+            rows[(k, j)] = len(starts)
             starts.append(ref.start_states[k, i])
     eng_ctx = ChainContext(tuple((b, sc) for b, sc in engines), tuple(map(tuple, starts)),
-                           settings)
+                           settings, restart_after_gap=True)
     groups = [g for b, _ in engines for g in _groups(b, settings, chunk, rows)]
     t0 = time.perf_counter()
     chains, stored, computed = _run(f"{truth.full_name}-engines", eng_ctx, groups, how,
