@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
 
 from .kaplan_yorke import kaplan_yorke_dimension
 
@@ -263,6 +262,10 @@ def lyapunov_spectrum(
         out[:n] = f(t, y)
         out[n:] = (np.asarray(jac(t, y)) @ z[n:].reshape(n, k)).ravel()
         return out
+
+    # here, not at the top: the rig's compiled spectrum imports this module for its QR
+    # helpers, and scipy.integrate was a fifth of its import time
+    from scipy.integrate import solve_ivp
 
     step: list[float | None] = [None]
 
