@@ -445,8 +445,6 @@ class EngineSystem(RigSystem):
                                  convention=ENGINE_EXPONENT_CONVENTION)
 
 
-
-
 def system_for(scenario, backend: str = REFERENCE, state: ArrayLike | None = None,
                t: float = 0.0) -> RigSystem:
     """The system of ``scenario`` on ``backend`` (any registered name), at (t, state).

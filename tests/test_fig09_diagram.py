@@ -58,9 +58,8 @@ def test_period_one_and_the_windows(diagram):
         assert windows[8.446] == 16 and windows[8.754] == 19 and windows[8.82] == 20
         assert {p for o, p in windows.items() if 8.55 <= o <= 8.67} == {17, 18}
         assert {p for o, p in windows.items() if 8.2 < o < 8.25} <= set(range(15, 32))
-    assert {round(float(o), 2) for o, p in zip(_chain(diagram, DOWN)["excitation_omega"],
-                                                _chain(diagram, DOWN)["period"]) if p == 21} \
-        == {8.93}
+    down = _chain(diagram, DOWN)
+    assert {round(float(o), 2) for o in down["excitation_omega"][down["period"] == 21]} == {8.93}
 
 
 def test_the_thin_stretch_and_the_band(diagram):

@@ -19,7 +19,7 @@ its own, so an engine that drifts to another branch shows as a disagreement. An 
 that ends on an l1 bound (a gap) hands on no state: the chain's next omega starts again from
 the reference's state there, as a chain's first one does (handing on the gap's own start
 state, as the reference's passes and ``pendulab sweep`` do, kept an engine on the bound for
-the rest of its pass: pymunk's `standard` run lost 44 omegas that way).
+the rest of its pass: pymunk's ``standard`` run lost 44 omegas that way).
 
 **Distribution.** The reference's passes are one sweep; all engines' chains are one second
 sweep (a point's parameters name its engine), so ``dask://HOST:PORT`` spreads every (engine,
